@@ -1,0 +1,229 @@
+//! Reading TOML input files with errors that name the file, line and key at fault.
+//!
+//! Every user-facing file (vehicle overrides, missions, campaigns) goes through [`parse_toml`]
+//! and, after deserialization, through a validation step that reports a dotted key path; this
+//! module turns both kinds of failure into one [`ConfigError`] with a line number, by looking
+//! the key up in a span-preserving parse of the same text.
+
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::ops::Range;
+use toml::de::{DeTable, DeValue};
+
+/// An input-file error: file, 1-based line (when known), dotted key path (when known), message.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ConfigError {
+    /// File name as given by the user (or a label such as `<string>`).
+    pub file: String,
+    /// 1-based line of the offending key or value.
+    pub line: Option<usize>,
+    /// Dotted key path, e.g. `vehicle.mass_kg`.
+    pub key: Option<String>,
+    /// What is wrong, in one sentence fragment.
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(line) = self.line {
+            write!(f, ", line {line}")?;
+        }
+        if let Some(key) = &self.key {
+            write!(f, ", key `{key}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+/// A semantic validation failure: the dotted path of the field and what is wrong with it.
+///
+/// Validation code produces these without knowing the text; [`ConfigError::from_invalid`]
+/// attaches the file and line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`{path}`: {message}")]
+pub struct Invalid {
+    /// Dotted key path relative to the document root.
+    pub path: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl Invalid {
+    /// A failure of field `path`.
+    pub fn new(path: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The same failure with `prefix.` put in front of the path (for nested sections).
+    pub fn within(mut self, prefix: &str) -> Self {
+        if !prefix.is_empty() {
+            self.path = format!("{prefix}.{}", self.path);
+        }
+        self
+    }
+}
+
+impl ConfigError {
+    /// Attach file and line to a validation failure by locating its key in `text`.
+    pub fn from_invalid(file: &str, text: &str, invalid: Invalid) -> Self {
+        let line = locate_key(text, &invalid.path).map(|off| line_of(text, off));
+        Self {
+            file: file.to_string(),
+            line,
+            key: Some(invalid.path),
+            message: invalid.message,
+        }
+    }
+}
+
+/// Deserialize `text` (the contents of `file`) into `T`, with errors naming line and key.
+pub fn parse_toml<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, ConfigError> {
+    toml::from_str::<T>(text).map_err(|e| {
+        let span = e.span();
+        let line = span.as_ref().map(|s| line_of(text, s.start));
+        let key = span.and_then(|s| key_at(text, s));
+        ConfigError {
+            file: file.to_string(),
+            line,
+            key,
+            message: e.message().trim().to_string(),
+        }
+    })
+}
+
+/// 1-based line number of byte offset `offset` in `text`.
+pub fn line_of(text: &str, offset: usize) -> usize {
+    let end = offset.min(text.len());
+    text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// Byte offset of the key at dotted `path` in `text`, if present. Array elements are
+/// addressed by their index (`dispersions.3.sigma`).
+pub fn locate_key(text: &str, path: &str) -> Option<usize> {
+    let root = DeTable::parse(text).ok()?;
+    let mut table = root.get_ref();
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut best = None;
+    let mut i = 0;
+    while i < parts.len() {
+        let (k, v) = table
+            .iter()
+            .find(|(k, _)| k.get_ref().as_ref() == parts[i])?;
+        best = Some(k.span().start);
+        i += 1;
+        let mut value = v.get_ref();
+        // Descend through arrays by numeric index.
+        while let DeValue::Array(items) = value {
+            let idx: usize = match parts.get(i).and_then(|p| p.parse().ok()) {
+                Some(idx) => idx,
+                None => return best,
+            };
+            let item = items.get(idx)?;
+            best = Some(item.span().start);
+            value = item.get_ref();
+            i += 1;
+        }
+        match value {
+            DeValue::Table(t) => table = t,
+            _ => return best,
+        }
+    }
+    best
+}
+
+/// Dotted path of the innermost key whose key or value span contains `span.start`.
+fn key_at(text: &str, span: Range<usize>) -> Option<String> {
+    let root = DeTable::parse(text).ok()?;
+    let mut path = Vec::new();
+    walk(root.get_ref(), span.start, &mut path).then(|| path.join("."))
+}
+
+fn walk(table: &DeTable<'_>, at: usize, path: &mut Vec<String>) -> bool {
+    for (k, v) in table.iter() {
+        let ks = k.span();
+        let vs = v.span();
+        let in_key = ks.start <= at && at < ks.end.max(ks.start + 1);
+        let in_value = vs.start <= at && at < vs.end.max(vs.start + 1);
+        if in_key || in_value {
+            path.push(k.get_ref().to_string());
+            if in_value {
+                descend(v.get_ref(), at, path);
+            }
+            return true;
+        }
+    }
+    // Table headers (`[a.b]`) give values whose spans may not cover their keys; search deeper.
+    for (k, v) in table.iter() {
+        if let DeValue::Table(t) = v.get_ref() {
+            path.push(k.get_ref().to_string());
+            if walk(t, at, path) {
+                return true;
+            }
+            path.pop();
+        }
+    }
+    false
+}
+
+fn descend(value: &DeValue<'_>, at: usize, path: &mut Vec<String>) {
+    match value {
+        DeValue::Table(t) => {
+            walk(t, at, path);
+        }
+        DeValue::Array(items) => {
+            for (i, item) in items.iter().enumerate() {
+                let s = item.span();
+                if s.start <= at && at < s.end {
+                    path.push(i.to_string());
+                    descend(item.get_ref(), at, path);
+                    return;
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DOC: &str = "name = \"x\"\n\n[vehicle]\nmass_kg = 1.0\n\n[vehicle.aero]\ncl0 = 2.0\n\n[[runs]]\nsigma = 1\n[[runs]]\nsigma = 2\n";
+
+    #[test]
+    fn locates_nested_keys_and_array_elements() {
+        assert_eq!(
+            locate_key(DOC, "vehicle.mass_kg").map(|o| line_of(DOC, o)),
+            Some(4)
+        );
+        assert_eq!(
+            locate_key(DOC, "vehicle.aero.cl0").map(|o| line_of(DOC, o)),
+            Some(7)
+        );
+        assert_eq!(
+            locate_key(DOC, "runs.1.sigma").map(|o| line_of(DOC, o)),
+            Some(12)
+        );
+        assert_eq!(
+            locate_key(DOC, "vehicle.nothing").map(|o| line_of(DOC, o)),
+            None
+        );
+    }
+
+    #[test]
+    fn finds_key_under_an_offset() {
+        let off = DOC.find("2.0").unwrap();
+        assert_eq!(
+            key_at(DOC, off..off + 3).as_deref(),
+            Some("vehicle.aero.cl0")
+        );
+    }
+}

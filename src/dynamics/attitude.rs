@@ -1,0 +1,49 @@
+//! Attitude equations of the paper's eq. 2: flow-angle kinematics (α, β, σ) and Euler's
+//! rigid-body equations for the body rates with principal inertias.
+//!
+//! Body axes are x forward, y right, z down (paper, below eq. 8), so ω_y is the pitch rate and
+//! ω_z the yaw rate. The flow-angle equations are the paper's: the velocity vector's rotation is
+//! driven by lift and gravity only. The Earth-rate terms they omit are of order ω_e
+//! (≈ 0.004 °/s), far below the tracking errors that matter here (see docs/dynamics.md).
+
+use crate::scalar::Real;
+use crate::vehicle::Vehicle;
+
+/// Derivatives of (α, β, σ, ω_x, ω_y, ω_z), eq. 2.
+///
+/// `gamma_rad`, `v_mps` and `g_mps2` come from the point-mass state; `lift_n` is the lift at
+/// the current α; `moments_n_m` are (M_x, M_y, M_z).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn attitude_rhs<T: Real>(
+    vehicle: &Vehicle,
+    att: &[T; 6],
+    gamma_rad: T,
+    v_mps: T,
+    g_mps2: T,
+    lift_n: T,
+    moments_n_m: &[T; 3],
+) -> [T; 6] {
+    let [alpha, beta, sigma, wx, wy, wz] = *att;
+    let m = vehicle.mass_kg;
+    let (sa, ca) = alpha.sin_cos();
+    let (sb, cb) = beta.sin_cos();
+    let (ss, cs) = sigma.sin_cos();
+    let tb = sb / cb;
+    let tg = gamma_rad.tan();
+    let cg = gamma_rad.cos();
+    let inv_mv = (v_mps * m).recip();
+    let mg_cg = g_mps2 * cg * m;
+    let stab_roll = wx * ca + wz * sa;
+
+    let alpha_dot = wy - tb * stab_roll + (mg_cg * cs - lift_n) * inv_mv / cb;
+    let beta_dot = wx * sa - wz * ca + g_mps2 * cg * ss / v_mps;
+    let sigma_dot = stab_roll / cb + (-mg_cg * cs * tb + lift_n * (tg * ss + tb)) * inv_mv;
+
+    let [ixx, iyy, izz] = vehicle.inertia_kg_m2();
+    let [mx, my, mz] = *moments_n_m;
+    let wx_dot = (mx - wy * wz * (izz - iyy)) * (1.0 / ixx);
+    let wy_dot = (my - wx * wz * (ixx - izz)) * (1.0 / iyy);
+    let wz_dot = (mz - wx * wy * (iyy - ixx)) * (1.0 / izz);
+    [alpha_dot, beta_dot, sigma_dot, wx_dot, wy_dot, wz_dot]
+}

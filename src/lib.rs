@@ -1,0 +1,12 @@
+//! `reentry`: a Monte Carlo campaign engine for closed-loop integrated guidance and control
+//! (IGC) of a re-entry hypersonic vehicle (CAV-H class).
+//!
+//! Modules follow the closed loop's data flow: [`vehicle`] (parameters, aerodynamics, path
+//! quantities) → [`dynamics`] (equations of motion, actuators, integration). Equation numbers in
+//! doc comments refer to the source paper (`shared/seed/`); `docs/` lists parameters and
+//! conventions.
+
+pub mod config;
+pub mod dynamics;
+pub mod scalar;
+pub mod vehicle;

@@ -1,0 +1,128 @@
+//! The `reentry` command line.
+
+use clap::{Parser, Subcommand};
+use reentry::dynamics::EntryState;
+use reentry::dynamics::open_loop::{OpenLoopSettings, fly_constant_attitude};
+use reentry::vehicle::{CoeffFactors, Vehicle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "reentry",
+    version,
+    about = "Monte Carlo campaigns of closed-loop re-entry IGC"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fly the 3-DOF point-mass model open loop at constant AOA and bank from the paper's
+    /// initial state (60 km, 0°/0°, 6400 m/s, γ = 0°, heading 90°) down to a final altitude.
+    Simulate {
+        /// Constant angle of attack, deg.
+        #[arg(long, default_value_t = 15.0, allow_negative_numbers = true)]
+        alpha_deg: f64,
+        /// Constant bank angle, deg (positive turns right).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        bank_deg: f64,
+        /// The flight ends when the altitude falls through this, m.
+        #[arg(long, default_value_t = 24_000.0)]
+        final_altitude_m: f64,
+        /// Integration step, s.
+        #[arg(long, default_value_t = 0.1)]
+        dt_s: f64,
+        /// Give up after this flight time, s.
+        #[arg(long, default_value_t = 5000.0)]
+        max_time_s: f64,
+        /// Vehicle overrides (TOML with the fields of docs/vehicle.md).
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load_vehicle(path: Option<&PathBuf>) -> Result<Vehicle, String> {
+    match path {
+        None => Ok(Vehicle::default()),
+        Some(p) => {
+            let name = p.display().to_string();
+            let text =
+                std::fs::read_to_string(p).map_err(|e| format!("cannot read {name}: {e}"))?;
+            Vehicle::from_toml(&name, &text).map_err(|e| e.to_string())
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Simulate {
+            alpha_deg,
+            bank_deg,
+            final_altitude_m,
+            dt_s,
+            max_time_s,
+            vehicle,
+        } => {
+            let vehicle = load_vehicle(vehicle.as_ref())?;
+            for (name, v) in [("--dt-s", dt_s), ("--max-time-s", max_time_s)] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!("{name} must be a positive number, got {v}"));
+                }
+            }
+            let settings = OpenLoopSettings {
+                alpha_rad: alpha_deg.to_radians(),
+                sigma_rad: bank_deg.to_radians(),
+                dt_s,
+                final_altitude_m,
+                max_time_s,
+            };
+            let flight = fly_constant_attitude(
+                &vehicle,
+                &EntryState::default(),
+                &CoeffFactors::NOMINAL,
+                &settings,
+            );
+            let f = &flight.final_state;
+            if flight.reached_final_altitude {
+                println!(
+                    "reached {final_altitude_m:.0} m after {:.2} s",
+                    flight.time_s
+                );
+            } else {
+                println!(
+                    "did not reach {final_altitude_m:.0} m within {:.0} s (altitude {:.0} m)",
+                    flight.time_s, f.altitude_m
+                );
+            }
+            println!("final speed          {:10.2} m/s", f.speed_mps);
+            println!("final longitude      {:10.4} deg", f.longitude_deg);
+            println!("final latitude       {:10.4} deg", f.latitude_deg);
+            println!("final flight path    {:10.4} deg", f.flight_path_deg);
+            println!("final heading        {:10.4} deg", f.heading_deg);
+            println!(
+                "max heating rate     {:10.1} kW/m^2",
+                flight.max_heat_rate_w_m2 / 1e3
+            );
+            println!(
+                "max dynamic pressure {:10.1} kPa",
+                flight.max_dynamic_pressure_pa / 1e3
+            );
+            println!("max load factor      {:10.3} g0", flight.max_load_factor);
+            Ok(())
+        }
+    }
+}
