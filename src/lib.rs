@@ -9,4 +9,5 @@
 pub mod config;
 pub mod dynamics;
 pub mod scalar;
+pub mod trajectory;
 pub mod vehicle;

@@ -1,0 +1,115 @@
+//! A sparse matrix with a fixed pattern whose values are refilled every iteration.
+//!
+//! Clarabel's `update_A`/`update_P` keep the factorization's symbolic analysis only if the
+//! pattern never changes, so entries are registered once as slots (explicit zeros kept);
+//! each iteration writes slot values and scatters them into the CSC value array. Several
+//! slots may land on the same matrix entry; their values add.
+
+use clarabel::algebra::CscMatrix;
+
+/// Fixed-pattern sparse matrix builder.
+#[derive(Debug, Clone, Default)]
+pub struct Pattern {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+}
+
+/// A handle to one registered entry.
+pub type Slot = usize;
+
+impl Pattern {
+    /// Register entry (row, col); returns its slot.
+    pub fn add(&mut self, row: usize, col: usize) -> Slot {
+        self.rows.push(row);
+        self.cols.push(col);
+        self.rows.len() - 1
+    }
+
+    /// Number of slots.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// True when no slot is registered.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Compress into an `m × n` CSC matrix (zeros) and the slot → value-index map.
+    pub fn compress(&self, m: usize, n: usize) -> (CscMatrix<f64>, Vec<usize>) {
+        let mut order: Vec<usize> = (0..self.rows.len()).collect();
+        order.sort_unstable_by_key(|&k| (self.cols[k], self.rows[k]));
+        let mut colptr = vec![0usize; n + 1];
+        let mut rowval = Vec::with_capacity(order.len());
+        let mut map = vec![0usize; order.len()];
+        let mut last: Option<(usize, usize)> = None;
+        for &k in &order {
+            let (r, c) = (self.rows[k], self.cols[k]);
+            assert!(r < m && c < n, "entry ({r}, {c}) outside {m} × {n}");
+            if last != Some((r, c)) {
+                rowval.push(r);
+                colptr[c + 1] += 1;
+                last = Some((r, c));
+            }
+            map[k] = rowval.len() - 1;
+        }
+        for c in 0..n {
+            colptr[c + 1] += colptr[c];
+        }
+        let nnz = rowval.len();
+        (CscMatrix::new(m, n, colptr, rowval, vec![0.0; nnz]), map)
+    }
+}
+
+/// Slot values and their scatter into a CSC value array.
+#[derive(Debug, Clone)]
+pub struct Values {
+    /// One value per slot.
+    pub slot: Vec<f64>,
+    map: Vec<usize>,
+    /// The CSC value array (length nnz).
+    pub nz: Vec<f64>,
+}
+
+impl Values {
+    /// Values for a compressed pattern.
+    pub fn new(map: Vec<usize>, nnz: usize) -> Self {
+        Self {
+            slot: vec![0.0; map.len()],
+            map,
+            nz: vec![0.0; nnz],
+        }
+    }
+
+    /// Sum slot values into `nz`.
+    pub fn scatter(&mut self) {
+        self.nz.iter_mut().for_each(|v| *v = 0.0);
+        for (k, &i) in self.map.iter().enumerate() {
+            self.nz[i] += self.slot[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicate_slots_add_and_pattern_is_column_major() {
+        let mut p = Pattern::default();
+        let a = p.add(1, 0);
+        let b = p.add(0, 1);
+        let c = p.add(1, 0);
+        let d = p.add(0, 0);
+        let (m, map) = p.compress(2, 2);
+        let mut v = Values::new(map, m.nzval.len());
+        v.slot[a] = 1.0;
+        v.slot[b] = 2.0;
+        v.slot[c] = 3.0;
+        v.slot[d] = 5.0;
+        v.scatter();
+        assert_eq!(m.colptr, vec![0, 2, 3]);
+        assert_eq!(m.rowval, vec![0, 1, 0]);
+        assert_eq!(v.nz, vec![5.0, 4.0, 2.0]);
+    }
+}

@@ -1,0 +1,169 @@
+//! The optimal-control layer on textbook problems with known optima, through the public API.
+
+use reentry::scalar::Real;
+use reentry::trajectory::{
+    Boundary, Bounds, FinalTime, Gpm, InitialGuess, Mesh, OptimalControlProblem, ProblemSpec,
+    ScpSettings, Status,
+};
+
+/// Bryson–Denham problem (Bryson, Denham & Dreyfus, AIAA J. 1963; Bryson & Ho, *Applied
+/// Optimal Control*, 1975, §3.11): min ½∫u² dt, ẋ = v, v̇ = u, x(0) = 0, v(0) = 1,
+/// x(1) = 0, v(1) = −1, path constraint x ≤ ℓ. For ℓ ≤ 1/6 the optimum is J = 4/(9ℓ),
+/// with the constraint active on [3ℓ, 1 − 3ℓ].
+struct BrysonDenham {
+    l: f64,
+}
+
+impl OptimalControlProblem<2, 1> for BrysonDenham {
+    fn dynamics<T: Real>(&self, x: &[T; 2], u: &[T; 1], _t: T) -> [T; 2] {
+        [x[1], u[0]]
+    }
+    fn path_count(&self) -> usize {
+        1
+    }
+    fn path_bounds(&self, _i: usize) -> (f64, f64) {
+        (f64::NEG_INFINITY, self.l)
+    }
+    fn path<T: Real>(&self, x: &[T; 2], _u: &[T; 1], _t: T, out: &mut [T]) {
+        out[0] = x[0];
+    }
+    fn lagrange_residual_count(&self) -> usize {
+        1
+    }
+    fn lagrange_residuals<T: Real>(&self, _x: &[T; 2], u: &[T; 1], _t: T, out: &mut [T]) {
+        out[0] = u[0];
+    }
+}
+
+#[test]
+fn bryson_denham_with_active_state_constraint() {
+    let l = 1.0 / 9.0;
+    let mut spec = ProblemSpec::<2, 1>::new(0.0, FinalTime::Fixed(1.0));
+    spec.state_bounds = Bounds {
+        lower: [-1.0, -2.0],
+        upper: [1.0, 2.0],
+    };
+    spec.control_bounds = Bounds::symmetric([20.0]);
+    spec.initial = [Boundary::Fixed(0.0), Boundary::Fixed(1.0)];
+    spec.terminal = [Boundary::Fixed(0.0), Boundary::Fixed(-1.0)];
+    // Junctions of the optimal arcs at 1/3 and 2/3 lie on segment breaks of a uniform 6-segment
+    // mesh; within each arc the optimal state is a cubic, which the collocation represents.
+    let mesh = Mesh::uniform(6, 5);
+    let guess = InitialGuess {
+        times_s: vec![0.0, 1.0],
+        states: vec![[0.0, 1.0], [0.0, -1.0]],
+        controls: vec![[0.0], [0.0]],
+    };
+    let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
+    let sol = gpm.solve(&BrysonDenham { l }, &spec, &guess).unwrap();
+    for h in &sol.history {
+        eprintln!("{h:?}");
+    }
+    assert_eq!(sol.status, Status::Converged, "{}", sol.message);
+    let exact = 4.0 / (9.0 * l);
+    eprintln!(
+        "Bryson–Denham: J = {} (exact {exact}), {} iterations, {:.3} s",
+        sol.cost, sol.iterations, sol.wall_s
+    );
+    assert!((sol.cost - exact).abs() <= 1e-4 * exact, "J = {}", sol.cost);
+    // The constraint is active in the middle arc and respected everywhere.
+    let mid = sol.state_at(0.5);
+    assert!((mid[0] - l).abs() < 1e-3 * l, "x(0.5) = {}", mid[0]);
+    for x in &sol.node_states {
+        assert!(x[0] <= l + 1e-7);
+    }
+}
+
+/// Brachistochrone (Bernoulli 1696; the GPOPS-II example form, Patterson & Rao, ACM TOMS 2014):
+/// min t_f, ẋ = v sin θ, ẏ = v cos θ, v̇ = g cos θ (y down, θ from the vertical), from rest at
+/// the origin to (x_f, y_f). The optimum is the cycloid x = R(φ − sin φ), y = R(1 − cos φ)
+/// through the end point, reached at t_f = φ_f √(R/g).
+struct Brachistochrone {
+    g: f64,
+}
+
+impl OptimalControlProblem<3, 1> for Brachistochrone {
+    fn dynamics<T: Real>(&self, x: &[T; 3], u: &[T; 1], _t: T) -> [T; 3] {
+        let (s, c) = u[0].sin_cos();
+        [x[2] * s, x[2] * c, c * self.g]
+    }
+    fn has_mayer(&self) -> bool {
+        true
+    }
+    fn mayer<T: Real>(&self, _x0: &[T; 3], _xf: &[T; 3], tf: T) -> T {
+        tf
+    }
+}
+
+/// Cycloid through (xf, yf) from the origin: returns the minimum time.
+fn cycloid_time(xf: f64, yf: f64, g: f64) -> f64 {
+    // Solve (φ − sin φ)/(1 − cos φ) = xf/yf for φ by Newton's method.
+    let k = xf / yf;
+    let mut phi: f64 = 2.0;
+    for _ in 0..100 {
+        let f = (phi - phi.sin()) - k * (1.0 - phi.cos());
+        let df = (1.0 - phi.cos()) - k * phi.sin();
+        let d = f / df;
+        phi -= d;
+        if d.abs() < 1e-15 {
+            break;
+        }
+    }
+    let r = yf / (1.0 - phi.cos());
+    phi * (r / g).sqrt()
+}
+
+#[test]
+fn brachistochrone_with_free_final_time() {
+    let (xf, yf, g) = (2.0, 2.0, 10.0);
+    let mut spec = ProblemSpec::<3, 1>::new(
+        0.0,
+        FinalTime::Free {
+            lower: 0.1,
+            upper: 5.0,
+        },
+    );
+    spec.state_bounds = Bounds {
+        lower: [0.0, 0.0, 0.0],
+        upper: [10.0, 10.0, 10.0],
+    };
+    spec.control_bounds = Bounds {
+        lower: [0.0],
+        upper: [std::f64::consts::PI],
+    };
+    spec.initial = [
+        Boundary::Fixed(0.0),
+        Boundary::Fixed(0.0),
+        Boundary::Fixed(0.0),
+    ];
+    spec.terminal = [Boundary::Fixed(xf), Boundary::Fixed(yf), Boundary::Free];
+    let mesh = Mesh::uniform(4, 8);
+    let guess = InitialGuess {
+        times_s: vec![0.0, 1.0],
+        states: vec![[0.0, 0.0, 0.0], [xf, yf, 6.0]],
+        controls: vec![[1.0], [1.0]],
+    };
+    let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
+    let sol = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
+    for h in &sol.history {
+        eprintln!("{h:?}");
+    }
+    assert_eq!(sol.status, Status::Converged, "{}", sol.message);
+    let exact = cycloid_time(xf, yf, g);
+    eprintln!(
+        "brachistochrone: tf = {} (cycloid {exact}), {} iterations, {:.3} s",
+        sol.tf_s, sol.iterations, sol.wall_s
+    );
+    assert!(
+        (sol.tf_s - exact).abs() <= 1e-4 * exact,
+        "tf = {}",
+        sol.tf_s
+    );
+    // Energy: v = √(2 g y) along the way.
+    for (x, t) in sol.node_states.iter().zip(&sol.node_times_s) {
+        assert!(
+            (x[2] - (2.0 * g * x[1]).sqrt()).abs() < 1e-3,
+            "t {t}: {x:?}"
+        );
+    }
+}
