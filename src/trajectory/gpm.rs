@@ -21,6 +21,10 @@
 //! is built once, on the first iteration, and then only updated (`update_P/q/A/b`, fixed
 //! sparsity pattern, explicit zeros kept, presolve off).
 
+// Index loops over nodes, states and rows mirror the equations; iterator chains would hide
+// which index is which.
+#![allow(clippy::needless_range_loop)]
+
 use super::mesh::{Mesh, MeshError, Segment, build_segments};
 use super::problem::{Boundary, FinalTime, InitialGuess, OptimalControlProblem, ProblemSpec};
 use super::sparse::{Pattern, Values};
@@ -46,10 +50,20 @@ pub struct ScpSettings {
     pub defect_tolerance: f64,
     /// ... and the largest path-constraint violation below this (units of the constraint).
     pub path_tolerance: f64,
+    /// Also converged, when feasible, once the merit improved by less than this (relative to
+    /// 1 + |J|) over the last `stall_window` accepted iterations: sequential convex methods
+    /// approach the optimum linearly, and the last digits of J are not worth their iterations.
+    pub cost_tolerance: f64,
+    /// Accepted iterations over which `cost_tolerance` is measured.
+    pub stall_window: usize,
     /// Iteration limit of each Clarabel solve.
     pub qp_max_iterations: u32,
     /// Smallest trust-region weight the adaptation goes down to.
     pub min_trust_weight: f64,
+    /// Relax the linearized dynamics by an ℓ1-penalized virtual control, which keeps every
+    /// subproblem feasible. Off, the subproblems are smaller and faster but a poor guess can make
+    /// one infeasible (reported as such).
+    pub virtual_control: bool,
     /// Add the Hessian of the Lagrangian (projected on the PSD cone, node by node) to the
     /// subproblem, with the multipliers of the previous subproblem: a regularized SQP. Off,
     /// the method is first-order SCP with Gauss–Newton costs.
@@ -66,9 +80,12 @@ impl Default for ScpSettings {
             step_tolerance: 1e-6,
             defect_tolerance: 1e-8,
             path_tolerance: 1e-7,
+            cost_tolerance: 1e-6,
+            stall_window: 5,
             qp_max_iterations: 200,
             min_trust_weight: 1e-6,
             exact_hessian: true,
+            virtual_control: true,
         }
     }
 }
@@ -378,6 +395,8 @@ pub struct Gpm<const NX: usize, const NU: usize> {
     masks: Option<Masks<NX, NU>>,
     n_core: usize,
     n_dyn: usize,
+    /// Rows with virtual control: the collocation rows.
+    n_vc: usize,
     n_var: usize,
     n_eq: usize,
     n_ineq: usize,
@@ -441,6 +460,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             masks: None,
             n_core,
             n_dyn,
+            n_vc: if settings.virtual_control {
+                NX * n_nodes
+            } else {
+                0
+            },
             n_var: 0,
             n_eq: 0,
             n_ineq: 0,
@@ -476,10 +500,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         self.n_core + r
     }
     fn vnu_minus(&self, r: usize) -> usize {
-        self.n_core + self.n_dyn + r
+        self.n_core + self.n_vc + r
     }
     fn vslack(&self, g: usize, p: usize) -> usize {
-        self.n_core + 2 * self.n_dyn + g * self.np + p
+        self.n_core + 2 * self.n_vc + g * self.np + p
     }
 
     fn tf_of(&self, z: &[f64]) -> f64 {
@@ -533,7 +557,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 "the problem's function counts changed".into(),
             ));
         }
-        self.n_var = self.n_core + 2 * self.n_dyn + self.np * self.n_nodes;
+        self.n_var = self.n_core + 2 * self.n_vc + self.np * self.n_nodes;
 
         let mut z = self.initial_point(guess);
         let mut nodes = self.eval_nodes(problem, &z);
@@ -549,6 +573,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         );
         self.trust_weight = self.settings.trust_weight;
         self.duals = None;
+        let mut accepted_merits: Vec<f64> = Vec::new();
         let tol = self.settings;
         for it in 0..self.settings.max_iterations {
             if !z.iter().all(|v| v.is_finite()) || !merit.is_finite() {
@@ -592,7 +617,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let dq = qp.objective(&delta);
             let model = self.cost(&z, &nodes, &bnd) / self.spec.cost_scale + dq
                 - self.trust_weight * step_sq;
-            let vc: f64 = (0..2 * self.n_dyn)
+            let vc: f64 = (0..2 * self.n_vc)
                 .map(|r| z_new[self.n_core + r].abs())
                 .sum();
             let mut z_new = z_new;
@@ -617,7 +642,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             // Second-order correction against the Maratos effect: when the curvature of the
             // constraints spoils the step, re-solve with the constraints shifted by their
             // second-order residual at the trial point (same matrices, new b).
-            if predicted > 0.0 && !(ratio >= 0.5) {
+            if predicted > 0.0 && (ratio.is_nan() || ratio < 0.5) {
                 let z_soc = self.second_order_correction(&z, &nodes, &delta, &z_new, &nodes_new)?;
                 if let Some(z_soc) = z_soc {
                     let n_soc = self.eval_nodes(problem, &z_soc);
@@ -625,6 +650,30 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     let (d_soc, ds_soc) = self.defects(&z_soc, &n_soc);
                     let (v_soc, vs_soc) = self.path_violation(problem, &n_soc);
                     let m_soc = self.merit(&z_soc, &n_soc, &b_soc, ds_soc, vs_soc);
+                    if std::env::var_os("REENTRY_GPM_DEBUG").is_some() {
+                        let dr = self.defect_rows(&z_new, &nodes_new);
+                        let mut comp = [0.0f64; NX];
+                        for (r, v) in dr.iter().enumerate().take(self.n_vc) {
+                            comp[r % NX] = comp[r % NX].max(v.abs());
+                        }
+                        let dx: Vec<String> = (0..NX)
+                            .map(|i| {
+                                let m = (0..self.n_nodes)
+                                    .map(|g| (z_new[self.vx(g, i)] - z[self.vx(g, i)]).abs())
+                                    .fold(0.0, f64::max);
+                                format!("{m:.1e}")
+                            })
+                            .collect();
+                        eprintln!(
+                            "  trial defect by state {:?} max {:.1e}\n  step by state {dx:?} dtf {:.2e}",
+                            comp.iter().map(|v| format!("{v:.1e}")).collect::<Vec<_>>(),
+                            comp.iter().fold(0.0f64, |a, v| a.max(*v)),
+                            z_new[self.vt()] - z[self.vt()]
+                        );
+                        eprintln!(
+                            "  soc: merit {m_soc:.9e} (trial {merit_new:.9e}) defect {d_soc:.2e} (trial {d_new:.2e})"
+                        );
+                    }
                     if m_soc.is_finite() && m_soc < merit_new {
                         z_new = z_soc;
                         nodes_new = n_soc;
@@ -662,6 +711,12 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                         .and_then(|q| q.solver.as_ref())
                         .expect("built");
                     self.duals = Some(qp.solution.z.clone());
+                    if std::env::var_os("REENTRY_GPM_DEBUG").is_some() {
+                        let y = &qp.solution.z;
+                        let ymax = y[..self.n_vc].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                        let ysum: f64 = y[..self.n_vc].iter().map(|v| v.abs()).sum();
+                        eprintln!("duals: max |y_coll| {ymax:.3e}, sum {ysum:.3e}");
+                    }
                 }
                 z = z_new;
                 nodes = nodes_new;
@@ -669,7 +724,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 defect = d_new;
                 path_viol = v_new;
                 merit = merit_new;
-                if ratio > 0.75 {
+                if ratio > 0.5 {
                     self.trust_weight = (self.trust_weight * 0.5).max(tol.min_trust_weight);
                 } else if ratio < 0.25 {
                     self.trust_weight *= 2.0;
@@ -684,6 +739,16 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 continue;
             }
             let feasible = defect <= tol.defect_tolerance && path_viol <= tol.path_tolerance;
+            accepted_merits.push(merit);
+            let n_acc = accepted_merits.len();
+            let stalled = n_acc > tol.stall_window
+                && accepted_merits[n_acc - 1 - tol.stall_window] - merit
+                    <= tol.cost_tolerance * (1.0 + merit.abs());
+            if feasible && stalled {
+                status = Status::Converged;
+                message.clear();
+                break;
+            }
             // A small step or a vanishing predicted reduction means stationarity only while the
             // trust region is not what holds the step back.
             let loose = self.trust_weight <= 1e2 * tol.trust_weight;
@@ -1096,7 +1161,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     }
                     let rhs = seg.half * span * nodes[g].f[i] / self.sx[i];
                     out[g * NX + i] = dx - rhs;
-                    quad += seg.w[j] * rhs;
+                    quad += seg.w[j] * dx;
                 }
                 out[self.n_nodes * NX + k * NX + i] =
                     z[self.vb(k + 1, i)] - z[self.vb(k, i)] - quad;
@@ -1189,47 +1254,32 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     let at = c * (e.f[i] + span * e.ft[i] * sj) * self.st;
                     sink.put(row, vt, -at);
                     rhs -= at * zt;
-                    sink.put(row, self.vnu_plus(row), -1.0);
-                    sink.put(row, self.vnu_minus(row), 1.0);
+                    if self.n_vc > 0 {
+                        sink.put(row, self.vnu_plus(row), -1.0);
+                        sink.put(row, self.vnu_minus(row), 1.0);
+                    }
                     b.push(rhs);
                 }
             }
         }
-        // Quadrature rows.
+        // End-point rows: X_end = X_start + Σ_j w_j (D X)_j, the Gauss quadrature of the
+        // collocated derivative. Equal to the GPM's X_end = X_start + (Δs/2)·T·Σ w_j f_j
+        // wherever the collocation rows hold, but linear and local to the state values, so it
+        // needs no Jacobians and no virtual control.
         for (k, seg) in self.segs.iter().enumerate() {
+            let n = seg.tau.len();
             for i in 0..NX {
                 let row = self.n_nodes * NX + k * NX + i;
-                let c = seg.half / self.sx[i];
                 sink.put(row, self.vb(k + 1, i), 1.0);
-                sink.put(row, self.vb(k, i), -1.0);
-                let mut rhs = 0.0;
-                for j in 0..seg.tau.len() {
-                    let g = seg.first + j;
-                    let e = &nodes[g];
-                    let w = seg.w[j] * c;
-                    let sj = seg.s_of(j);
-                    rhs += w * span * e.f[i];
-                    for l in 0..NX {
-                        if m.fx[i][l] {
-                            let a = w * span * e.fx[i][l] * self.sx[l];
-                            sink.put(row, self.vx(g, l), -a);
-                            rhs -= a * z[self.vx(g, l)];
-                        }
+                for m in 0..=n {
+                    let c: f64 = (0..n).map(|j| seg.w[j] * seg.d[j][m]).sum();
+                    if m == 0 {
+                        sink.put(row, self.vb(k, i), -1.0 - c);
+                    } else {
+                        sink.put(row, self.vx(seg.first + m - 1, i), -c);
                     }
-                    for l in 0..NU {
-                        if m.fu[i][l] {
-                            let a = w * span * e.fu[i][l] * self.su[l];
-                            sink.put(row, self.vu(g, l), -a);
-                            rhs -= a * z[self.vu(g, l)];
-                        }
-                    }
-                    let at = w * (e.f[i] + span * e.ft[i] * sj) * self.st;
-                    sink.put(row, vt, -at);
-                    rhs -= at * zt;
                 }
-                sink.put(row, self.vnu_plus(row), -1.0);
-                sink.put(row, self.vnu_minus(row), 1.0);
-                b.push(rhs);
+                b.push(0.0);
             }
         }
         // Fixed boundary conditions and fixed final time.
@@ -1401,10 +1451,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             sink.put(v, v, 2.0 * w_tr);
             q[v] = -2.0 * w_tr * z[v];
         }
-        for r in 0..2 * self.n_dyn {
+        for r in 0..2 * self.n_vc {
             q[self.n_core + r] = self.settings.virtual_control_weight;
         }
-        for v in self.n_core + 2 * self.n_dyn..self.n_var {
+        for v in self.n_core + 2 * self.n_vc..self.n_var {
             q[v] = self.settings.slack_weight;
         }
         // Mayer: linear part and Gauss–Newton on residuals.
@@ -1432,7 +1482,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             self.gauss_newton(&vars, self.nmr, &|r| bnd.r[r], &jac, z, wc, sink, q);
         }
         // Lagrange terms and Lagrangian Hessians at every node.
-        for (k, seg) in self.segs.iter().enumerate() {
+        for seg in &self.segs {
             for j in 0..seg.tau.len() {
                 let g = seg.first + j;
                 let e = &nodes[g];
@@ -1474,11 +1524,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 if !self.hess_vars.is_empty() {
                     let h = match &self.duals {
                         Some(y) => {
-                            let mu: [f64; NX] = std::array::from_fn(|i| {
-                                let yc = y[g * NX + i];
-                                let yq = y[self.n_nodes * NX + k * NX + i];
-                                -(seg.half / self.sx[i]) * (yc + seg.w[j] * yq)
-                            });
+                            let mu: [f64; NX] =
+                                std::array::from_fn(|i| -(seg.half / self.sx[i]) * y[g * NX + i]);
                             let nu: Vec<f64> = (0..self.np)
                                 .map(|p| {
                                     let (up, lo) = self.path_rows[g * self.np + p];
@@ -1716,6 +1763,16 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 let mut pp = Pattern::default();
                 self.assemble_p(problem, z, nodes, bnd, &mut pp, &mut q);
                 let (p_csc, p_map) = pp.compress(self.n_var, self.n_var);
+                if std::env::var_os("REENTRY_GPM_DEBUG").is_some() {
+                    eprintln!(
+                        "QP: {} variables, {} rows ({} equalities), A nnz {}, P nnz {}",
+                        self.n_var,
+                        rows,
+                        self.n_eq,
+                        a_csc.rowval.len(),
+                        p_csc.rowval.len()
+                    );
+                }
                 Qp {
                     solver: None,
                     a: Values::new(a_map, a_csc.nzval.len()),
@@ -1931,7 +1988,9 @@ fn check_spec<const NX: usize, const NU: usize>(
                         "{name} value {v} of state {i} lies outside [{lo}, {hi}]"
                     ));
                 }
-                Boundary::Bounded { lower, upper } if !(lower < upper) => {
+                Boundary::Bounded { lower, upper }
+                    if lower.is_nan() || upper.is_nan() || lower >= upper =>
+                {
                     return bad(format!(
                         "{name} bounds of state {i} [{lower}, {upper}] are empty"
                     ));

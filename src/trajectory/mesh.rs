@@ -53,7 +53,8 @@ impl Mesh {
             || b.len() < 2
             || b[0] != 0.0
             || b[b.len() - 1] != 1.0
-            || b.windows(2).any(|w| !(w[1] > w[0]))
+            || b.windows(2)
+                .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
         {
             return Err(MeshError::Breaks(format!(
                 "{b:?} for {} segments",

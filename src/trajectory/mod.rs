@@ -6,6 +6,7 @@ pub mod gpm;
 pub mod legendre;
 pub mod mesh;
 pub mod problem;
+pub mod reentry;
 pub mod sparse;
 
 pub use gpm::{Gpm, GpmError, IterationLog, ScpSettings, Solution, Status};
