@@ -8,6 +8,8 @@
 
 pub mod config;
 pub mod dynamics;
+pub mod estimation;
+pub mod results;
 pub mod scalar;
 pub mod trajectory;
 pub mod vehicle;

@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 use reentry::dynamics::EntryState;
 use reentry::dynamics::open_loop::{OpenLoopSettings, fly_constant_attitude};
+use reentry::estimation::experiment::{Experiment, history_table};
 use reentry::vehicle::{CoeffFactors, Vehicle};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -41,6 +42,26 @@ enum Command {
         /// Vehicle overrides (TOML with the fields of docs/vehicle.md).
         #[arg(long)]
         vehicle: Option<PathBuf>,
+    },
+    /// Run the UKF coefficient estimator on its own: the paper's coefficient-error case
+    /// (C_D +10 %, C_L0 −20 %) flown open loop along a glide α/σ schedule with noisy
+    /// navigation measurements; writes the estimate history to OUT/estimate.parquet.
+    Estimate {
+        /// Seed of the measurement noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Flight duration, s.
+        #[arg(long, default_value_t = 150.0)]
+        duration_s: f64,
+        /// Position measurement noise (1σ per axis), m.
+        #[arg(long, default_value_t = 10.0)]
+        position_sigma_m: f64,
+        /// Speed measurement noise (1σ), m/s.
+        #[arg(long, default_value_t = 0.1)]
+        speed_sigma_mps: f64,
+        /// Output directory.
+        #[arg(long, default_value = "results/estimate")]
+        out: PathBuf,
     },
 }
 
@@ -122,6 +143,74 @@ fn run(cli: Cli) -> Result<(), String> {
                 flight.max_dynamic_pressure_pa / 1e3
             );
             println!("max load factor      {:10.3} g0", flight.max_load_factor);
+            Ok(())
+        }
+        Command::Estimate {
+            seed,
+            duration_s,
+            position_sigma_m,
+            speed_sigma_mps,
+            out,
+        } => {
+            let mut exp = Experiment::paper_case(seed);
+            exp.duration_s = duration_s;
+            exp.estimator.position_sigma_m = position_sigma_m;
+            exp.estimator.speed_sigma_mps = speed_sigma_mps;
+            if !(duration_s.is_finite() && duration_s >= 1.0) {
+                return Err(format!(
+                    "--duration-s must be at least 1 s, got {duration_s}"
+                ));
+            }
+            exp.estimator
+                .validate()
+                .map_err(|e| format!("estimator setting {e}"))?;
+            let rec = exp.run();
+            std::fs::create_dir_all(&out)
+                .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+            let path = out.join("estimate.parquet");
+            history_table(&rec)
+                .write_parquet(
+                    &path,
+                    &[
+                        ("reentry_version", env!("CARGO_PKG_VERSION").to_string()),
+                        ("seed", seed.to_string()),
+                        (
+                            "case",
+                            "paper coefficient error: eta_D = 1.1, eta_L0 = 0.8".into(),
+                        ),
+                    ],
+                )
+                .map_err(|e| e.to_string())?;
+            let worst = rec
+                .iter()
+                .filter(|r| r.t_s >= 70.0)
+                .fold((0.0f64, 0.0f64), |a, r| {
+                    (a.0.max(r.cl_error_pct()), a.1.max(r.cd_error_pct()))
+                });
+            for t in [70.0, 100.0] {
+                if let Some(r) = rec.iter().find(|r| (r.t_s - t).abs() < 1e-6) {
+                    println!(
+                        "t = {t:5.1} s: C_L error {:.3} %, C_D error {:.3} %",
+                        r.cl_error_pct(),
+                        r.cd_error_pct()
+                    );
+                }
+            }
+            println!(
+                "worst after 70 s: C_L {:.3} %, C_D {:.3} %",
+                worst.0, worst.1
+            );
+            if let Some(r) = rec.last() {
+                let names = ["eta_D0", "eta_D1", "eta_D2", "eta_L0", "eta_L1", "eta_L2"];
+                let truth = exp.truth_eta.to_array();
+                for i in 0..6 {
+                    println!(
+                        "{:7} {:.4} ± {:.4} (truth {:.2})",
+                        names[i], r.eta[i], r.eta_std[i], truth[i]
+                    );
+                }
+            }
+            println!("wrote {} ({} rows)", path.display(), rec.len());
             Ok(())
         }
     }

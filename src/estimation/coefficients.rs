@@ -1,0 +1,292 @@
+//! The coefficient estimator of eqs. 11–18: a 12-state UKF on (r, θ, φ, V, γ, ψ, η_D0, η_D1,
+//! η_D2, η_L0, η_L1, η_L2) with inputs (α, σ), β = 0, random-constant factors (eq. 13) and
+//! navigation measurements (r, θ, φ, V) (eqs. 16–18), discretized by RK4 at the filter rate.
+
+use super::ukf::{NIS_GATE_4DOF, SigmaParams, Ukf, UkfError};
+use crate::dynamics::point_mass_rhs;
+use crate::vehicle::{CoeffFactors, Vehicle};
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// Filter settings; the defaults are those of a GNSS-aided inertial navigation system.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorSettings {
+    /// Filter rate, Hz.
+    pub rate_hz: f64,
+    /// Measurement noise of each position axis (radius, east, north), 1σ, m.
+    pub position_sigma_m: f64,
+    /// Measurement noise of the speed, 1σ, m/s.
+    pub speed_sigma_mps: f64,
+    /// Initial 1σ of every coefficient factor.
+    pub factor_sigma0: f64,
+    /// Random walk of the factors, 1σ per √s (eq. 13 says constant; a little process noise
+    /// keeps the filter from becoming overconfident).
+    pub factor_walk_per_sqrt_s: f64,
+    /// Initial 1σ of γ and ψ, deg (they are not measured).
+    pub angle_sigma0_deg: f64,
+    /// Sigma-point spread α of the Merwe scaled points.
+    pub sigma_alpha: f64,
+    /// Innovation gate on the normalized innovation squared (χ², 4 d.o.f.).
+    pub nis_gate: f64,
+}
+
+impl Default for EstimatorSettings {
+    fn default() -> Self {
+        Self {
+            rate_hz: 10.0,
+            position_sigma_m: 10.0,
+            speed_sigma_mps: 0.1,
+            factor_sigma0: 0.3,
+            factor_walk_per_sqrt_s: 1e-4,
+            angle_sigma0_deg: 0.1,
+            sigma_alpha: 0.5,
+            nis_gate: NIS_GATE_4DOF,
+        }
+    }
+}
+
+impl EstimatorSettings {
+    /// Filter step, s.
+    pub fn dt_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// Check the settings; the error names the field.
+    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
+        use crate::config::Invalid;
+        for (name, v) in [
+            ("rate_hz", self.rate_hz),
+            ("position_sigma_m", self.position_sigma_m),
+            ("speed_sigma_mps", self.speed_sigma_mps),
+            ("factor_sigma0", self.factor_sigma0),
+            ("angle_sigma0_deg", self.angle_sigma0_deg),
+            ("sigma_alpha", self.sigma_alpha),
+            ("nis_gate", self.nis_gate),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Invalid::new(
+                    name,
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
+        }
+        if !(self.factor_walk_per_sqrt_s.is_finite() && self.factor_walk_per_sqrt_s >= 0.0) {
+            return Err(Invalid::new(
+                "factor_walk_per_sqrt_s",
+                "must be finite and ≥ 0",
+            ));
+        }
+        if self.sigma_alpha > 1.0 {
+            return Err(Invalid::new("sigma_alpha", "must lie in (0, 1]"));
+        }
+        Ok(())
+    }
+}
+
+/// The navigation measurement of eq. 16: (r, θ, φ, V).
+pub type Measurement = [f64; 4];
+
+/// Outcome of one filter step.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepOutcome {
+    /// Predicted and updated.
+    Updated {
+        /// Normalized innovation squared.
+        nis: f64,
+    },
+    /// Predicted only (no measurement given).
+    Predicted,
+    /// Predicted; the measurement was refused (outlier or numerical trouble), state kept.
+    Rejected(UkfError),
+}
+
+/// The coefficient estimator.
+#[derive(Debug, Clone)]
+pub struct CoefficientEstimator {
+    ukf: Ukf<12, 4>,
+    vehicle: Vehicle,
+    settings: EstimatorSettings,
+    /// Filter time, s.
+    pub t_s: f64,
+    rejected: usize,
+}
+
+impl CoefficientEstimator {
+    /// Start at time `t0_s` from the first measurement, with γ and ψ from navigation and all
+    /// factors at the nominal value 1.
+    pub fn new(
+        vehicle: &Vehicle,
+        settings: &EstimatorSettings,
+        t0_s: f64,
+        z0: &Measurement,
+        gamma_rad: f64,
+        psi_rad: f64,
+    ) -> Self {
+        let s = settings;
+        let r = z0[0];
+        let (sr, sth, sph) = (
+            s.position_sigma_m,
+            s.position_sigma_m / (r * z0[2].cos()),
+            s.position_sigma_m / r,
+        );
+        let ang = s.angle_sigma0_deg.to_radians();
+        let mut x0 = SVector::<f64, 12>::zeros();
+        x0.fixed_rows_mut::<4>(0).copy_from(&SVector::from(*z0));
+        x0[4] = gamma_rad;
+        x0[5] = psi_rad;
+        for i in 6..12 {
+            x0[i] = 1.0;
+        }
+        let mut p0 = SVector::<f64, 12>::zeros();
+        p0.fixed_rows_mut::<6>(0).copy_from(&SVector::from([
+            sr * sr,
+            sth * sth,
+            sph * sph,
+            s.speed_sigma_mps.powi(2),
+            ang * ang,
+            ang * ang,
+        ]));
+        for i in 6..12 {
+            p0[i] = s.factor_sigma0.powi(2);
+        }
+        // Process noise: the model is the truth's, up to the hold of α and σ over a step and
+        // round-off; a small floor keeps P positive definite. Factors walk slowly.
+        let dt = s.dt_s();
+        let mut q = SVector::<f64, 12>::zeros();
+        q.fixed_rows_mut::<6>(0).copy_from(&SVector::from([
+            1e-4,
+            1e-4 / (r * r),
+            1e-4 / (r * r),
+            1e-6,
+            1e-12,
+            1e-12,
+        ]));
+        for i in 6..12 {
+            q[i] = s.factor_walk_per_sqrt_s.powi(2) * dt;
+        }
+        let rm = SMatrix::<f64, 4, 4>::from_diagonal(&SVector::from([
+            sr * sr,
+            sth * sth,
+            sph * sph,
+            s.speed_sigma_mps.powi(2),
+        ]));
+        let mut ukf = Ukf::new(
+            x0,
+            SMatrix::from_diagonal(&p0),
+            SMatrix::from_diagonal(&q),
+            rm,
+            SigmaParams {
+                alpha: s.sigma_alpha,
+                ..SigmaParams::default()
+            },
+        );
+        ukf.nis_gate = s.nis_gate;
+        Self {
+            ukf,
+            vehicle: *vehicle,
+            settings: *settings,
+            t_s: t0_s,
+            rejected: 0,
+        }
+    }
+
+    /// One filter period: predict over dt with (α, σ) held (eq. 15), then update with `z`
+    /// (eqs. 16–18) if given. A refused update leaves the predicted state.
+    pub fn step(
+        &mut self,
+        alpha_rad: f64,
+        sigma_rad: f64,
+        z: Option<&Measurement>,
+    ) -> Result<StepOutcome, UkfError> {
+        let dt = self.settings.dt_s();
+        let v = self.vehicle;
+        self.ukf
+            .predict(|x| transition(&v, x, alpha_rad, sigma_rad, dt))?;
+        self.t_s += dt;
+        let Some(z) = z else {
+            return Ok(StepOutcome::Predicted);
+        };
+        let zv = SVector::from(*z);
+        match self.ukf.update(&zv, |x| x.fixed_rows::<4>(0).into_owned()) {
+            Ok(info) => Ok(StepOutcome::Updated { nis: info.nis }),
+            Err(e) => {
+                self.rejected += 1;
+                Ok(StepOutcome::Rejected(e))
+            }
+        }
+    }
+
+    /// Estimated factors η.
+    pub fn factors(&self) -> CoeffFactors {
+        CoeffFactors::from_array(std::array::from_fn(|i| self.ukf.x[6 + i]))
+    }
+
+    /// 1σ of the estimated factors.
+    pub fn factor_std(&self) -> [f64; 6] {
+        let s = self.ukf.std_dev();
+        std::array::from_fn(|i| s[6 + i])
+    }
+
+    /// Estimated point-mass state (r, θ, φ, V, γ, ψ).
+    pub fn state(&self) -> [f64; 6] {
+        std::array::from_fn(|i| self.ukf.x[i])
+    }
+
+    /// 1σ of the estimated point-mass state.
+    pub fn state_std(&self) -> [f64; 6] {
+        let s = self.ukf.std_dev();
+        std::array::from_fn(|i| s[i])
+    }
+
+    /// Estimated (C_L, C_D) at `alpha_rad` and the estimated speed.
+    pub fn coefficients(&self, alpha_rad: f64) -> (f64, f64) {
+        let eta = self.factors();
+        let v = self.ukf.x[3];
+        (
+            self.vehicle.aero.cl(alpha_rad, v, &eta),
+            self.vehicle.aero.cd(alpha_rad, v, &eta),
+        )
+    }
+
+    /// Number of refused measurements so far.
+    pub fn rejected(&self) -> usize {
+        self.rejected
+    }
+
+    /// The underlying filter (for inspection and tests).
+    pub fn filter(&self) -> &Ukf<12, 4> {
+        &self.ukf
+    }
+
+    /// Mutable access to the underlying filter (tests force bad covariances through it).
+    pub fn filter_mut(&mut self) -> &mut Ukf<12, 4> {
+        &mut self.ukf
+    }
+}
+
+/// F_UKF of eq. 15: one RK4 step of the point-mass model with the state's factors, α and σ
+/// held; the factors are constant (eq. 13).
+pub fn transition(
+    vehicle: &Vehicle,
+    x: &SVector<f64, 12>,
+    alpha: f64,
+    sigma: f64,
+    dt: f64,
+) -> SVector<f64, 12> {
+    let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[6 + i]));
+    let f = |s: &[f64; 6]| point_mass_rhs(vehicle, s, alpha, sigma, &eta);
+    let s0: [f64; 6] = std::array::from_fn(|i| x[i]);
+    let add = |a: &[f64; 6], k: &[f64; 6], h: f64| -> [f64; 6] {
+        std::array::from_fn(|i| a[i] + h * k[i])
+    };
+    let k1 = f(&s0);
+    let k2 = f(&add(&s0, &k1, 0.5 * dt));
+    let k3 = f(&add(&s0, &k2, 0.5 * dt));
+    let k4 = f(&add(&s0, &k3, dt));
+    let mut out = *x;
+    for i in 0..6 {
+        out[i] = s0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    out
+}
