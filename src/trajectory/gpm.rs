@@ -42,6 +42,9 @@ pub struct ScpSettings {
     pub trust_weight: f64,
     /// Weight of the ℓ1 virtual-control penalty w_vc.
     pub virtual_control_weight: f64,
+    /// Smallest per-row penalty: each collocation row's penalty follows twice its multiplier
+    /// between this and `virtual_control_weight`.
+    pub min_virtual_control_weight: f64,
     /// Weight of the ℓ1 path-constraint slack penalty.
     pub slack_weight: f64,
     /// Converged when the largest scaled step is below this ...
@@ -76,10 +79,11 @@ impl Default for ScpSettings {
             max_iterations: 100,
             trust_weight: 1.0,
             virtual_control_weight: 1e2,
+            min_virtual_control_weight: 1e-2,
             slack_weight: 1e2,
             step_tolerance: 1e-6,
-            defect_tolerance: 1e-8,
-            path_tolerance: 1e-7,
+            defect_tolerance: 1e-6,
+            path_tolerance: 1e-6,
             cost_tolerance: 1e-6,
             stall_window: 5,
             qp_max_iterations: 200,
@@ -411,6 +415,8 @@ pub struct Gpm<const NX: usize, const NU: usize> {
     path_rows: Vec<(Option<usize>, Option<usize>)>,
     /// Multipliers of the last accepted subproblem.
     duals: Option<Vec<f64>>,
+    /// ℓ1 penalty weight of each collocation row's defect (merit and virtual control).
+    row_penalty: Vec<f64>,
 }
 
 impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
@@ -475,6 +481,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             hess_vars: Vec::new(),
             path_rows: Vec::new(),
             duals: None,
+            row_penalty: Vec::new(),
         })
     }
 
@@ -573,6 +580,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         );
         self.trust_weight = self.settings.trust_weight;
         self.duals = None;
+        self.row_penalty = vec![self.settings.virtual_control_weight; self.n_vc];
         let mut accepted_merits: Vec<f64> = Vec::new();
         let tol = self.settings;
         for it in 0..self.settings.max_iterations {
@@ -689,8 +697,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let step = (0..self.n_core)
                 .map(|i| (z_new[i] - z[i]).abs())
                 .fold(0.0, f64::max);
-            let accept =
-                merit_new.is_finite() && (ratio >= 0.1 || predicted <= 1e-12 * (1.0 + merit.abs()));
+            // The first step is always taken: it is the one that brings the guess onto the
+            // linear constraints (boundary conditions, segment end points), a move the trust
+            // region cannot shorten and the merit may well dislike.
+            let accept = merit_new.is_finite()
+                && (it == 0 || ratio >= 0.1 || predicted <= 1e-12 * (1.0 + merit.abs()));
             history.push(IterationLog {
                 cost: self.cost(&z_new, &nodes_new, &bnd_new),
                 max_defect: d_new,
@@ -724,6 +735,22 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 defect = d_new;
                 path_viol = v_new;
                 merit = merit_new;
+                // Exact-penalty weights per row: above each multiplier, so the merit still has
+                // its minimum at the solution, but no larger, so that second-order defects of
+                // rows that hardly matter do not throttle every step.
+                if let Some(y) = &self.duals {
+                    let w = self.settings.virtual_control_weight;
+                    let floor = self.settings.min_virtual_control_weight.min(w);
+                    for r in 0..self.n_vc {
+                        // Decrease by at most half per iteration: early multipliers are
+                        // rough, and a penalty that collapses lets the iterates wander.
+                        let target = (2.0 * y[r].abs()).max(0.5 * self.row_penalty[r]);
+                        self.row_penalty[r] = target.clamp(floor, w);
+                    }
+                    let (_, dpen) = self.defects(&z, &nodes);
+                    let (_, vsum) = self.path_violation(problem, &nodes);
+                    merit = self.merit(&z, &nodes, &bnd, dpen, vsum);
+                }
                 if ratio > 0.5 {
                     self.trust_weight = (self.trust_weight * 0.5).max(tol.min_trust_weight);
                 } else if ratio < 0.25 {
@@ -1128,21 +1155,21 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         defect_sum: f64,
         viol_sum: f64,
     ) -> f64 {
-        self.cost(z, nodes, b) / self.spec.cost_scale
-            + self.settings.virtual_control_weight * defect_sum
-            + self.settings.slack_weight * viol_sum
+        self.cost(z, nodes, b) / self.spec.cost_scale + defect_sum + self.settings.slack_weight * viol_sum
     }
 
-    /// Largest and summed absolute scaled defects of collocation and quadrature at z.
+    /// Largest absolute scaled defect at z, and the defects' ℓ1 penalty: each collocation row
+    /// weighted by its own penalty, the (linear) end-point rows by the virtual-control weight.
     fn defects(&self, z: &[f64], nodes: &[NodeEval<NX, NU>]) -> (f64, f64) {
         let d = self.defect_rows(z, nodes);
         let worst = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let sum: f64 = d.iter().map(|v| v.abs()).sum();
-        if sum.is_finite() {
-            (worst, sum)
-        } else {
-            (f64::INFINITY, f64::INFINITY)
-        }
+        let w = self.settings.virtual_control_weight;
+        let pen: f64 = d
+            .iter()
+            .enumerate()
+            .map(|(r, v)| v.abs() * self.row_penalty.get(r).copied().unwrap_or(w))
+            .sum();
+        if pen.is_finite() { (worst, pen) } else { (f64::INFINITY, f64::INFINITY) }
     }
 
     /// Scaled dynamics defects in constraint-row order (collocation rows, then quadrature).
@@ -1452,7 +1479,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             q[v] = -2.0 * w_tr * z[v];
         }
         for r in 0..2 * self.n_vc {
-            q[self.n_core + r] = self.settings.virtual_control_weight;
+            q[self.n_core + r] = self.row_penalty[r % self.n_vc];
         }
         for v in self.n_core + 2 * self.n_vc..self.n_var {
             q[v] = self.settings.slack_weight;
