@@ -4,10 +4,10 @@
 use nalgebra::SVector;
 use reentry::dynamics::{EntryState, rk4_step, six_dof_rhs};
 use reentry::trajectory::reentry::{
-    PointMassProblem, ReentryCost, ReentryProblem, TerminalConditions, guess_from_point_mass,
-    offline_spec, open_loop_guess, point_mass_guess, point_mass_spec, reentry_bounds,
+    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference,
+    offline_spec, online_spec, open_loop_guess, plan, reentry_bounds,
 };
-use reentry::trajectory::{Gpm, Mesh, OptimalControlProblem, ScpSettings, Solution, Status};
+use reentry::trajectory::{OptimalControlProblem, Solution, Status};
 use reentry::vehicle::{CoeffFactors, Vehicle};
 use std::sync::OnceLock;
 
@@ -20,56 +20,53 @@ fn log<const NX: usize, const NU: usize>(name: &str, sol: &Solution<NX, NU>) {
     }
     let xf = sol.boundary_states.last().unwrap();
     eprintln!(
-        "{name}: {:?} {}: lat {:.5} deg lon {:.5} deg tf {:.1} s, {} iterations, {:.2} s",
-        sol.status, sol.message, xf[2].to_degrees(), xf[1].to_degrees(), sol.tf_s, sol.iterations, sol.wall_s
+        "{name}: {:?} {}: lat {:.5} deg lon {:.5} deg alt {:.1} m tf {:.1} s, {} iterations, {:.2} s",
+        sol.status, sol.message, xf[2].to_degrees(), xf[1].to_degrees(), xf[0] - 6_378_137.0, sol.tf_s, sol.iterations, sol.wall_s
     );
 }
 
+fn log_plan(name: &str, p: &Plan) {
+    log(&format!("{name}/3dof"), &p.point_mass);
+    log(&format!("{name}/12"), &p.reference);
+    eprintln!("{name}: {} iterations, {:.2} s", p.iterations(), p.wall_s);
+}
+
 struct Offline {
-    three_dof: Solution<6, 2>,
-    twelve: Solution<12, 3>,
+    plan: Plan,
     problem: ReentryProblem,
 }
 
-/// The offline J_GPM1 problem: the 3-DOF optimum from an open-loop guess (α = 18°,
-/// σ = −40°), then the 12-state problem from the 3-DOF optimum, both on 31 × 6 = 186 nodes.
+/// The offline J_GPM1 problem from an open-loop guess (α = 18°, σ = −40°): 3-DOF optimum,
+/// then the 12-state problem from it, both on 20 segments and 186 nodes.
 fn offline() -> &'static Offline {
     static CELL: OnceLock<Offline> = OnceLock::new();
     CELL.get_or_init(|| {
         let vehicle = Vehicle::default();
         let eta = CoeffFactors::NOMINAL;
         let initial = EntryState::default();
-        let spec = offline_spec(&vehicle, &initial, &TerminalConditions::default(), (1000.0, 4000.0));
+        let settings = PlannerSettings::offline();
+        let spec = offline_spec(
+            &vehicle,
+            &initial,
+            &TerminalConditions::default(),
+            (settings.final_time_min_s, settings.final_time_max_s),
+        );
         let guess = open_loop_guess(&vehicle, &initial, &eta, 18f64.to_radians(), -40f64.to_radians(), 24_000.0);
-        let segs = std::env::var("SEGS").ok().and_then(|s| s.parse().ok()).unwrap_or(31);
-        let mesh = Mesh::uniform_total(segs, 186);
-        let pm = PointMassProblem { vehicle, eta, cost: ReentryCost::MaxLatitude };
-        let spec3 = point_mass_spec(&spec);
-        let three_dof = Gpm::new(&spec3, &mesh, ScpSettings::default())
-            .unwrap()
-            .solve(&pm, &spec3, &point_mass_guess(&guess))
-            .unwrap();
-        log("3dof", &three_dof);
-        let mw = std::env::var("MW").ok().and_then(|s| s.parse().ok()).unwrap_or(1e-4);
-        let problem = ReentryProblem { vehicle, eta, cost: ReentryCost::MaxLatitude, moment_weight: mw };
-        let guess12 = guess_from_point_mass(&vehicle, &eta, &three_dof, 600);
-        let tw = std::env::var("TW").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
-        let twelve = Gpm::new(&spec, &mesh, ScpSettings { trust_weight: tw, ..ScpSettings::default() })
-            .unwrap()
-            .solve(&problem, &spec, &guess12)
-            .unwrap();
-        log("12", &twelve);
-        Offline { three_dof, twelve, problem }
+        let problem = ReentryProblem { vehicle, eta, cost: ReentryCost::MaxLatitude, moment_weight: settings.moment_weight };
+        let plan = plan(&problem, &spec, &guess, &settings).unwrap();
+        log_plan("offline", &plan);
+        Offline { plan, problem }
     })
 }
 
 #[test]
 fn offline_max_latitude_converges_near_the_independent_3dof_optimum() {
     let o = offline();
-    assert_eq!(o.three_dof.status, Status::Converged, "{}", o.three_dof.message);
-    assert_eq!(o.twelve.status, Status::Converged, "{}", o.twelve.message);
-    let lat3 = o.three_dof.final_state()[2].to_degrees();
-    let lat12 = o.twelve.final_state()[2].to_degrees();
+    let (three, twelve) = (&o.plan.point_mass, &o.plan.reference);
+    assert_eq!(three.status, Status::Converged, "{}", three.message);
+    assert_eq!(twelve.status, Status::Converged, "{}", twelve.message);
+    let lat3 = three.final_state()[2].to_degrees();
+    let lat12 = twelve.final_state()[2].to_degrees();
     // DESIGN.md §3: an independent 3-DOF optimum with these limits reaches ≈45.1° N.
     assert!((lat3 - 45.1).abs() < 0.2, "3-DOF optimum {lat3}");
     // The 12-state problem has more constraints: its optimum is at or below the 3-DOF one
@@ -77,7 +74,7 @@ fn offline_max_latitude_converges_near_the_independent_3dof_optimum() {
     assert!(lat12 <= lat3 + 1e-4, "12-state {lat12} above 3-DOF {lat3}");
     assert!((lat12 - 45.1).abs() < 1.5, "12-state {lat12}");
     // Terminal conditions: 24 km, 760 m/s, −3°.
-    let xf = o.twelve.final_state();
+    let xf = twelve.final_state();
     let v = Vehicle::default();
     assert!((xf[0] - v.earth.radius_m - 24_000.0).abs() < 1.0);
     assert!((xf[3] - 760.0).abs() < 0.01);
@@ -87,13 +84,15 @@ fn offline_max_latitude_converges_near_the_independent_3dof_optimum() {
 #[test]
 fn offline_limits_hold_at_every_node() {
     let o = offline();
-    let sol = &o.twelve;
-    let v = &o.problem.vehicle;
+    check_limits(&o.plan.reference, &o.problem, true);
+}
+
+fn check_limits(sol: &Solution<12, 3>, problem: &ReentryProblem, heating_active: bool) {
+    let v = &problem.vehicle;
     let (sb, cb) = reentry_bounds(v);
-    let eps = 1e-9;
     for (k, x) in sol.node_states.iter().chain(&sol.boundary_states).enumerate() {
         for i in 0..12 {
-            let tol = eps * (1.0 + sb.upper[i].abs());
+            let tol = 1e-9 * (1.0 + sb.upper[i].abs());
             assert!(x[i] >= sb.lower[i] - tol && x[i] <= sb.upper[i] + tol, "point {k} state {i}: {}", x[i]);
         }
     }
@@ -106,30 +105,32 @@ fn offline_limits_hold_at_every_node() {
     let mut worst = [0.0f64; 3];
     for (x, u) in sol.node_states.iter().zip(&sol.node_controls) {
         let mut g = [0.0; 3];
-        o.problem.path(x, u, 0.0, &mut g);
-        let p = v.path_quantities(x[0], x[3], x[6], &o.problem.eta);
+        problem.path(x, u, 0.0, &mut g);
+        let p = v.path_quantities(x[0], x[3], x[6], &problem.eta);
         worst[0] = worst[0].max(p.heat_rate_w_m2);
         worst[1] = worst[1].max(p.dynamic_pressure_pa);
         worst[2] = worst[2].max(p.load_factor);
         assert!(g.iter().all(|&gi| gi <= 1e-6), "{g:?}");
     }
     eprintln!("max heat {:.0} W/m², q {:.0} Pa, n {:.3}", worst[0], worst[1], worst[2]);
-    assert!(worst[0] <= v.limits.heat_rate_max_w_m2 * (1.0 + 1e-6));
-    assert!(worst[1] <= v.limits.dynamic_pressure_max_pa * (1.0 + 1e-6));
-    assert!(worst[2] <= v.limits.load_factor_max * (1.0 + 1e-6));
-    // The heating limit is the active one (DESIGN.md §3).
-    assert!(worst[0] >= 0.99 * v.limits.heat_rate_max_w_m2, "heating not active: {}", worst[0]);
+    let tol = 1.0 + 1e-6;
+    assert!(worst[0] <= v.limits.heat_rate_max_w_m2 * tol);
+    assert!(worst[1] <= v.limits.dynamic_pressure_max_pa * tol);
+    assert!(worst[2] <= v.limits.load_factor_max * tol);
+    if heating_active {
+        // The heating limit is the active one (DESIGN.md §3).
+        assert!(worst[0] >= 0.99 * v.limits.heat_rate_max_w_m2, "heating not active: {}", worst[0]);
+    }
 }
 
 #[test]
 fn open_loop_propagation_of_the_optimal_moments_reproduces_the_final_state() {
     let o = offline();
-    let sol = &o.twelve;
+    let sol = &o.plan.reference;
     let v = o.problem.vehicle;
     let eta = o.problem.eta;
     let mut x = SVector::<f64, 12>::from(sol.boundary_states[0]);
-    let dt = 0.02;
-    let n = ((sol.tf_s - sol.t0_s) / dt).round() as usize;
+    let n = ((sol.tf_s - sol.t0_s) / 0.02).round() as usize;
     let h = (sol.tf_s - sol.t0_s) / n as f64;
     let mut f = |t: f64, x: &SVector<f64, 12>| {
         let u = sol.control_at(t);
@@ -137,15 +138,6 @@ fn open_loop_propagation_of_the_optimal_moments_reproduces_the_final_state() {
     };
     for k in 0..n {
         x = rk4_step(&mut f, sol.t0_s + k as f64 * h, &x, h);
-        let t = sol.t0_s + (k + 1) as f64 * h;
-        if (k + 1) % 5000 == 0 {
-            let c = sol.state_at(t);
-            eprintln!(
-                "t {t:7.1}: dα {:+.4}° dσ {:+.4}° dβ {:+.4}° dωy {:+.2e} dh {:+.1} m dV {:+.3}",
-                (x[6] - c[6]).to_degrees(), (x[8] - c[8]).to_degrees(), (x[7] - c[7]).to_degrees(),
-                x[10] - c[10], x[0] - c[0], x[3] - c[3]
-            );
-        }
     }
     let xf = sol.final_state();
     let r = xf[0];
@@ -156,4 +148,41 @@ fn open_loop_propagation_of_the_optimal_moments_reproduces_the_final_state() {
     let dv = (x[3] - xf[3]).abs();
     eprintln!("propagated vs collocated final state: {dpos:.1} m ({dh:.1} m altitude), {dv:.3} m/s");
     assert!(dpos < 2000.0 && dv < 10.0, "{dpos} m, {dv} m/s");
+}
+
+/// The online J_GPM2 problem (paper section 4.4): from the offline reference's state at 120 s,
+/// with the coefficient errors C_D +10 % and C_L0 −20 %, to (50° E, 25° N, 30 km) at 760 m/s
+/// and −3°, on 89 nodes.
+#[test]
+fn online_replan_reaches_the_target() {
+    let o = offline();
+    let t0 = 120.0;
+    let x0 = o.plan.reference.state_at(t0);
+    let eta = CoeffFactors { d0: 1.1, d1: 1.1, d2: 1.1, l0: 0.8, ..CoeffFactors::NOMINAL };
+    let settings = PlannerSettings::online();
+    let v = o.problem.vehicle;
+    let terminal = TerminalConditions::default();
+    let spec = online_spec(&v, t0, &x0, &terminal, (t0 + settings.final_time_min_s, t0 + settings.final_time_max_s));
+    let target = (30_000.0, 50.0, 25.0);
+    let problem = ReentryProblem {
+        vehicle: v,
+        eta,
+        cost: ReentryCost::TargetMiss { altitude_m: target.0, longitude_deg: target.1, latitude_deg: target.2 },
+        moment_weight: settings.moment_weight,
+    };
+    let guess = guess_from_reference(&o.plan.reference, t0);
+    let p = plan(&problem, &spec, &guess, &settings).unwrap();
+    log_plan("online", &p);
+    assert_eq!(p.reference.status, Status::Converged, "{}", p.reference.message);
+    let xf = p.reference.final_state();
+    let r_t = v.earth.radius_m + target.0;
+    let (lon_t, lat_t) = (target.1.to_radians(), target.2.to_radians());
+    let dh = xf[0] - r_t;
+    let dn = r_t * (xf[2] - lat_t);
+    let de = r_t * lat_t.cos() * (xf[1] - lon_t);
+    let miss = (dh * dh + dn * dn + de * de).sqrt();
+    eprintln!("online miss {miss:.2} m (altitude {dh:.2} m), tf {:.1} s", p.reference.tf_s);
+    assert!(miss < 100.0, "miss {miss} m");
+    assert!((xf[3] - 760.0).abs() < 0.01 && (xf[4].to_degrees() + 3.0).abs() < 1e-4);
+    check_limits(&p.reference, &problem, false);
 }

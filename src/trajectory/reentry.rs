@@ -501,3 +501,117 @@ pub fn point_mass_guess(guess12: &InitialGuess<12, 3>) -> InitialGuess<6, 2> {
         controls: guess12.states.iter().map(|x| [x[6], x[8]]).collect(),
     }
 }
+
+/// How the re-entry planner discretizes and solves (defaults measured in docs/trajectory.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerSettings {
+    /// Mesh segments.
+    pub segments: usize,
+    /// Total Legendre–Gauss points over all segments.
+    pub nodes: usize,
+    /// Weight of the moment regularization (see [`ReentryProblem::moment_weight`]).
+    pub moment_weight: f64,
+    /// Initial trust-region weight of the 12-state solve (it starts from the 3-DOF optimum,
+    /// which is close).
+    pub trust_weight_12: f64,
+    /// SQP iteration limit of each stage.
+    pub max_iterations: usize,
+    /// Final-time bounds, s from the start of the problem.
+    pub final_time_min_s: f64,
+    /// Upper final-time bound, s.
+    pub final_time_max_s: f64,
+}
+
+impl PlannerSettings {
+    /// The offline problem: 20 segments, 186 nodes (the paper's count).
+    pub fn offline() -> Self {
+        Self {
+            segments: 20,
+            nodes: 186,
+            moment_weight: 1e-3,
+            trust_weight_12: 1e-3,
+            max_iterations: 100,
+            final_time_min_s: 1000.0,
+            final_time_max_s: 4000.0,
+        }
+    }
+
+    /// The online problem: 9 segments, 89 nodes (the paper's count).
+    pub fn online() -> Self {
+        Self {
+            segments: 9,
+            nodes: 89,
+            ..Self::offline()
+        }
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> Mesh {
+        Mesh::uniform_total(self.segments, self.nodes)
+    }
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        Self::offline()
+    }
+}
+
+/// A planned reference: the 12-state solution and the 3-DOF optimum it started from.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The 3-DOF optimum (α, σ as controls).
+    pub point_mass: Solution<6, 2>,
+    /// The 12-state reference with moments as controls.
+    pub reference: Solution<12, 3>,
+    /// Total wall time of both stages, s.
+    pub wall_s: f64,
+}
+
+impl Plan {
+    /// SQP iterations of both stages.
+    pub fn iterations(&self) -> usize {
+        self.point_mass.iterations + self.reference.iterations
+    }
+}
+
+/// Solve a re-entry problem in two stages: the 3-DOF problem from `guess` (its α, σ and
+/// point-mass states are used), then the 12-state problem from the 3-DOF optimum.
+pub fn plan(
+    problem: &ReentryProblem,
+    spec: &ProblemSpec<12, 3>,
+    guess: &InitialGuess<12, 3>,
+    settings: &PlannerSettings,
+) -> Result<Plan, GpmError> {
+    let start = std::time::Instant::now();
+    let mesh = settings.mesh();
+    let pm = PointMassProblem {
+        vehicle: problem.vehicle,
+        eta: problem.eta,
+        cost: problem.cost,
+    };
+    let spec3 = point_mass_spec(spec);
+    let scp = ScpSettings {
+        max_iterations: settings.max_iterations,
+        ..ScpSettings::default()
+    };
+    let point_mass = Gpm::new(&spec3, &mesh, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
+    let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
+    let mut problem = problem.clone();
+    problem.moment_weight = settings.moment_weight;
+    let reference = Gpm::new(
+        spec,
+        &mesh,
+        ScpSettings {
+            trust_weight: settings.trust_weight_12,
+            ..scp
+        },
+    )?
+    .solve(&problem, spec, &guess12)?;
+    Ok(Plan {
+        point_mass,
+        reference,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
