@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 use reentry::dynamics::EntryState;
 use reentry::dynamics::open_loop::{OpenLoopSettings, fly_constant_attitude};
 use reentry::estimation::experiment::{Experiment, history_table};
+use reentry::trajectory::mission::{Mission, reference_table};
 use reentry::vehicle::{CoeffFactors, Vehicle};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,6 +43,16 @@ enum Command {
         /// Vehicle overrides (TOML with the fields of docs/vehicle.md).
         #[arg(long)]
         vehicle: Option<PathBuf>,
+    },
+    /// Generate a mission's reference trajectory by the Gauss pseudospectral method (3-DOF
+    /// optimum, then the 12-state problem with moments as controls); writes
+    /// OUT/reference.parquet and OUT/plan.json.
+    Plan {
+        /// Mission TOML (see campaigns/paper_offline.toml).
+        mission: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "results/plan")]
+        out: PathBuf,
     },
     /// Run the UKF coefficient estimator on its own: the paper's coefficient-error case
     /// (C_D +10 %, C_L0 −20 %) flown open loop along a glide α/σ schedule with noisy
@@ -143,6 +154,58 @@ fn run(cli: Cli) -> Result<(), String> {
                 flight.max_dynamic_pressure_pa / 1e3
             );
             println!("max load factor      {:10.3} g0", flight.max_load_factor);
+            Ok(())
+        }
+        Command::Plan { mission, out } => {
+            let name = mission.display().to_string();
+            let text = std::fs::read_to_string(&mission)
+                .map_err(|e| format!("cannot read {name}: {e}"))?;
+            let m = Mission::from_toml(&name, &text).map_err(|e| e.to_string())?;
+            let plan = m.plan().map_err(|e| format!("{name}: {e}"))?;
+            let (table, summary) = reference_table(&m, &plan);
+            std::fs::create_dir_all(&out)
+                .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+            let path = out.join("reference.parquet");
+            table
+                .write_parquet(
+                    &path,
+                    &[
+                        ("reentry_version", env!("CARGO_PKG_VERSION").to_string()),
+                        ("mission", text.clone()),
+                        ("status", summary.status.clone()),
+                    ],
+                )
+                .map_err(|e| e.to_string())?;
+            let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+            let jpath = out.join("plan.json");
+            std::fs::write(&jpath, json + "\n")
+                .map_err(|e| format!("cannot write {}: {e}", jpath.display()))?;
+            println!(
+                "{}: {} iterations ({} 3-DOF), {:.2} s; final {:.4}° N {:.4}° E, {:.1} m, {:.2} m/s, γ {:.3}° at {:.1} s",
+                summary.status,
+                summary.iterations,
+                summary.iterations_3dof,
+                summary.solve_wall_s,
+                summary.final_lat_deg,
+                summary.final_lon_deg,
+                summary.final_altitude_m,
+                summary.final_speed_mps,
+                summary.final_gamma_deg,
+                summary.final_time_s
+            );
+            println!(
+                "max heating {:.1} kW/m², dynamic pressure {:.1} kPa, load factor {:.3}",
+                summary.max_heat_rate_w_m2 / 1e3,
+                summary.max_dynamic_pressure_pa / 1e3,
+                summary.max_load_factor
+            );
+            println!("wrote {} and {}", path.display(), jpath.display());
+            if summary.status != "converged" {
+                return Err(format!(
+                    "{name}: the planner did not converge ({})",
+                    summary.message
+                ));
+            }
             Ok(())
         }
         Command::Estimate {

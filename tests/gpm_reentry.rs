@@ -1,6 +1,8 @@
 //! The paper's re-entry problems (eqs. 7–10) solved on the 12-state model with moments as
 //! controls, against an independent 3-DOF optimum and an open-loop propagation.
 
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::SVector;
 use reentry::dynamics::{EntryState, rk4_step, six_dof_rhs};
 use reentry::trajectory::reentry::{
@@ -15,13 +17,28 @@ fn log<const NX: usize, const NU: usize>(name: &str, sol: &Solution<NX, NU>) {
     for (k, h) in sol.history.iter().enumerate() {
         eprintln!(
             "{name} {k:3}: cost {:.6e} defect {:.2e} path {:.2e} step {:.2e} w {:.2e} ratio {:.3} {} qp {} {:.3}s",
-            h.cost, h.max_defect, h.max_path_violation, h.step, h.trust_weight, h.ratio, h.accepted, h.qp_iterations, h.qp_wall_s
+            h.cost,
+            h.max_defect,
+            h.max_path_violation,
+            h.step,
+            h.trust_weight,
+            h.ratio,
+            h.accepted,
+            h.qp_iterations,
+            h.qp_wall_s
         );
     }
     let xf = sol.boundary_states.last().unwrap();
     eprintln!(
         "{name}: {:?} {}: lat {:.5} deg lon {:.5} deg alt {:.1} m tf {:.1} s, {} iterations, {:.2} s",
-        sol.status, sol.message, xf[2].to_degrees(), xf[1].to_degrees(), xf[0] - 6_378_137.0, sol.tf_s, sol.iterations, sol.wall_s
+        sol.status,
+        sol.message,
+        xf[2].to_degrees(),
+        xf[1].to_degrees(),
+        xf[0] - 6_378_137.0,
+        sol.tf_s,
+        sol.iterations,
+        sol.wall_s
     );
 }
 
@@ -51,8 +68,20 @@ fn offline() -> &'static Offline {
             &TerminalConditions::default(),
             (settings.final_time_min_s, settings.final_time_max_s),
         );
-        let guess = open_loop_guess(&vehicle, &initial, &eta, 18f64.to_radians(), -40f64.to_radians(), 24_000.0);
-        let problem = ReentryProblem { vehicle, eta, cost: ReentryCost::MaxLatitude, moment_weight: settings.moment_weight };
+        let guess = open_loop_guess(
+            &vehicle,
+            &initial,
+            &eta,
+            18f64.to_radians(),
+            -40f64.to_radians(),
+            24_000.0,
+        );
+        let problem = ReentryProblem {
+            vehicle,
+            eta,
+            cost: ReentryCost::MaxLatitude,
+            moment_weight: settings.moment_weight,
+        };
         let plan = plan(&problem, &spec, &guess, &settings).unwrap();
         log_plan("offline", &plan);
         Offline { plan, problem }
@@ -90,15 +119,28 @@ fn offline_limits_hold_at_every_node() {
 fn check_limits(sol: &Solution<12, 3>, problem: &ReentryProblem, heating_active: bool) {
     let v = &problem.vehicle;
     let (sb, cb) = reentry_bounds(v);
-    for (k, x) in sol.node_states.iter().chain(&sol.boundary_states).enumerate() {
+    for (k, x) in sol
+        .node_states
+        .iter()
+        .chain(&sol.boundary_states)
+        .enumerate()
+    {
         for i in 0..12 {
             let tol = 1e-9 * (1.0 + sb.upper[i].abs());
-            assert!(x[i] >= sb.lower[i] - tol && x[i] <= sb.upper[i] + tol, "point {k} state {i}: {}", x[i]);
+            assert!(
+                x[i] >= sb.lower[i] - tol && x[i] <= sb.upper[i] + tol,
+                "point {k} state {i}: {}",
+                x[i]
+            );
         }
     }
     for (k, u) in sol.node_controls.iter().enumerate() {
         for i in 0..3 {
-            assert!(u[i].abs() <= cb.upper[i] * (1.0 + 1e-9), "node {k} moment {i}: {}", u[i]);
+            assert!(
+                u[i].abs() <= cb.upper[i] * (1.0 + 1e-9),
+                "node {k} moment {i}: {}",
+                u[i]
+            );
         }
     }
     // Path constraints (eq. 5) at every collocation node, in their physical units.
@@ -112,14 +154,21 @@ fn check_limits(sol: &Solution<12, 3>, problem: &ReentryProblem, heating_active:
         worst[2] = worst[2].max(p.load_factor);
         assert!(g.iter().all(|&gi| gi <= 1e-6), "{g:?}");
     }
-    eprintln!("max heat {:.0} W/m², q {:.0} Pa, n {:.3}", worst[0], worst[1], worst[2]);
+    eprintln!(
+        "max heat {:.0} W/m², q {:.0} Pa, n {:.3}",
+        worst[0], worst[1], worst[2]
+    );
     let tol = 1.0 + 1e-6;
     assert!(worst[0] <= v.limits.heat_rate_max_w_m2 * tol);
     assert!(worst[1] <= v.limits.dynamic_pressure_max_pa * tol);
     assert!(worst[2] <= v.limits.load_factor_max * tol);
     if heating_active {
         // The heating limit is the active one (DESIGN.md §3).
-        assert!(worst[0] >= 0.99 * v.limits.heat_rate_max_w_m2, "heating not active: {}", worst[0]);
+        assert!(
+            worst[0] >= 0.99 * v.limits.heat_rate_max_w_m2,
+            "heating not active: {}",
+            worst[0]
+        );
     }
 }
 
@@ -146,7 +195,9 @@ fn open_loop_propagation_of_the_optimal_moments_reproduces_the_final_state() {
     let dlon = r * xf[2].cos() * (x[1] - xf[1]);
     let dpos = (dh * dh + dlat * dlat + dlon * dlon).sqrt();
     let dv = (x[3] - xf[3]).abs();
-    eprintln!("propagated vs collocated final state: {dpos:.1} m ({dh:.1} m altitude), {dv:.3} m/s");
+    eprintln!(
+        "propagated vs collocated final state: {dpos:.1} m ({dh:.1} m altitude), {dv:.3} m/s"
+    );
     assert!(dpos < 2000.0 && dv < 10.0, "{dpos} m, {dv} m/s");
 }
 
@@ -158,22 +209,46 @@ fn online_replan_reaches_the_target() {
     let o = offline();
     let t0 = 120.0;
     let x0 = o.plan.reference.state_at(t0);
-    let eta = CoeffFactors { d0: 1.1, d1: 1.1, d2: 1.1, l0: 0.8, ..CoeffFactors::NOMINAL };
+    let eta = CoeffFactors {
+        d0: 1.1,
+        d1: 1.1,
+        d2: 1.1,
+        l0: 0.8,
+        ..CoeffFactors::NOMINAL
+    };
     let settings = PlannerSettings::online();
     let v = o.problem.vehicle;
     let terminal = TerminalConditions::default();
-    let spec = online_spec(&v, t0, &x0, &terminal, (t0 + settings.final_time_min_s, t0 + settings.final_time_max_s));
+    let spec = online_spec(
+        &v,
+        t0,
+        &x0,
+        &terminal,
+        (
+            t0 + settings.final_time_min_s,
+            t0 + settings.final_time_max_s,
+        ),
+    );
     let target = (30_000.0, 50.0, 25.0);
     let problem = ReentryProblem {
         vehicle: v,
         eta,
-        cost: ReentryCost::TargetMiss { altitude_m: target.0, longitude_deg: target.1, latitude_deg: target.2 },
+        cost: ReentryCost::TargetMiss {
+            altitude_m: target.0,
+            longitude_deg: target.1,
+            latitude_deg: target.2,
+        },
         moment_weight: settings.moment_weight,
     };
     let guess = guess_from_reference(&o.plan.reference, t0);
     let p = plan(&problem, &spec, &guess, &settings).unwrap();
     log_plan("online", &p);
-    assert_eq!(p.reference.status, Status::Converged, "{}", p.reference.message);
+    assert_eq!(
+        p.reference.status,
+        Status::Converged,
+        "{}",
+        p.reference.message
+    );
     let xf = p.reference.final_state();
     let r_t = v.earth.radius_m + target.0;
     let (lon_t, lat_t) = (target.1.to_radians(), target.2.to_radians());
@@ -181,7 +256,10 @@ fn online_replan_reaches_the_target() {
     let dn = r_t * (xf[2] - lat_t);
     let de = r_t * lat_t.cos() * (xf[1] - lon_t);
     let miss = (dh * dh + dn * dn + de * de).sqrt();
-    eprintln!("online miss {miss:.2} m (altitude {dh:.2} m), tf {:.1} s", p.reference.tf_s);
+    eprintln!(
+        "online miss {miss:.2} m (altitude {dh:.2} m), tf {:.1} s",
+        p.reference.tf_s
+    );
     assert!(miss < 100.0, "miss {miss} m");
     assert!((xf[3] - 760.0).abs() < 0.01 && (xf[4].to_degrees() + 3.0).abs() < 1e-4);
     check_limits(&p.reference, &problem, false);

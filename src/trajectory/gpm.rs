@@ -1155,7 +1155,9 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         defect_sum: f64,
         viol_sum: f64,
     ) -> f64 {
-        self.cost(z, nodes, b) / self.spec.cost_scale + defect_sum + self.settings.slack_weight * viol_sum
+        self.cost(z, nodes, b) / self.spec.cost_scale
+            + defect_sum
+            + self.settings.slack_weight * viol_sum
     }
 
     /// Largest absolute scaled defect at z, and the defects' ℓ1 penalty: each collocation row
@@ -1169,7 +1171,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             .enumerate()
             .map(|(r, v)| v.abs() * self.row_penalty.get(r).copied().unwrap_or(w))
             .sum();
-        if pen.is_finite() { (worst, pen) } else { (f64::INFINITY, f64::INFINITY) }
+        if pen.is_finite() {
+            (worst, pen)
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        }
     }
 
     /// Scaled dynamics defects in constraint-row order (collocation rows, then quadrature).

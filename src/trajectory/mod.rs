@@ -5,6 +5,7 @@
 pub mod gpm;
 pub mod legendre;
 pub mod mesh;
+pub mod mission;
 pub mod problem;
 pub mod reentry;
 pub mod sparse;

@@ -467,7 +467,11 @@ pub fn guess_from_point_mass(
             let a = g * gamma.cos() * sigma.sin() / v;
             let b = l * gamma.tan() * sigma.sin() / (m * v);
             let (sa, ca) = alpha.sin_cos();
-            let w = [-a * sa + (sigma_dot - b) * ca, wy, a * ca + (sigma_dot - b) * sa];
+            let w = [
+                -a * sa + (sigma_dot - b) * ca,
+                wy,
+                a * ca + (sigma_dot - b) * sa,
+            ];
             std::array::from_fn(|i| w[i].clamp(sb.lower[9 + i], sb.upper[9 + i]))
         })
         .collect();
@@ -487,8 +491,12 @@ pub fn guess_from_point_mass(
         ];
         let [alpha, sigma] = au[k];
         let p = pm[k];
-        guess.states.push([p[0], p[1], p[2], p[3], p[4], p[5], alpha, 0.0, sigma, w[0], w[1], w[2]]);
-        guess.controls.push(std::array::from_fn(|i| m[i].clamp(cb.lower[i], cb.upper[i])));
+        guess.states.push([
+            p[0], p[1], p[2], p[3], p[4], p[5], alpha, 0.0, sigma, w[0], w[1], w[2],
+        ]);
+        guess.controls.push(std::array::from_fn(|i| {
+            m[i].clamp(cb.lower[i], cb.upper[i])
+        }));
     }
     guess
 }
@@ -497,7 +505,11 @@ pub fn guess_from_point_mass(
 pub fn point_mass_guess(guess12: &InitialGuess<12, 3>) -> InitialGuess<6, 2> {
     InitialGuess {
         times_s: guess12.times_s.clone(),
-        states: guess12.states.iter().map(|x| std::array::from_fn(|i| x[i])).collect(),
+        states: guess12
+            .states
+            .iter()
+            .map(|x| std::array::from_fn(|i| x[i]))
+            .collect(),
         controls: guess12.states.iter().map(|x| [x[6], x[8]]).collect(),
     }
 }
@@ -517,6 +529,12 @@ pub struct PlannerSettings {
     pub trust_weight_12: f64,
     /// SQP iteration limit of each stage.
     pub max_iterations: usize,
+    /// Converged once the merit improves by less than this (relative) over 5 iterations; the
+    /// tail beyond it only polishes the moment regularization.
+    pub cost_tolerance: f64,
+    /// Largest scaled collocation defect of a converged solution (1e-5 of a state's range:
+    /// 0.4 m of altitude, 0.04 m/s, 2e-4° of α).
+    pub defect_tolerance: f64,
     /// Final-time bounds, s from the start of the problem.
     pub final_time_min_s: f64,
     /// Upper final-time bound, s.
@@ -532,6 +550,8 @@ impl PlannerSettings {
             moment_weight: 1e-3,
             trust_weight_12: 1e-3,
             max_iterations: 100,
+            cost_tolerance: 1e-5,
+            defect_tolerance: 1e-5,
             final_time_min_s: 1000.0,
             final_time_max_s: 4000.0,
         }
@@ -594,6 +614,8 @@ pub fn plan(
     let spec3 = point_mass_spec(spec);
     let scp = ScpSettings {
         max_iterations: settings.max_iterations,
+        cost_tolerance: settings.cost_tolerance,
+        defect_tolerance: settings.defect_tolerance,
         ..ScpSettings::default()
     };
     let point_mass = Gpm::new(&spec3, &mesh, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;

@@ -1,0 +1,291 @@
+//! A mission file for `reentry plan`: the vehicle, the initial state, the terminal conditions,
+//! the problem (J_GPM1 or J_GPM2) and the planner settings. Campaign files will embed the same
+//! tables.
+
+use super::gpm::GpmError;
+use super::reentry::{
+    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, offline_spec,
+    open_loop_guess, plan,
+};
+use crate::config::{ConfigError, Invalid, parse_toml};
+use crate::dynamics::EntryState;
+use crate::results::Table;
+use crate::vehicle::{CoeffFactors, Vehicle};
+use serde::{Deserialize, Serialize};
+
+/// The open-loop flight that seeds the planner: constant α and σ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuessSettings {
+    /// AOA of the open-loop guess, deg.
+    pub alpha_deg: f64,
+    /// Bank of the open-loop guess, deg.
+    pub bank_deg: f64,
+}
+
+impl Default for GuessSettings {
+    fn default() -> Self {
+        Self {
+            alpha_deg: 18.0,
+            bank_deg: -40.0,
+        }
+    }
+}
+
+/// A mission: everything `reentry plan` needs. Every table is optional; the defaults are the
+/// paper's offline problem.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Mission {
+    /// Vehicle overrides.
+    pub vehicle: Vehicle,
+    /// Coefficient factors the planner assumes.
+    pub eta: CoeffFactors,
+    /// Initial state.
+    pub initial: EntryState,
+    /// Terminal conditions.
+    pub terminal: TerminalConditions,
+    /// The cost of eq. 10.
+    pub cost: ReentryCost,
+    /// Planner settings.
+    pub planner: PlannerSettings,
+    /// Open-loop guess.
+    pub guess: GuessSettings,
+}
+
+impl Default for Mission {
+    fn default() -> Self {
+        Self {
+            vehicle: Vehicle::default(),
+            eta: CoeffFactors::NOMINAL,
+            initial: EntryState::default(),
+            terminal: TerminalConditions::default(),
+            cost: ReentryCost::MaxLatitude,
+            planner: PlannerSettings::offline(),
+            guess: GuessSettings::default(),
+        }
+    }
+}
+
+impl Mission {
+    /// Read and validate a mission file; errors name file, line and key.
+    pub fn from_toml(file: &str, text: &str) -> Result<Self, ConfigError> {
+        let m: Mission = parse_toml(file, text)?;
+        m.validate()
+            .map_err(|e| ConfigError::from_invalid(file, text, e))?;
+        Ok(m)
+    }
+
+    /// Check every field.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
+        self.eta.validate().map_err(|e| e.within("eta"))?;
+        let i = &self.initial;
+        for (k, v) in [
+            ("altitude_m", i.altitude_m),
+            ("longitude_deg", i.longitude_deg),
+            ("latitude_deg", i.latitude_deg),
+            ("speed_mps", i.speed_mps),
+            ("flight_path_deg", i.flight_path_deg),
+            ("heading_deg", i.heading_deg),
+        ] {
+            if !v.is_finite() {
+                return Err(Invalid::new(format!("initial.{k}"), "must be finite"));
+            }
+        }
+        if i.speed_mps <= 0.0 {
+            return Err(Invalid::new("initial.speed_mps", "must be > 0"));
+        }
+        if !self.terminal.altitude_m.is_finite() || i.altitude_m <= self.terminal.altitude_m {
+            return Err(Invalid::new(
+                "initial.altitude_m",
+                "must be above terminal.altitude_m",
+            ));
+        }
+        if i.latitude_deg.abs() >= 85.0 {
+            return Err(Invalid::new("initial.latitude_deg", "must lie within ±85°"));
+        }
+        let t = &self.terminal;
+        if !(t.speed_mps > 0.0 && t.speed_mps < i.speed_mps) {
+            return Err(Invalid::new(
+                "terminal.speed_mps",
+                "must be positive and below initial.speed_mps",
+            ));
+        }
+        if !t.flight_path_deg.is_finite() || t.flight_path_deg.abs() >= 45.0 {
+            return Err(Invalid::new(
+                "terminal.flight_path_deg",
+                "must lie within ±45°",
+            ));
+        }
+        let p = &self.planner;
+        if p.segments == 0 || p.nodes < p.segments {
+            return Err(Invalid::new(
+                "planner.nodes",
+                "needs at least one node per segment",
+            ));
+        }
+        if !(p.moment_weight >= 0.0 && p.moment_weight.is_finite()) {
+            return Err(Invalid::new(
+                "planner.moment_weight",
+                "must be finite and ≥ 0",
+            ));
+        }
+        if !(p.final_time_min_s > 0.0 && p.final_time_max_s > p.final_time_min_s) {
+            return Err(Invalid::new(
+                "planner.final_time_min_s",
+                "need 0 < final_time_min_s < final_time_max_s",
+            ));
+        }
+        if let ReentryCost::TargetMiss { latitude_deg, .. } = self.cost
+            && latitude_deg.abs() >= 85.0
+        {
+            return Err(Invalid::new("cost.latitude_deg", "must lie within ±85°"));
+        }
+        Ok(())
+    }
+
+    /// Plan the mission's reference from its open-loop guess.
+    pub fn plan(&self) -> Result<Plan, GpmError> {
+        let p = &self.planner;
+        let spec = offline_spec(
+            &self.vehicle,
+            &self.initial,
+            &self.terminal,
+            (p.final_time_min_s, p.final_time_max_s),
+        );
+        let final_alt = match self.cost {
+            ReentryCost::TargetMiss { altitude_m, .. } => altitude_m,
+            ReentryCost::MaxLatitude => self.terminal.altitude_m,
+        };
+        let mut spec = spec;
+        if let ReentryCost::TargetMiss { .. } = self.cost {
+            // The target's altitude is in the cost, not a terminal condition.
+            spec.terminal[0] = super::problem::Boundary::Free;
+        }
+        let guess = open_loop_guess(
+            &self.vehicle,
+            &self.initial,
+            &self.eta,
+            self.guess.alpha_deg.to_radians(),
+            self.guess.bank_deg.to_radians(),
+            final_alt,
+        );
+        let problem = ReentryProblem {
+            vehicle: self.vehicle,
+            eta: self.eta,
+            cost: self.cost,
+            moment_weight: p.moment_weight,
+        };
+        plan(&problem, &spec, &guess, p)
+    }
+}
+
+/// Summary of a plan, as written to `plan.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanSummary {
+    /// Solver status of the 12-state stage.
+    pub status: String,
+    /// Why, when not converged.
+    pub message: String,
+    /// SQP iterations (3-DOF + 12-state).
+    pub iterations: usize,
+    /// Iterations of the 3-DOF stage.
+    pub iterations_3dof: usize,
+    /// Wall time of the whole plan, s.
+    pub solve_wall_s: f64,
+    /// Collocation nodes.
+    pub nodes: usize,
+    /// Mesh segments.
+    pub segments: usize,
+    /// Final time, s.
+    pub final_time_s: f64,
+    /// Final latitude, deg.
+    pub final_lat_deg: f64,
+    /// Final longitude, deg.
+    pub final_lon_deg: f64,
+    /// Final altitude, m.
+    pub final_altitude_m: f64,
+    /// Final speed, m/s.
+    pub final_speed_mps: f64,
+    /// Final flight-path angle, deg.
+    pub final_gamma_deg: f64,
+    /// Maximum heating rate over the nodes, W/m².
+    pub max_heat_rate_w_m2: f64,
+    /// Maximum dynamic pressure, Pa.
+    pub max_dynamic_pressure_pa: f64,
+    /// Maximum load factor.
+    pub max_load_factor: f64,
+    /// Final latitude of the 3-DOF optimum, deg.
+    pub final_lat_3dof_deg: f64,
+}
+
+/// The reference as a table (time, 12 states, 3 moments, path quantities) at the solution's
+/// boundary and collocation points, and its summary.
+pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
+    let sol = &plan.reference;
+    let v = &mission.vehicle;
+    let pts = sol.points();
+    let col = |f: &dyn Fn(f64, &[f64; 12]) -> f64| {
+        pts.iter().map(|(t, x)| f(*t, x)).collect::<Vec<f64>>()
+    };
+    let mut t = Table::default();
+    let r0 = v.earth.radius_m;
+    t.f64("t_s", col(&|t, _| t));
+    t.f64("r_m", col(&|_, x| x[0]));
+    t.f64("altitude_m", col(&|_, x| x[0] - r0));
+    t.f64("lon_deg", col(&|_, x| x[1].to_degrees()));
+    t.f64("lat_deg", col(&|_, x| x[2].to_degrees()));
+    t.f64("speed_mps", col(&|_, x| x[3]));
+    t.f64("gamma_deg", col(&|_, x| x[4].to_degrees()));
+    t.f64("heading_deg", col(&|_, x| x[5].to_degrees()));
+    t.f64("alpha_deg", col(&|_, x| x[6].to_degrees()));
+    t.f64("beta_deg", col(&|_, x| x[7].to_degrees()));
+    t.f64("bank_deg", col(&|_, x| x[8].to_degrees()));
+    t.f64("omega_x_deg_s", col(&|_, x| x[9].to_degrees()));
+    t.f64("omega_y_deg_s", col(&|_, x| x[10].to_degrees()));
+    t.f64("omega_z_deg_s", col(&|_, x| x[11].to_degrees()));
+    for (i, name) in ["moment_x_n_m", "moment_y_n_m", "moment_z_n_m"]
+        .iter()
+        .enumerate()
+    {
+        t.f64(name, col(&|t, _| sol.control_at(t)[i]));
+    }
+    let pq: Vec<_> = pts
+        .iter()
+        .map(|(_, x)| v.path_quantities(x[0], x[3], x[6], &mission.eta))
+        .collect();
+    t.f64(
+        "heat_rate_w_m2",
+        pq.iter().map(|p| p.heat_rate_w_m2).collect(),
+    );
+    t.f64(
+        "dynamic_pressure_pa",
+        pq.iter().map(|p| p.dynamic_pressure_pa).collect(),
+    );
+    t.f64("load_factor", pq.iter().map(|p| p.load_factor).collect());
+    let max = |f: &dyn Fn(&crate::vehicle::PathQuantities<f64>) -> f64| {
+        pq.iter().map(f).fold(0.0, f64::max)
+    };
+    let xf = sol.final_state();
+    let summary = PlanSummary {
+        status: sol.status.as_str().to_string(),
+        message: sol.message.clone(),
+        iterations: plan.iterations(),
+        iterations_3dof: plan.point_mass.iterations,
+        solve_wall_s: plan.wall_s,
+        nodes: mission.planner.nodes,
+        segments: mission.planner.segments,
+        final_time_s: sol.tf_s,
+        final_lat_deg: xf[2].to_degrees(),
+        final_lon_deg: xf[1].to_degrees(),
+        final_altitude_m: xf[0] - r0,
+        final_speed_mps: xf[3],
+        final_gamma_deg: xf[4].to_degrees(),
+        max_heat_rate_w_m2: max(&|p| p.heat_rate_w_m2),
+        max_dynamic_pressure_pa: max(&|p| p.dynamic_pressure_pa),
+        max_load_factor: max(&|p| p.load_factor),
+        final_lat_3dof_deg: plan.point_mass.final_state()[2].to_degrees(),
+    };
+    (t, summary)
+}
