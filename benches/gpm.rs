@@ -3,39 +3,16 @@
 //! 120 s with η_D = 1.1, η_L0 = 0.8.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use reentry::dynamics::EntryState;
 use reentry::trajectory::reentry::{
     PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference,
-    offline_spec, online_spec, open_loop_guess, plan,
+    online_spec, paper_offline, plan,
 };
-use reentry::vehicle::{CoeffFactors, Vehicle};
+use reentry::vehicle::CoeffFactors;
 use std::time::Duration;
 
 fn bench(c: &mut Criterion) {
-    let v = Vehicle::default();
-    let eta = CoeffFactors::NOMINAL;
-    let initial = EntryState::default();
-    let off = PlannerSettings::offline();
-    let spec = offline_spec(
-        &v,
-        &initial,
-        &TerminalConditions::default(),
-        (off.final_time_min_s, off.final_time_max_s),
-    );
-    let guess = open_loop_guess(
-        &v,
-        &initial,
-        &eta,
-        18f64.to_radians(),
-        -40f64.to_radians(),
-        24_000.0,
-    );
-    let problem = ReentryProblem {
-        vehicle: v,
-        eta,
-        cost: ReentryCost::MaxLatitude,
-        moment_weight: off.moment_weight,
-    };
+    let (problem, spec, guess, off) = paper_offline();
+    let v = problem.vehicle;
     let offline = plan(&problem, &spec, &guess, &off).expect("offline plan");
     eprintln!(
         "offline: {} iterations ({} 3-DOF)",

@@ -4,10 +4,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::SVector;
-use reentry::dynamics::{EntryState, rk4_step, six_dof_rhs};
+use reentry::dynamics::{rk4_step, six_dof_rhs};
 use reentry::trajectory::reentry::{
     Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference,
-    offline_spec, online_spec, open_loop_guess, plan, reentry_bounds,
+    online_spec, paper_offline, plan, reentry_bounds,
 };
 use reentry::trajectory::{OptimalControlProblem, Solution, Status};
 use reentry::vehicle::{CoeffFactors, Vehicle};
@@ -58,30 +58,7 @@ struct Offline {
 fn offline() -> &'static Offline {
     static CELL: OnceLock<Offline> = OnceLock::new();
     CELL.get_or_init(|| {
-        let vehicle = Vehicle::default();
-        let eta = CoeffFactors::NOMINAL;
-        let initial = EntryState::default();
-        let settings = PlannerSettings::offline();
-        let spec = offline_spec(
-            &vehicle,
-            &initial,
-            &TerminalConditions::default(),
-            (settings.final_time_min_s, settings.final_time_max_s),
-        );
-        let guess = open_loop_guess(
-            &vehicle,
-            &initial,
-            &eta,
-            18f64.to_radians(),
-            -40f64.to_radians(),
-            24_000.0,
-        );
-        let problem = ReentryProblem {
-            vehicle,
-            eta,
-            cost: ReentryCost::MaxLatitude,
-            moment_weight: settings.moment_weight,
-        };
+        let (problem, spec, guess, settings) = paper_offline();
         let plan = plan(&problem, &spec, &guess, &settings).unwrap();
         log_plan("offline", &plan);
         Offline { plan, problem }

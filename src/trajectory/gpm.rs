@@ -1004,51 +1004,25 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let td = Dual64::new(t, if c == NX + NU { 1.0 } else { 0.0 });
             let fd = problem.dynamics(&xd, &ud, td);
             for (i, v) in fd.iter().enumerate() {
-                if c < NX {
-                    e.fx[i][c] = v.eps;
-                } else if c < NX + NU {
-                    e.fu[i][c - NX] = v.eps;
-                } else {
-                    e.ft[i] = v.eps;
-                }
+                put_derivative(c, v.eps, &mut e.fx[i], &mut e.fu[i], &mut e.ft[i]);
             }
             if np > 0 {
                 problem.path(&xd, &ud, td, &mut gd);
                 for p in 0..np {
                     e.g[p] = gd[p].re;
-                    let d = gd[p].eps;
-                    if c < NX {
-                        e.gx[p][c] = d;
-                    } else if c < NX + NU {
-                        e.gu[p][c - NX] = d;
-                    } else {
-                        e.gt[p] = d;
-                    }
+                    put_derivative(c, gd[p].eps, &mut e.gx[p], &mut e.gu[p], &mut e.gt[p]);
                 }
             }
             if self.has_lagrange {
                 let ld = problem.lagrange(&xd, &ud, td);
                 e.l = ld.re;
-                if c < NX {
-                    e.lx[c] = ld.eps;
-                } else if c < NX + NU {
-                    e.lu[c - NX] = ld.eps;
-                } else {
-                    e.lt = ld.eps;
-                }
+                put_derivative(c, ld.eps, &mut e.lx, &mut e.lu, &mut e.lt);
             }
             if nlr > 0 {
                 problem.lagrange_residuals(&xd, &ud, td, &mut rd);
                 for r in 0..nlr {
                     e.r[r] = rd[r].re;
-                    let d = rd[r].eps;
-                    if c < NX {
-                        e.rx[r][c] = d;
-                    } else if c < NX + NU {
-                        e.ru[r][c - NX] = d;
-                    } else {
-                        e.rt[r] = d;
-                    }
+                    put_derivative(c, rd[r].eps, &mut e.rx[r], &mut e.ru[r], &mut e.rt[r]);
                 }
             }
         }
@@ -1960,6 +1934,23 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         };
         self.qp = Some(qp);
         Ok(out)
+    }
+}
+
+/// Store the derivative along seed direction `c` of the stacked (x, u, t) into its part.
+fn put_derivative<const NX: usize, const NU: usize>(
+    c: usize,
+    d: f64,
+    dx: &mut [f64; NX],
+    du: &mut [f64; NU],
+    dt: &mut f64,
+) {
+    if c < NX {
+        dx[c] = d;
+    } else if c < NX + NU {
+        du[c - NX] = d;
+    } else {
+        *dt = d;
     }
 }
 

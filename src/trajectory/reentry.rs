@@ -637,3 +637,39 @@ pub fn plan(
         wall_s: start.elapsed().as_secs_f64(),
     })
 }
+
+/// The paper's offline problem as the tests and benches pose it: J_GPM1 from the paper's
+/// initial state with the nominal vehicle, its specification, the open-loop guess (α = 18°,
+/// σ = −40°) and the offline planner settings.
+pub fn paper_offline() -> (
+    ReentryProblem,
+    ProblemSpec<12, 3>,
+    InitialGuess<12, 3>,
+    PlannerSettings,
+) {
+    let vehicle = Vehicle::default();
+    let eta = CoeffFactors::NOMINAL;
+    let initial = EntryState::default();
+    let settings = PlannerSettings::offline();
+    let spec = offline_spec(
+        &vehicle,
+        &initial,
+        &TerminalConditions::default(),
+        (settings.final_time_min_s, settings.final_time_max_s),
+    );
+    let guess = open_loop_guess(
+        &vehicle,
+        &initial,
+        &eta,
+        18f64.to_radians(),
+        -40f64.to_radians(),
+        24_000.0,
+    );
+    let problem = ReentryProblem {
+        vehicle,
+        eta,
+        cost: ReentryCost::MaxLatitude,
+        moment_weight: settings.moment_weight,
+    };
+    (problem, spec, guess, settings)
+}
