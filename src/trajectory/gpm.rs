@@ -61,6 +61,8 @@ pub struct ScpSettings {
     pub stall_window: usize,
     /// Iteration limit of each Clarabel solve.
     pub qp_max_iterations: u32,
+    /// Clarabel's gap and feasibility tolerances (its default is 1e-8).
+    pub qp_tolerance: f64,
     /// Smallest trust-region weight the adaptation goes down to.
     pub min_trust_weight: f64,
     /// Relax the linearized dynamics by an ℓ1-penalized virtual control, which keeps every
@@ -87,6 +89,7 @@ impl Default for ScpSettings {
             cost_tolerance: 1e-6,
             stall_window: 5,
             qp_max_iterations: 200,
+            qp_tolerance: 1e-8,
             min_trust_weight: 1e-6,
             exact_hessian: true,
             virtual_control: true,
@@ -1839,6 +1842,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     presolve_enable: false,
                     input_sparse_dropzeros: false,
                     max_iter: self.settings.qp_max_iterations,
+                    tol_gap_abs: self.settings.qp_tolerance,
+                    tol_gap_rel: self.settings.qp_tolerance,
+                    tol_feas: self.settings.qp_tolerance,
+                    tol_ktratio: self.settings.qp_tolerance.sqrt().min(1e-6),
                     ..DefaultSettings::default()
                 };
                 let solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings)
