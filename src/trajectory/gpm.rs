@@ -65,6 +65,8 @@ pub struct ScpSettings {
     pub qp_tolerance: f64,
     /// Smallest trust-region weight the adaptation goes down to.
     pub min_trust_weight: f64,
+    /// Try a second-order correction when a step's ratio is below 0.5 (one more QP solve).
+    pub second_order_correction: bool,
     /// Relax the linearized dynamics by an ℓ1-penalized virtual control, which keeps every
     /// subproblem feasible. Off, the subproblems are smaller and faster but a poor guess can make
     /// one infeasible (reported as such).
@@ -93,6 +95,7 @@ impl Default for ScpSettings {
             min_trust_weight: 1e-6,
             exact_hessian: true,
             virtual_control: true,
+            second_order_correction: true,
         }
     }
 }
@@ -653,7 +656,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             // Second-order correction against the Maratos effect: when the curvature of the
             // constraints spoils the step, re-solve with the constraints shifted by their
             // second-order residual at the trial point (same matrices, new b).
-            if predicted > 0.0 && (ratio.is_nan() || ratio < 0.5) {
+            if predicted > 0.0
+                && (ratio.is_nan() || ratio < 0.5)
+                && self.settings.second_order_correction
+            {
                 let z_soc = self.second_order_correction(&z, &nodes, &delta, &z_new, &nodes_new)?;
                 if let Some(z_soc) = z_soc {
                     let n_soc = self.eval_nodes(problem, &z_soc);

@@ -535,6 +535,10 @@ pub struct PlannerSettings {
     /// Largest scaled collocation defect of a converged solution (1e-5 of a state's range:
     /// 0.4 m of altitude, 0.04 m/s, 2e-4° of α).
     pub defect_tolerance: f64,
+    /// Second-order corrections: off here, where per-row penalties already keep steps long and
+    /// the extra QP solves cost more time than the iterations they save (measured: online
+    /// 8.4 s with, 6.3 s without; offline 10.1 s and 9.2 s).
+    pub second_order_correction: bool,
     /// Final-time bounds, s from the start of the problem.
     pub final_time_min_s: f64,
     /// Upper final-time bound, s.
@@ -552,6 +556,7 @@ impl PlannerSettings {
             max_iterations: 100,
             cost_tolerance: 1e-5,
             defect_tolerance: 1e-5,
+            second_order_correction: false,
             final_time_min_s: 1000.0,
             final_time_max_s: 4000.0,
         }
@@ -616,6 +621,7 @@ pub fn plan(
         max_iterations: settings.max_iterations,
         cost_tolerance: settings.cost_tolerance,
         defect_tolerance: settings.defect_tolerance,
+        second_order_correction: settings.second_order_correction,
         ..ScpSettings::default()
     };
     let point_mass = Gpm::new(&spec3, &mesh, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
