@@ -939,30 +939,15 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let t = t0 + frac * span;
             let e = self.eval_node(problem, x, u, t);
             for i in 0..NX {
-                for l in 0..NX {
-                    m.fx[i][l] |= e.fx[i][l] != 0.0;
-                }
-                for l in 0..NU {
-                    m.fu[i][l] |= e.fu[i][l] != 0.0;
-                }
+                mark_nonzero(&mut m.fx[i], &mut m.fu[i], &e.fx[i], &e.fu[i]);
                 m.ft[i] |= e.ft[i] != 0.0;
             }
             for p in 0..self.np {
-                for l in 0..NX {
-                    m.gx[p][l] |= e.gx[p][l] != 0.0;
-                }
-                for l in 0..NU {
-                    m.gu[p][l] |= e.gu[p][l] != 0.0;
-                }
+                mark_nonzero(&mut m.gx[p], &mut m.gu[p], &e.gx[p], &e.gu[p]);
                 m.gt[p] |= e.gt[p] != 0.0;
             }
             for r in 0..self.nlr {
-                for l in 0..NX {
-                    m.rx[l] |= e.rx[r][l] != 0.0;
-                }
-                for l in 0..NU {
-                    m.ru[l] |= e.ru[r][l] != 0.0;
-                }
+                mark_nonzero(&mut m.rx, &mut m.ru, &e.rx[r], &e.ru[r]);
             }
             let b = self.eval_boundary_at(problem, x, x, t0 + span);
             for r in 0..self.nmr {
@@ -1947,6 +1932,21 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         };
         self.qp = Some(qp);
         Ok(out)
+    }
+}
+
+/// Mark the entries of a (∂/∂x, ∂/∂u) row that are nonzero.
+fn mark_nonzero<const NX: usize, const NU: usize>(
+    mx: &mut [bool; NX],
+    mu: &mut [bool; NU],
+    dx: &[f64; NX],
+    du: &[f64; NU],
+) {
+    for l in 0..NX {
+        mx[l] |= dx[l] != 0.0;
+    }
+    for l in 0..NU {
+        mu[l] |= du[l] != 0.0;
     }
 }
 
