@@ -9,6 +9,7 @@
 pub mod config;
 pub mod dynamics;
 pub mod estimation;
+pub mod guidance;
 pub mod results;
 pub mod scalar;
 pub mod trajectory;

@@ -1,0 +1,162 @@
+//! Continuous algebraic Riccati equation (eq. 26): AᵀP + PA − PBR⁻¹BᵀP + Q = 0.
+//!
+//! Matrix sign function of the Hamiltonian (Newton iteration with determinant scaling), then
+//! Newton–Kleinman refinement (DESIGN.md §5). Written here: nalgebra has no CARE solver, and
+//! the method is a few dozen lines on top of its LU and QR.
+
+use nalgebra::DMatrix;
+
+/// Why no stabilizing solution was returned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RiccatiError {
+    /// Matrix shapes do not fit.
+    #[error("dimension mismatch: {0}")]
+    Dimensions(String),
+    /// R is not positive definite.
+    #[error("R is not positive definite")]
+    RNotPositiveDefinite,
+    /// The Hamiltonian has eigenvalues on or near the imaginary axis: (A, B) is not
+    /// stabilizable or (A, Q) not detectable.
+    #[error("no stabilizing solution: (A, B) not stabilizable or (A, Q) not detectable ({0})")]
+    NotStabilizable(String),
+}
+
+/// The stabilizing solution P of AᵀP + PA − PBR⁻¹BᵀP + Q = 0 (eq. 26), symmetric, with
+/// A − BR⁻¹BᵀP Hurwitz.
+pub fn solve_care(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, RiccatiError> {
+    let n = a.nrows();
+    let m = b.ncols();
+    if a.ncols() != n || b.nrows() != n || q.shape() != (n, n) || r.shape() != (m, m) {
+        return Err(RiccatiError::Dimensions(format!(
+            "A {:?}, B {:?}, Q {:?}, R {:?}",
+            a.shape(),
+            b.shape(),
+            q.shape(),
+            r.shape()
+        )));
+    }
+    let r_chol = r
+        .clone()
+        .cholesky()
+        .ok_or(RiccatiError::RNotPositiveDefinite)?;
+    let r_inv_bt = r_chol.solve(&b.transpose());
+    let g = b * &r_inv_bt; // B R⁻¹ Bᵀ
+    let qs = (q + q.transpose()) * 0.5;
+
+    // Hamiltonian H = [A, −G; −Q, −Aᵀ] and its sign by scaled Newton iteration.
+    let mut z = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    z.view_mut((0, 0), (n, n)).copy_from(a);
+    z.view_mut((0, n), (n, n)).copy_from(&(-&g));
+    z.view_mut((n, 0), (n, n)).copy_from(&(-&qs));
+    z.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    let mut converged = false;
+    for _ in 0..100 {
+        let lu = z.clone().lu();
+        let det = lu.determinant();
+        let inv = lu
+            .try_inverse()
+            .ok_or_else(|| RiccatiError::NotStabilizable("singular Hamiltonian".into()))?;
+        let c = if det.is_finite() && det != 0.0 {
+            det.abs().powf(-1.0 / (2.0 * n as f64))
+        } else {
+            1.0
+        };
+        let next = (&z * c + inv / c) * 0.5;
+        let change = (&next - &z).norm() / next.norm();
+        z = next;
+        if !change.is_finite() {
+            break;
+        }
+        if change < 1e-13 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(RiccatiError::NotStabilizable(
+            "the Hamiltonian's sign iteration did not converge".into(),
+        ));
+    }
+    // (sign(H) + I)[I; P] = 0  ⇒  [W12; W22 + I] P = −[W11 + I; W21].
+    let w11 = z.view((0, 0), (n, n)).into_owned();
+    let w12 = z.view((0, n), (n, n)).into_owned();
+    let w21 = z.view((n, 0), (n, n)).into_owned();
+    let w22 = z.view((n, n), (n, n)).into_owned();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
+    lhs.view_mut((0, 0), (n, n)).copy_from(&w12);
+    lhs.view_mut((n, 0), (n, n)).copy_from(&(&w22 + &eye));
+    let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
+    rhs.view_mut((0, 0), (n, n)).copy_from(&(-(&w11 + &eye)));
+    rhs.view_mut((n, 0), (n, n)).copy_from(&(-&w21));
+    let p = lhs
+        .svd(true, true)
+        .solve(&rhs, 1e-14)
+        .map_err(|e| RiccatiError::NotStabilizable(e.to_string()))?;
+    let mut p = (&p + p.transpose()) * 0.5;
+
+    // Newton–Kleinman: solve the closed-loop Lyapunov equation for the next P.
+    for _ in 0..3 {
+        let k = r_chol.solve(&(b.transpose() * &p));
+        let acl = a - b * &k;
+        let rhs = -(&qs + k.transpose() * r * &k);
+        p = lyapunov(&acl, &rhs)?;
+    }
+    // The solution must stabilize the closed loop.
+    let k = r_chol.solve(&(b.transpose() * &p));
+    let acl = a - b * &k;
+    let max_re = acl
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if max_re.is_nan() || max_re >= 0.0 {
+        return Err(RiccatiError::NotStabilizable(format!(
+            "closed loop has an eigenvalue with real part {max_re:e}"
+        )));
+    }
+    Ok(p)
+}
+
+/// Solve AᵀX + XA = C for symmetric X by the Kronecker form (fine for n ≤ 20).
+fn lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
+    let n = a.nrows();
+    let at = a.transpose();
+    let mut k = DMatrix::<f64>::zeros(n * n, n * n);
+    // vec(AᵀX + XA) = (I ⊗ Aᵀ + Aᵀ ⊗ I) vec(X), column-major vec.
+    for j in 0..n {
+        for i in 0..n {
+            let row = j * n + i;
+            for l in 0..n {
+                k[(row, j * n + l)] += at[(i, l)];
+                k[(row, l * n + i)] += at[(j, l)];
+            }
+        }
+    }
+    let rhs = DMatrix::from_column_slice(n * n, 1, c.as_slice());
+    let x = k
+        .lu()
+        .solve(&rhs)
+        .ok_or_else(|| RiccatiError::NotStabilizable("singular Lyapunov operator".into()))?;
+    let x = DMatrix::from_column_slice(n, n, x.as_slice());
+    Ok((&x + x.transpose()) * 0.5)
+}
+
+/// Relative residual ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖ / max(‖Q‖, ‖AᵀP + PA‖) (Frobenius).
+pub fn care_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> f64 {
+    let rinv = r.clone().try_inverse().expect("R invertible");
+    let lin = a.transpose() * p + p * a;
+    let res = &lin - p * b * rinv * b.transpose() * p + q;
+    res.norm() / q.norm().max(lin.norm())
+}
