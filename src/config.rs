@@ -67,6 +67,30 @@ impl Invalid {
     }
 }
 
+/// `v` must be finite and > 0.
+pub fn require_positive(path: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            path,
+            format!("must be finite and > 0, got {v}"),
+        ))
+    }
+}
+
+/// `v` must be finite.
+pub fn require_finite(path: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            path,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+
 impl ConfigError {
     /// Attach file and line to a validation failure by locating its key in `text`.
     pub fn from_invalid(file: &str, text: &str, invalid: Invalid) -> Self {

@@ -3,7 +3,7 @@
 //! navigation measurements (r, θ, φ, V) (eqs. 16–18), discretized by RK4 at the filter rate.
 
 use super::ukf::{NIS_GATE_4DOF, SigmaParams, Ukf, UkfError};
-use crate::dynamics::point_mass_rhs;
+use crate::dynamics::{point_mass_rhs, rk4_step};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -54,7 +54,7 @@ impl EstimatorSettings {
 
     /// Check the settings; the error names the field.
     pub fn validate(&self) -> Result<(), crate::config::Invalid> {
-        use crate::config::Invalid;
+        use crate::config::{Invalid, require_positive};
         for (name, v) in [
             ("rate_hz", self.rate_hz),
             ("position_sigma_m", self.position_sigma_m),
@@ -64,12 +64,7 @@ impl EstimatorSettings {
             ("sigma_alpha", self.sigma_alpha),
             ("nis_gate", self.nis_gate),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Invalid::new(
-                    name,
-                    format!("must be finite and > 0, got {v}"),
-                ));
-            }
+            require_positive(name, v)?;
         }
         if !(self.factor_walk_per_sqrt_s.is_finite() && self.factor_walk_per_sqrt_s >= 0.0) {
             return Err(Invalid::new(
@@ -275,18 +270,12 @@ pub fn transition(
     dt: f64,
 ) -> SVector<f64, 12> {
     let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[6 + i]));
-    let f = |s: &[f64; 6]| point_mass_rhs(vehicle, s, alpha, sigma, &eta);
-    let s0: [f64; 6] = std::array::from_fn(|i| x[i]);
-    let add = |a: &[f64; 6], k: &[f64; 6], h: f64| -> [f64; 6] {
-        std::array::from_fn(|i| a[i] + h * k[i])
+    let s0 = SVector::<f64, 6>::from_fn(|i, _| x[i]);
+    let mut f = |_t: f64, s: &SVector<f64, 6>| {
+        SVector::from(point_mass_rhs(vehicle, &(*s).into(), alpha, sigma, &eta))
     };
-    let k1 = f(&s0);
-    let k2 = f(&add(&s0, &k1, 0.5 * dt));
-    let k3 = f(&add(&s0, &k2, 0.5 * dt));
-    let k4 = f(&add(&s0, &k3, dt));
+    let s1 = rk4_step(&mut f, 0.0, &s0, dt);
     let mut out = *x;
-    for i in 0..6 {
-        out[i] = s0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    out.fixed_rows_mut::<6>(0).copy_from(&s1);
     out
 }

@@ -2,8 +2,9 @@
 //! navigation measurements, and the filter's estimate history.
 
 use super::coefficients::{CoefficientEstimator, EstimatorSettings, Measurement, StepOutcome};
-use crate::dynamics::{EntryState, point_mass_rhs};
+use crate::dynamics::{EntryState, point_mass_rhs, rk4_step};
 use crate::vehicle::{CoeffFactors, Vehicle};
+use nalgebra::SVector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -212,16 +213,11 @@ impl Experiment {
     }
 }
 
+/// One RK4 step of the point-mass model with held inputs.
 fn rk4(v: &Vehicle, x: &[f64; 6], a: f64, s: f64, eta: &CoeffFactors, h: f64) -> [f64; 6] {
-    let f = |x: &[f64; 6]| point_mass_rhs(v, x, a, s, eta);
-    let add = |x: &[f64; 6], k: &[f64; 6], c: f64| -> [f64; 6] {
-        std::array::from_fn(|i| x[i] + c * k[i])
-    };
-    let k1 = f(x);
-    let k2 = f(&add(x, &k1, 0.5 * h));
-    let k3 = f(&add(x, &k2, 0.5 * h));
-    let k4 = f(&add(x, &k3, h));
-    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    let mut f =
+        |_t: f64, x: &SVector<f64, 6>| SVector::from(point_mass_rhs(v, &(*x).into(), a, s, eta));
+    rk4_step(&mut f, 0.0, &SVector::from(*x), h).into()
 }
 
 /// The estimate history as a table (columns documented in docs/estimation.md).

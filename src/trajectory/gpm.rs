@@ -67,10 +67,6 @@ pub struct ScpSettings {
     pub min_trust_weight: f64,
     /// Try a second-order correction when a step's ratio is below 0.5 (one more QP solve).
     pub second_order_correction: bool,
-    /// Relax the linearized dynamics by an ℓ1-penalized virtual control, which keeps every
-    /// subproblem feasible. Off, the subproblems are smaller and faster but a poor guess can make
-    /// one infeasible (reported as such).
-    pub virtual_control: bool,
     /// Add the Hessian of the Lagrangian (projected on the PSD cone, node by node) to the
     /// subproblem, with the multipliers of the previous subproblem: a regularized SQP. Off,
     /// the method is first-order SCP with Gauss–Newton costs.
@@ -94,7 +90,6 @@ impl Default for ScpSettings {
             qp_tolerance: 1e-8,
             min_trust_weight: 1e-6,
             exact_hessian: true,
-            virtual_control: true,
             second_order_correction: true,
         }
     }
@@ -472,11 +467,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             masks: None,
             n_core,
             n_dyn,
-            n_vc: if settings.virtual_control {
-                NX * n_nodes
-            } else {
-                0
-            },
+            n_vc: NX * n_nodes,
             n_var: 0,
             n_eq: 0,
             n_ineq: 0,
@@ -668,25 +659,6 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     let (v_soc, vs_soc) = self.path_violation(problem, &n_soc);
                     let m_soc = self.merit(&z_soc, &n_soc, &b_soc, ds_soc, vs_soc);
                     if std::env::var_os("REENTRY_GPM_DEBUG").is_some() {
-                        let dr = self.defect_rows(&z_new, &nodes_new);
-                        let mut comp = [0.0f64; NX];
-                        for (r, v) in dr.iter().enumerate().take(self.n_vc) {
-                            comp[r % NX] = comp[r % NX].max(v.abs());
-                        }
-                        let dx: Vec<String> = (0..NX)
-                            .map(|i| {
-                                let m = (0..self.n_nodes)
-                                    .map(|g| (z_new[self.vx(g, i)] - z[self.vx(g, i)]).abs())
-                                    .fold(0.0, f64::max);
-                                format!("{m:.1e}")
-                            })
-                            .collect();
-                        eprintln!(
-                            "  trial defect by state {:?} max {:.1e}\n  step by state {dx:?} dtf {:.2e}",
-                            comp.iter().map(|v| format!("{v:.1e}")).collect::<Vec<_>>(),
-                            comp.iter().fold(0.0f64, |a, v| a.max(*v)),
-                            z_new[self.vt()] - z[self.vt()]
-                        );
                         eprintln!(
                             "  soc: merit {m_soc:.9e} (trial {merit_new:.9e}) defect {d_soc:.2e} (trial {d_new:.2e})"
                         );
@@ -1255,10 +1227,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     let at = c * (e.f[i] + span * e.ft[i] * sj) * self.st;
                     sink.put(row, vt, -at);
                     rhs -= at * zt;
-                    if self.n_vc > 0 {
-                        sink.put(row, self.vnu_plus(row), -1.0);
-                        sink.put(row, self.vnu_minus(row), 1.0);
-                    }
+                    sink.put(row, self.vnu_plus(row), -1.0);
+                    sink.put(row, self.vnu_minus(row), 1.0);
                     b.push(rhs);
                 }
             }
@@ -1990,6 +1960,11 @@ fn scales<const N: usize>(
     (s, c)
 }
 
+/// True unless lo < hi (NaN bounds make a range empty).
+fn empty_range(lo: f64, hi: f64) -> bool {
+    lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less)
+}
+
 fn check_spec<const NX: usize, const NU: usize>(
     spec: &ProblemSpec<NX, NU>,
 ) -> Result<(), GpmError> {
@@ -2015,7 +1990,7 @@ fn check_spec<const NX: usize, const NU: usize>(
     }
     for i in 0..NX {
         let (lo, hi) = (spec.state_bounds.lower[i], spec.state_bounds.upper[i]);
-        if lo.is_nan() || hi.is_nan() || lo >= hi {
+        if empty_range(lo, hi) {
             return bad(format!("state {i} bounds [{lo}, {hi}] are empty"));
         }
         for (name, bc) in [("initial", spec.initial[i]), ("terminal", spec.terminal[i])] {
@@ -2025,9 +2000,7 @@ fn check_spec<const NX: usize, const NU: usize>(
                         "{name} value {v} of state {i} lies outside [{lo}, {hi}]"
                     ));
                 }
-                Boundary::Bounded { lower, upper }
-                    if lower.is_nan() || upper.is_nan() || lower >= upper =>
-                {
+                Boundary::Bounded { lower, upper } if empty_range(lower, upper) => {
                     return bad(format!(
                         "{name} bounds of state {i} [{lower}, {upper}] are empty"
                     ));
@@ -2038,7 +2011,7 @@ fn check_spec<const NX: usize, const NU: usize>(
     }
     for l in 0..NU {
         let (lo, hi) = (spec.control_bounds.lower[l], spec.control_bounds.upper[l]);
-        if lo.is_nan() || hi.is_nan() || lo >= hi {
+        if empty_range(lo, hi) {
             return bad(format!("control {l} bounds [{lo}, {hi}] are empty"));
         }
     }

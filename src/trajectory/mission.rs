@@ -7,7 +7,7 @@ use super::reentry::{
     Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, offline_spec,
     open_loop_guess, plan,
 };
-use crate::config::{ConfigError, Invalid, parse_toml};
+use crate::config::{ConfigError, Invalid, parse_toml, require_finite};
 use crate::dynamics::EntryState;
 use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Vehicle};
@@ -89,9 +89,7 @@ impl Mission {
             ("flight_path_deg", i.flight_path_deg),
             ("heading_deg", i.heading_deg),
         ] {
-            if !v.is_finite() {
-                return Err(Invalid::new(format!("initial.{k}"), "must be finite"));
-            }
+            require_finite(&format!("initial.{k}"), v)?;
         }
         if i.speed_mps <= 0.0 {
             return Err(Invalid::new("initial.speed_mps", "must be > 0"));

@@ -270,24 +270,31 @@ pub fn online_spec(
     spec
 }
 
-/// Body rates that hold α, β and σ constant along a point-mass state (eq. 2 with β = 0 and the
-/// flow-angle derivatives set to zero): the attitude part of an initial guess.
-pub fn trim_rates(
+/// Body rates that give the flow-angle rates (α̇, σ̇) with β = β̇ = 0 along a point-mass
+/// state: eq. 2 inverted. With zero rates they hold the attitude (trim).
+#[allow(clippy::too_many_arguments)]
+pub fn body_rates_for(
     vehicle: &Vehicle,
     pm: &[f64; 6],
     alpha: f64,
     sigma: f64,
+    alpha_dot: f64,
+    sigma_dot: f64,
     eta: &CoeffFactors,
 ) -> [f64; 3] {
     let [r, _, _, v, gamma, _] = *pm;
     let (l, _) = vehicle.lift_drag(r, v, alpha, eta);
     let g = vehicle.earth.gravity(r);
     let m = vehicle.mass_kg;
-    let wy = (l - m * g * gamma.cos() * sigma.cos()) / (m * v);
+    let wy = alpha_dot + (l - m * g * gamma.cos() * sigma.cos()) / (m * v);
     let a = g * gamma.cos() * sigma.sin() / v;
     let b = l * gamma.tan() * sigma.sin() / (m * v);
     let (sa, ca) = alpha.sin_cos();
-    [-a * sa - b * ca, wy, a * ca - b * sa]
+    [
+        -a * sa + (sigma_dot - b) * ca,
+        wy,
+        a * ca + (sigma_dot - b) * sa,
+    ]
 }
 
 /// An initial guess that does not need the answer: the point-mass model flown open loop at
@@ -323,7 +330,7 @@ pub fn open_loop_guess(
         if k % stride != 0 && k + 1 != flight.history.len() {
             continue;
         }
-        let w = trim_rates(vehicle, pm, alpha_rad, sigma_rad, eta);
+        let w = body_rates_for(vehicle, pm, alpha_rad, sigma_rad, 0.0, 0.0, eta);
         guess.times_s.push(*t);
         guess.states.push([
             pm[0], pm[1], pm[2], pm[3], pm[4], pm[5], alpha_rad, 0.0, sigma_rad, w[0], w[1], w[2],
@@ -343,19 +350,6 @@ pub fn guess_from_reference(reference: &Solution<12, 3>, t0_s: f64) -> InitialGu
         controls: times.iter().map(|&t| reference.control_at(t)).collect(),
         times_s: times,
     }
-}
-
-/// Solve a re-entry problem on `mesh`: builds the transcription and solves it once. For
-/// repeated solves of one shape keep a [`Gpm`] and call [`Gpm::solve`].
-pub fn solve_reentry(
-    problem: &ReentryProblem,
-    spec: &ProblemSpec<12, 3>,
-    mesh: &Mesh,
-    guess: &InitialGuess<12, 3>,
-    settings: ScpSettings,
-) -> Result<Solution<12, 3>, GpmError> {
-    let mut gpm = Gpm::new(spec, mesh, settings)?;
-    gpm.solve(problem, spec, guess)
 }
 
 /// The same mission on the point-mass model with α and σ as controls (the usual 3-DOF
@@ -459,19 +453,7 @@ pub fn guess_from_point_mass(
             let [alpha, sigma] = au[k];
             let alpha_dot = deriv(k, &|i| au[i][0]);
             let sigma_dot = deriv(k, &|i| au[i][1]);
-            let [r, _, _, v, gamma, _] = pm[k];
-            let (l, _) = vehicle.lift_drag(r, v, alpha, eta);
-            let g = vehicle.earth.gravity(r);
-            let m = vehicle.mass_kg;
-            let wy = alpha_dot + (l - m * g * gamma.cos() * sigma.cos()) / (m * v);
-            let a = g * gamma.cos() * sigma.sin() / v;
-            let b = l * gamma.tan() * sigma.sin() / (m * v);
-            let (sa, ca) = alpha.sin_cos();
-            let w = [
-                -a * sa + (sigma_dot - b) * ca,
-                wy,
-                a * ca + (sigma_dot - b) * sa,
-            ];
+            let w = body_rates_for(vehicle, &pm[k], alpha, sigma, alpha_dot, sigma_dot, eta);
             std::array::from_fn(|i| w[i].clamp(sb.lower[9 + i], sb.upper[9 + i]))
         })
         .collect();

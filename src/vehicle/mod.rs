@@ -5,7 +5,7 @@
 //! whose names end in `_deg`, `_deg_s` or `_deg_s2`, because users write them in campaign
 //! files. Sources of every default are listed in `docs/vehicle.md`.
 
-use crate::config::{ConfigError, Invalid, parse_toml};
+use crate::config::{ConfigError, Invalid, parse_toml, require_finite, require_positive};
 use crate::scalar::Real;
 use serde::{Deserialize, Serialize};
 
@@ -66,12 +66,7 @@ impl CoeffFactors {
     pub fn validate(&self) -> Result<(), Invalid> {
         let names = ["d0", "d1", "d2", "l0", "l1", "l2"];
         for (name, v) in names.iter().zip(self.to_array()) {
-            if !v.is_finite() || v <= 0.0 {
-                return Err(Invalid::new(
-                    *name,
-                    format!("a coefficient factor must be finite and > 0, got {v}"),
-                ));
-            }
+            require_positive(name, v)?;
         }
         Ok(())
     }
@@ -414,26 +409,8 @@ impl Vehicle {
 
     /// Check every field; the error names the offending field by its dotted path.
     pub fn validate(&self) -> Result<(), Invalid> {
-        fn positive(path: &str, v: f64) -> Result<(), Invalid> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Invalid::new(
-                    path,
-                    format!("must be finite and > 0, got {v}"),
-                ))
-            }
-        }
-        fn finite(path: &str, v: f64) -> Result<(), Invalid> {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(Invalid::new(
-                    path,
-                    format!("must be a finite number, got {v}"),
-                ))
-            }
-        }
+        let positive = require_positive;
+        let finite = require_finite;
         positive("mass_kg", self.mass_kg)?;
         positive("s_ref_m2", self.s_ref_m2)?;
         positive("b_ref_m", self.b_ref_m)?;
