@@ -7,10 +7,12 @@
 //! conventions.
 
 pub mod config;
+pub mod control;
 pub mod dynamics;
 pub mod estimation;
 pub mod guidance;
 pub mod results;
 pub mod scalar;
+pub mod simulation;
 pub mod trajectory;
 pub mod vehicle;

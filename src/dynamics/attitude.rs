@@ -47,3 +47,35 @@ pub fn attitude_rhs<T: Real>(
     let wz_dot = (mz - wx * wy * (iyy - ixx)) * (1.0 / izz);
     [alpha_dot, beta_dot, sigma_dot, wx_dot, wy_dot, wz_dot]
 }
+
+/// Body rates ω that give the kinematic flow-angle rates `rates` = (α̇, β̇, σ̇) at (α, β): the
+/// ω-dependent part of eq. 2 (the paper's eq. 27) inverted (eq. 30). The velocity-related
+/// terms of eq. 2 are the caller's to subtract first.
+pub fn body_rates_for_flow_rates(alpha: f64, beta: f64, rates: [f64; 3]) -> [f64; 3] {
+    let [da, db, ds] = rates;
+    let (sa, ca) = alpha.sin_cos();
+    let (sb, cb) = beta.sin_cos();
+    // Stability-axis roll rate p = ω_x cos α + ω_z sin α and q = ω_x sin α − ω_z cos α.
+    let p = ds * cb;
+    let q = db;
+    [p * ca + q * sa, da + sb * ds, p * sa - q * ca]
+}
+
+/// The velocity-related part of eq. 2's flow-angle rates (lift and gravity turning the
+/// velocity vector): (α̇, β̇, σ̇) at zero body rates.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn flow_angle_drift(
+    vehicle: &Vehicle,
+    alpha: f64,
+    beta: f64,
+    sigma: f64,
+    gamma_rad: f64,
+    v_mps: f64,
+    g_mps2: f64,
+    lift_n: f64,
+) -> [f64; 3] {
+    let still = [alpha, beta, sigma, 0.0, 0.0, 0.0];
+    let f = attitude_rhs(vehicle, &still, gamma_rad, v_mps, g_mps2, lift_n, &[0.0; 3]);
+    [f[0], f[1], f[2]]
+}

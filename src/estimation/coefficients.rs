@@ -82,6 +82,25 @@ impl EstimatorSettings {
 /// The navigation measurement of eq. 16: (r, θ, φ, V).
 pub type Measurement = [f64; 4];
 
+/// A simulated navigation measurement of the point-mass state `x` (r, θ, φ, V, …): independent
+/// Gaussian errors of `position_sigma_m` on each position axis (radius, east, north) and
+/// `speed_sigma_mps` on the speed.
+pub fn navigation_measurement<R: rand::Rng + ?Sized>(
+    x: &[f64],
+    position_sigma_m: f64,
+    speed_sigma_mps: f64,
+    rng: &mut R,
+) -> Measurement {
+    use rand_distr::{Distribution, StandardNormal};
+    let n: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(rng));
+    [
+        x[0] + position_sigma_m * n[0],
+        x[1] + position_sigma_m * n[1] / (x[0] * x[2].cos()),
+        x[2] + position_sigma_m * n[2] / x[0],
+        x[3] + speed_sigma_mps * n[3],
+    ]
+}
+
 /// Outcome of one filter step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepOutcome {

@@ -1,13 +1,14 @@
 //! The estimator on its own: a truth flight open loop along a given α/σ schedule with noisy
 //! navigation measurements, and the filter's estimate history.
 
-use super::coefficients::{CoefficientEstimator, EstimatorSettings, Measurement, StepOutcome};
+use super::coefficients::{
+    CoefficientEstimator, EstimatorSettings, Measurement, StepOutcome, navigation_measurement,
+};
 use crate::dynamics::{EntryState, point_mass_rhs, rk4_step};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::SVector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 /// A smooth α/σ schedule: α = α0 + a·sin(2πt/Tα), σ = σ0 + b·sin(2πt/Tσ), held constant over
@@ -151,13 +152,7 @@ impl Experiment {
         let sp = self.estimator.position_sigma_m;
         let sv = self.estimator.speed_sigma_mps;
         let noise = |x: &[f64; 6], rng: &mut ChaCha8Rng| -> Measurement {
-            let n: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(rng));
-            [
-                x[0] + sp * n[0],
-                x[1] + sp * n[1] / (x[0] * x[2].cos()),
-                x[2] + sp * n[2] / x[0],
-                x[3] + sv * n[3],
-            ]
+            navigation_measurement(x, sp, sv, rng)
         };
         let mut truth = self.initial.to_point_mass(v);
         let z0 = noise(&truth, &mut rng);

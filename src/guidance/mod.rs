@@ -1,6 +1,11 @@
-//! Trajectory-tracking guidance (paper section 3.3, eqs. 19–26). So far: the algebraic
-//! Riccati solver of eq. 26.
+//! Trajectory-tracking guidance (paper section 3.3, eqs. 19–26): the LQR on the 12-state 6-DOF
+//! model with the moments as inputs, its Riccati solver, and the command model that turns the
+//! guidance's moment into the flow-angle commands of the attitude controller.
 
+pub mod command;
+pub mod lqr;
 pub mod riccati;
 
+pub use command::{AttitudeCommand, CommandModel};
+pub use lqr::{GainKind, GainSchedule, LqrWeights, lqr_gain, state_error, wrap_pi};
 pub use riccati::{RiccatiError, solve_care};

@@ -1,0 +1,140 @@
+//! How the guidance's moment becomes flow-angle commands (the step the paper leaves open).
+//!
+//! The LQR's output is a moment, M_g = M_ref + ΔU (eqs. 20, 25), but the attitude controller of
+//! eqs. 27–33 tracks flow angles and their rates. The guidance therefore carries its own copy
+//! of the attitude equations (eq. 2), the *command model*: its state (α_c, β_c, σ_c, ω_c) is
+//! driven by M_g, with the navigation's point-mass state and the estimated lift in the
+//! flow-angle rows. Its angles are the "expected flow angles", its eq. 2 rates the "expected
+//! rates", and its Euler-equation acceleration ω̇_c the feed-forward of eq. 33 — exactly what the
+//! paper says the LQR state provides to the attitude loop. The moment the vehicle then needs is
+//! produced by the sliding-mode controller through the real actuators, so actuator lag,
+//! effectiveness errors and failures are the attitude loop's to reject, and what it cannot
+//! reject reaches the LQR through the measured attitude in ΔX.
+//!
+//! If the vehicle cannot follow (a failed surface, saturation) the command model would run away
+//! from it; when the tracking error exceeds a leash the command model is re-seeded from the
+//! measured attitude, and the event is counted.
+
+use crate::dynamics::attitude::{attitude_rhs, body_rates_for_flow_rates, flow_angle_drift};
+use crate::vehicle::{CoeffFactors, Vehicle};
+
+/// Flow-angle and body-rate commands for the attitude controller at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeCommand {
+    /// (α_c, β_c, σ_c), rad.
+    pub angles_rad: [f64; 3],
+    /// (α̇_c, β̇_c, σ̇_c) of eq. 2, rad/s.
+    pub angle_rates_rad_s: [f64; 3],
+    /// Body rates ω_c, rad/s.
+    pub body_rates_rad_s: [f64; 3],
+    /// Body accelerations ω̇_c, rad/s².
+    pub body_accel_rad_s2: [f64; 3],
+}
+
+/// The guidance's attitude state driven by the guidance moment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandModel {
+    /// (α, β, σ, ω_x, ω_y, ω_z) of the command, rad and rad/s.
+    pub state: [f64; 6],
+    /// Guidance moment M_g currently applied, N·m.
+    pub moment_n_m: [f64; 3],
+    /// Times the model was re-seeded from the measured attitude.
+    pub reseeds: usize,
+}
+
+impl CommandModel {
+    /// Start at the attitude `att`.
+    pub fn new(att: [f64; 6]) -> Self {
+        Self {
+            state: att,
+            moment_n_m: [0.0; 3],
+            reseeds: 0,
+        }
+    }
+
+    fn rhs(
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        pm: &[f64; 6],
+        att: &[f64; 6],
+        m: &[f64; 3],
+    ) -> [f64; 6] {
+        let (l, _) = vehicle.lift_drag(pm[0], pm[3], att[0], eta);
+        let g = vehicle.earth.gravity(pm[0]);
+        attitude_rhs(vehicle, att, pm[4], pm[3], g, l, m)
+    }
+
+    /// The command at the current state, along the navigation point-mass state `pm`.
+    pub fn command(&self, vehicle: &Vehicle, eta: &CoeffFactors, pm: &[f64; 6]) -> AttitudeCommand {
+        let d = Self::rhs(vehicle, eta, pm, &self.state, &self.moment_n_m);
+        let s = self.state;
+        AttitudeCommand {
+            angles_rad: [s[0], s[1], s[2]],
+            angle_rates_rad_s: [d[0], d[1], d[2]],
+            body_rates_rad_s: [s[3], s[4], s[5]],
+            body_accel_rad_s2: [d[3], d[4], d[5]],
+        }
+    }
+
+    /// Advance by `dt_s` (one RK4 step, the point-mass state held).
+    pub fn advance(&mut self, vehicle: &Vehicle, eta: &CoeffFactors, pm: &[f64; 6], dt_s: f64) {
+        let m = self.moment_n_m;
+        let f = |a: &[f64; 6]| Self::rhs(vehicle, eta, pm, a, &m);
+        let add = |a: &[f64; 6], k: &[f64; 6], h: f64| -> [f64; 6] {
+            std::array::from_fn(|i| a[i] + h * k[i])
+        };
+        let x = self.state;
+        let k1 = f(&x);
+        let k2 = f(&add(&x, &k1, 0.5 * dt_s));
+        let k3 = f(&add(&x, &k2, 0.5 * dt_s));
+        let k4 = f(&add(&x, &k3, dt_s));
+        self.state =
+            std::array::from_fn(|i| x[i] + dt_s / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]));
+    }
+
+    /// Hold the command inside flow-angle limits `lo`…`hi` (α, β, σ), rad: a command past a
+    /// limit is put back on it and its rate away from the limit removed, the body rates
+    /// re-derived from eq. 2 so the command stays consistent. Returns true if it acted.
+    pub fn limit(
+        &mut self,
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        pm: &[f64; 6],
+        lo: &[f64; 3],
+        hi: &[f64; 3],
+    ) -> bool {
+        let out = (0..3).any(|i| self.state[i] > hi[i] || self.state[i] < lo[i]);
+        if !out {
+            return false;
+        }
+        let d = Self::rhs(vehicle, eta, pm, &self.state, &self.moment_n_m);
+        let mut rates = [d[0], d[1], d[2]];
+        for i in 0..3 {
+            if self.state[i] > hi[i] {
+                self.state[i] = hi[i];
+                rates[i] = rates[i].min(0.0);
+            } else if self.state[i] < lo[i] {
+                self.state[i] = lo[i];
+                rates[i] = rates[i].max(0.0);
+            }
+        }
+        let s = self.state;
+        let (l, _) = vehicle.lift_drag(pm[0], pm[3], s[0], eta);
+        let g = vehicle.earth.gravity(pm[0]);
+        let f = flow_angle_drift(vehicle, s[0], s[1], s[2], pm[4], pm[3], g, l);
+        let w = body_rates_for_flow_rates(s[0], s[1], std::array::from_fn(|i| rates[i] - f[i]));
+        self.state[3..6].copy_from_slice(&w);
+        true
+    }
+
+    /// Re-seed from the measured attitude `att` if any flow angle is further than `leash_rad`
+    /// from the command; true if it was.
+    pub fn leash(&mut self, att: &[f64; 6], leash_rad: f64) -> bool {
+        let far = (0..3).any(|i| (att[i] - self.state[i]).abs() > leash_rad);
+        if far {
+            self.state = *att;
+            self.reseeds += 1;
+        }
+        far
+    }
+}

@@ -1,0 +1,353 @@
+//! LQR trajectory-tracking guidance (eqs. 19–26): the 12-state error ΔX against the reference,
+//! the exact linearization A, B of the 6-DOF model with the moments as inputs, Q and R by
+//! Bryson's rule, and the gains K (ΔU = −K ΔX, eq. 25) scheduled along the reference.
+//!
+//! The CARE is solved in Bryson-scaled variables (ΔX / ΔX_max, ΔU / ΔU_max), where Q = R = I:
+//! the raw problem mixes metres (10⁶) and radians (10⁻³) and the sign iteration would lose
+//! digits to the spread.
+
+use super::riccati::{RiccatiError, solve_care};
+use crate::dynamics::six_dof_jacobian;
+use crate::trajectory::Solution;
+use crate::vehicle::{CoeffFactors, Vehicle};
+use nalgebra::{DMatrix, SMatrix};
+use serde::{Deserialize, Serialize};
+
+/// Bryson's-rule weights (eq. 24): Q = diag(1/ΔX_max²), R = diag(1/ΔU_max²). The defaults are
+/// the paper's section 4.2 values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqrWeights {
+    /// Largest acceptable radius error, m (paper: 1000 m).
+    pub radius_m: f64,
+    /// Largest acceptable along/cross-track position error (longitude and latitude as arc
+    /// length on the Earth's radius), m (paper: R0·Δθ = 1000 m).
+    pub position_m: f64,
+    /// Largest acceptable speed error, m/s (paper: 30 m/s).
+    pub speed_mps: f64,
+    /// Largest acceptable flight-path and heading error, deg (paper: 0.1°).
+    pub path_angle_deg: f64,
+    /// Largest acceptable flow-angle (α, β, σ) error, deg (paper: 10°).
+    pub flow_angle_deg: f64,
+    /// Largest acceptable body-rate error, deg/s (paper: 50°/s).
+    pub body_rate_deg_s: f64,
+    /// Largest acceptable moment updates (ΔM_x, ΔM_y, ΔM_z), N·m (paper: π/45, π/180, π/90).
+    pub moment_n_m: [f64; 3],
+}
+
+impl Default for LqrWeights {
+    fn default() -> Self {
+        use std::f64::consts::PI;
+        Self {
+            radius_m: 1000.0,
+            position_m: 1000.0,
+            speed_mps: 30.0,
+            path_angle_deg: 0.1,
+            flow_angle_deg: 10.0,
+            body_rate_deg_s: 50.0,
+            moment_n_m: [PI / 45.0, PI / 180.0, PI / 90.0],
+        }
+    }
+}
+
+impl LqrWeights {
+    /// ΔX_max in the state's SI units (radians for angles), with the Earth radius `r0_m`
+    /// turning the position errors into angles.
+    pub fn state_max(&self, r0_m: f64) -> [f64; 12] {
+        let a = self.path_angle_deg.to_radians();
+        let f = self.flow_angle_deg.to_radians();
+        let w = self.body_rate_deg_s.to_radians();
+        [
+            self.radius_m,
+            self.position_m / r0_m,
+            self.position_m / r0_m,
+            self.speed_mps,
+            a,
+            a,
+            f,
+            f,
+            f,
+            w,
+            w,
+            w,
+        ]
+    }
+
+    /// Check the weights; the error names the field.
+    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
+        use crate::config::require_positive;
+        for (name, v) in [
+            ("radius_m", self.radius_m),
+            ("position_m", self.position_m),
+            ("speed_mps", self.speed_mps),
+            ("path_angle_deg", self.path_angle_deg),
+            ("flow_angle_deg", self.flow_angle_deg),
+            ("body_rate_deg_s", self.body_rate_deg_s),
+        ] {
+            require_positive(name, v)?;
+        }
+        for (i, v) in self.moment_n_m.iter().enumerate() {
+            require_positive(&format!("moment_n_m.{i}"), *v)?;
+        }
+        Ok(())
+    }
+}
+
+/// How a gain was obtained at one knot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GainKind {
+    /// The stabilizing CARE solution of the frozen (A, B).
+    Care,
+    /// (A, B) was not stabilizable at this knot: the CARE of A − εI (a documented standard
+    /// remedy: modes the moments cannot reach are treated as slightly stable and left alone).
+    Shifted,
+}
+
+/// The LQR gain K (3×12, ΔU = −K ΔX) of eq. 25 for the model frozen at (x, u, η).
+pub fn lqr_gain(
+    vehicle: &Vehicle,
+    eta: &CoeffFactors,
+    x: &[f64; 12],
+    u: &[f64; 3],
+    weights: &LqrWeights,
+) -> Result<(SMatrix<f64, 3, 12>, GainKind), RiccatiError> {
+    let (_, a, b) = six_dof_jacobian(vehicle, x, u, eta);
+    let dx = weights.state_max(vehicle.earth.radius_m);
+    let du = weights.moment_n_m;
+    // Scaled system: x̃ = x / ΔX_max, ũ = u / ΔU_max.
+    let a_s = DMatrix::from_fn(12, 12, |i, j| a[(i, j)] * dx[j] / dx[i]);
+    let b_s = DMatrix::from_fn(12, 3, |i, j| b[(i, j)] * du[j] / dx[i]);
+    let q = DMatrix::<f64>::identity(12, 12);
+    let r = DMatrix::<f64>::identity(3, 3);
+    let (p, kind) = match solve_care(&a_s, &b_s, &q, &r) {
+        Ok(p) => (p, GainKind::Care),
+        Err(RiccatiError::NotStabilizable(_)) => {
+            let shift = SHIFT_PER_S * DMatrix::<f64>::identity(12, 12);
+            (solve_care(&(a_s - shift), &b_s, &q, &r)?, GainKind::Shifted)
+        }
+        Err(e) => return Err(e),
+    };
+    // K̃ = R̃⁻¹ B̃ᵀ P̃ = B̃ᵀ P̃; back to SI: K = D_u K̃ D_x⁻¹.
+    let k_s = b_s.transpose() * p;
+    Ok((
+        SMatrix::<f64, 3, 12>::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j]),
+        kind,
+    ))
+}
+
+/// Decay rate given to unreachable modes by the shifted CARE, 1/s: slower than any mode that
+/// matters for tracking over a 2000 s flight, fast enough for the sign iteration to separate.
+const SHIFT_PER_S: f64 = 1e-3;
+
+/// LQR gains scheduled along a reference: computed at knots spaced `knot_spacing_s` apart
+/// (each when the flight first needs it, with the coefficient estimates current then, so the
+/// guidance uses what the estimator has learned) and interpolated linearly in time.
+#[derive(Debug, Clone)]
+pub struct GainSchedule {
+    knots_s: Vec<f64>,
+    gains: Vec<Option<SMatrix<f64, 3, 12>>>,
+    weights: LqrWeights,
+    /// Knots whose gain came from the shifted CARE.
+    pub shifted: usize,
+    /// Knots solved so far.
+    pub solved: usize,
+}
+
+impl GainSchedule {
+    /// A schedule over the reference's time span.
+    pub fn new(reference: &Solution<12, 3>, weights: &LqrWeights, knot_spacing_s: f64) -> Self {
+        let (t0, tf) = (reference.t0_s, reference.tf_s);
+        let n = ((tf - t0) / knot_spacing_s).ceil().max(1.0) as usize;
+        let knots_s: Vec<f64> = (0..=n)
+            .map(|k| t0 + (tf - t0) * k as f64 / n as f64)
+            .collect();
+        Self {
+            gains: vec![None; knots_s.len()],
+            knots_s,
+            weights: *weights,
+            shifted: 0,
+            solved: 0,
+        }
+    }
+
+    fn gain_at_knot(
+        &mut self,
+        k: usize,
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        reference: &Solution<12, 3>,
+    ) -> Result<SMatrix<f64, 3, 12>, RiccatiError> {
+        if let Some(g) = self.gains[k] {
+            return Ok(g);
+        }
+        let t = self.knots_s[k];
+        let (g, kind) = lqr_gain(
+            vehicle,
+            eta,
+            &reference.state_at(t),
+            &reference.control_at(t),
+            &self.weights,
+        )?;
+        self.solved += 1;
+        if kind == GainKind::Shifted {
+            self.shifted += 1;
+        }
+        self.gains[k] = Some(g);
+        Ok(g)
+    }
+
+    /// The gain at time `t_s` (clamped to the reference's span).
+    pub fn gain(
+        &mut self,
+        t_s: f64,
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        reference: &Solution<12, 3>,
+    ) -> Result<SMatrix<f64, 3, 12>, RiccatiError> {
+        let last = self.knots_s.len() - 1;
+        let t = t_s.clamp(self.knots_s[0], self.knots_s[last]);
+        let k = self
+            .knots_s
+            .partition_point(|&s| s <= t)
+            .saturating_sub(1)
+            .min(last.saturating_sub(1));
+        let g0 = self.gain_at_knot(k, vehicle, eta, reference)?;
+        if last == 0 {
+            return Ok(g0);
+        }
+        let g1 = self.gain_at_knot(k + 1, vehicle, eta, reference)?;
+        let w = ((t - self.knots_s[k]) / (self.knots_s[k + 1] - self.knots_s[k])).clamp(0.0, 1.0);
+        Ok(g0 * (1.0 - w) + g1 * w)
+    }
+}
+
+/// The 12-state error ΔX = X − X_ref of eq. 19, with the longitude, heading and bank
+/// differences wrapped into (−π, π].
+pub fn state_error(x: &[f64; 12], x_ref: &[f64; 12]) -> [f64; 12] {
+    std::array::from_fn(|i| {
+        let d = x[i] - x_ref[i];
+        if matches!(i, 1 | 5 | 8) {
+            wrap_pi(d)
+        } else {
+            d
+        }
+    })
+}
+
+/// An angle wrapped into (−π, π].
+pub fn wrap_pi(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w == -PI { PI } else { w }
+}
+
+/// Gains K(t) of the finite-horizon LQR along the reference, on a uniform time grid.
+///
+/// The remedy DESIGN.md §5 names for what the pointwise CARE of eq. 26 cannot do: the frozen
+/// system has a mode the moments barely reach (along-track position: being late can only be
+/// made up by flying faster, which the frozen dynamics do not see pay off), so the pointwise
+/// gain lets it drift, hundreds of metres over the flight. The Riccati differential equation
+///
+///   −Ṗ = AᵀP + PA − PBR⁻¹BᵀP + Q,   P(t_f) = Q_f,
+///
+/// integrated backward along the reference sees the time-varying coupling and the terminal
+/// weight Q_f, and plans the correction over the remaining flight.
+#[derive(Debug, Clone)]
+pub struct GainTable {
+    t0_s: f64,
+    step_s: f64,
+    gains: Vec<SMatrix<f64, 3, 12>>,
+}
+
+impl GainTable {
+    /// Integrate the Riccati differential equation backward from the reference's final time
+    /// with RK4 on a grid of about `step_s`, in Bryson-scaled variables (Q = R = I; Q_f from
+    /// `terminal`'s maxima).
+    pub fn finite_horizon(
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        reference: &Solution<12, 3>,
+        weights: &LqrWeights,
+        terminal: &LqrWeights,
+        step_s: f64,
+    ) -> Result<Self, RiccatiError> {
+        use nalgebra::SMatrix as M;
+        let (t0, tf) = (reference.t0_s, reference.tf_s);
+        let n = ((tf - t0) / step_s).ceil().max(1.0) as usize;
+        let h = (tf - t0) / n as f64;
+        let dx = weights.state_max(vehicle.earth.radius_m);
+        let du = weights.moment_n_m;
+        let dxf = terminal.state_max(vehicle.earth.radius_m);
+        let scaled = |t: f64| -> (M<f64, 12, 12>, M<f64, 12, 3>) {
+            let (_, a, b) = six_dof_jacobian(
+                vehicle,
+                &reference.state_at(t),
+                &reference.control_at(t),
+                eta,
+            );
+            (
+                M::<f64, 12, 12>::from_fn(|i, j| a[(i, j)] * dx[j] / dx[i]),
+                M::<f64, 12, 3>::from_fn(|i, j| b[(i, j)] * du[j] / dx[i]),
+            )
+        };
+        // dP/dτ with τ = t_f − t.
+        let rhs = |p: &M<f64, 12, 12>, a: &M<f64, 12, 12>, b: &M<f64, 12, 3>| {
+            let pb = p * b;
+            let mut d = a.transpose() * p + p * a - pb * pb.transpose();
+            for i in 0..12 {
+                d[(i, i)] += 1.0;
+            }
+            d
+        };
+        let mut p = M::<f64, 12, 12>::from_fn(|i, j| {
+            if i == j {
+                (dx[i] / dxf[i]).powi(2)
+            } else {
+                0.0
+            }
+        });
+        let to_si = |p: &M<f64, 12, 12>, b: &M<f64, 12, 3>| {
+            let k_s = b.transpose() * p;
+            M::<f64, 3, 12>::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j])
+        };
+        let mut gains = vec![M::<f64, 3, 12>::zeros(); n + 1];
+        let (mut a1, mut b1) = scaled(tf);
+        gains[n] = to_si(&p, &b1);
+        for k in (0..n).rev() {
+            let t_hi = t0 + h * (k + 1) as f64;
+            let (am, bm) = scaled(t_hi - 0.5 * h);
+            let (a0, b0) = scaled(t_hi - h);
+            let k1 = rhs(&p, &a1, &b1);
+            let k2 = rhs(&(p + k1 * (0.5 * h)), &am, &bm);
+            let k3 = rhs(&(p + k2 * (0.5 * h)), &am, &bm);
+            let k4 = rhs(&(p + k3 * h), &a0, &b0);
+            p += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+            p = (p + p.transpose()) * 0.5;
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(RiccatiError::NotStabilizable(format!(
+                    "the Riccati differential equation diverged at t = {:.1} s",
+                    t_hi - h
+                )));
+            }
+            gains[k] = to_si(&p, &b0);
+            (a1, b1) = (a0, b0);
+        }
+        Ok(Self {
+            t0_s: t0,
+            step_s: h,
+            gains,
+        })
+    }
+
+    /// K(t), interpolated linearly (clamped to the table's span).
+    pub fn gain(&self, t_s: f64) -> SMatrix<f64, 3, 12> {
+        let last = self.gains.len() - 1;
+        let s = ((t_s - self.t0_s) / self.step_s).clamp(0.0, last as f64);
+        let k = (s.floor() as usize).min(last.saturating_sub(1));
+        if last == 0 {
+            return self.gains[0];
+        }
+        let w = s - k as f64;
+        self.gains[k] * (1.0 - w) + self.gains[k + 1] * w
+    }
+}

@@ -1,0 +1,515 @@
+//! What one closed-loop flight is: the truth, the sensors, the loop's rates and gains, an
+//! optional actuator failure and the replanning policy. Every field has a default; the
+//! defaults are the paper's normal case.
+
+use crate::config::{Invalid, require_finite, require_positive};
+use crate::control::SmcGains;
+use crate::estimation::EstimatorSettings;
+use crate::guidance::LqrWeights;
+use crate::trajectory::reentry::{PlannerSettings, TerminalConditions};
+use crate::vehicle::{CoeffFactors, Vehicle};
+use serde::{Deserialize, Serialize};
+
+/// A closed-loop flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlightConfig {
+    /// The vehicle as guidance, control, estimator and planner believe it.
+    pub vehicle: Vehicle,
+    /// The truth's coefficient factors η (1 = the model is right).
+    pub truth_eta: CoeffFactors,
+    /// Offsets of the truth's initial point-mass state from the reference's initial state.
+    pub initial_offset: InitialOffset,
+    /// Loop rates.
+    pub rates: LoopRates,
+    /// Navigation sensors and the coefficient estimator (its rate is the filter's rate).
+    pub estimator: EstimatorSettings,
+    /// Attitude sensor noise.
+    pub attitude_sensor: AttitudeSensor,
+    /// LQR guidance.
+    pub guidance: GuidanceSettings,
+    /// Sliding-mode attitude control.
+    pub control: SmcGains,
+    /// Optional loss of effectiveness on one axis.
+    pub failure: Option<ActuatorFailure>,
+    /// Online trajectory regeneration.
+    pub replan: ReplanSettings,
+    /// Time-history sampling rate, Hz (0: no history).
+    pub history_hz: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+}
+
+impl Default for FlightConfig {
+    fn default() -> Self {
+        Self {
+            vehicle: Vehicle::default(),
+            truth_eta: CoeffFactors::NOMINAL,
+            initial_offset: InitialOffset::default(),
+            rates: LoopRates::default(),
+            estimator: EstimatorSettings::default(),
+            attitude_sensor: AttitudeSensor::default(),
+            guidance: GuidanceSettings::default(),
+            control: SmcGains::default(),
+            failure: None,
+            replan: ReplanSettings::default(),
+            history_hz: 1.0,
+            seed: 1,
+        }
+    }
+}
+
+/// Offsets of the truth's initial state (dispersions land here).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialOffset {
+    /// Altitude, m.
+    pub altitude_m: f64,
+    /// Longitude, deg.
+    pub longitude_deg: f64,
+    /// Latitude, deg.
+    pub latitude_deg: f64,
+    /// Speed, m/s.
+    pub speed_mps: f64,
+    /// Flight-path angle, deg.
+    pub flight_path_deg: f64,
+    /// Heading, deg.
+    pub heading_deg: f64,
+}
+
+/// Rates of the loop's parts. The truth is integrated with the control period.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopRates {
+    /// Attitude control (SMC) and truth integration, Hz.
+    pub control_hz: f64,
+    /// LQR guidance, Hz; must divide the control rate.
+    pub guidance_hz: f64,
+}
+
+impl Default for LoopRates {
+    fn default() -> Self {
+        Self {
+            control_hz: 100.0,
+            guidance_hz: 10.0,
+        }
+    }
+}
+
+/// Noise of the attitude the inertial unit reports (flow angles and body rates), 1σ.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AttitudeSensor {
+    /// Flow angles (α, β, σ), deg.
+    pub angle_sigma_deg: f64,
+    /// Body rates, deg/s.
+    pub rate_sigma_deg_s: f64,
+}
+
+impl Default for AttitudeSensor {
+    fn default() -> Self {
+        Self {
+            angle_sigma_deg: 0.005,
+            rate_sigma_deg_s: 0.002,
+        }
+    }
+}
+
+/// How the LQR gains are scheduled along the reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GainMode {
+    /// The paper's eq. 26: the CARE of the model frozen at knots along the reference.
+    Frozen,
+    /// The Riccati differential equation integrated backward along the reference with a
+    /// terminal weight (see [`crate::guidance::lqr::GainTable`]).
+    FiniteHorizon,
+}
+
+/// Guidance settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GuidanceSettings {
+    /// Bryson's-rule weights.
+    pub weights: LqrWeights,
+    /// Gain scheduling.
+    pub gain_mode: GainMode,
+    /// Terminal weight Q_f of the finite-horizon LQR, by Bryson's rule (its moment entries
+    /// are unused).
+    pub terminal_weights: LqrWeights,
+    /// Spacing of the gain-schedule knots (frozen) or of the Riccati integration grid
+    /// (finite horizon) along the reference, s.
+    pub knot_spacing_s: f64,
+    /// Use the estimator's coefficient factors in guidance and control (else the model's
+    /// nominal ones, as a guidance without estimation would).
+    pub use_estimates: bool,
+    /// The guidance moment is held inside this multiple of the planning moment bounds.
+    pub moment_margin: f64,
+    /// Re-seed the command model from the measured attitude beyond this error, deg.
+    pub leash_deg: f64,
+    /// The flow-angle commands are held this far inside the vehicle's α, β and σ limits, deg.
+    pub limit_margin_deg: f64,
+}
+
+impl Default for GuidanceSettings {
+    fn default() -> Self {
+        Self {
+            weights: LqrWeights::default(),
+            gain_mode: GainMode::FiniteHorizon,
+            terminal_weights: LqrWeights {
+                radius_m: 20.0,
+                position_m: 20.0,
+                speed_mps: 0.1,
+                ..LqrWeights::default()
+            },
+            knot_spacing_s: 1.0,
+            use_estimates: true,
+            moment_margin: 1.5,
+            leash_deg: 2.0,
+            limit_margin_deg: 0.1,
+        }
+    }
+}
+
+/// Loss of effectiveness of one axis's control surfaces from a given time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorFailure {
+    /// Axis: 0 roll, 1 pitch, 2 yaw.
+    pub axis: usize,
+    /// Onset, s.
+    pub from_s: f64,
+    /// Remaining effectiveness, 0…1.
+    pub effectiveness: f64,
+}
+
+/// The paper's replanning (section 4.4): take the state at `start_s`, switch to the new
+/// reference at `switch_s`, or as soon as the solve has finished if it takes longer (the delay
+/// is recorded).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduledReplan {
+    /// Time of the state the solve starts from, s.
+    pub start_s: f64,
+    /// Time of the switch, s.
+    pub switch_s: f64,
+}
+
+/// Event-driven replanning: replan when the coefficients the active reference was planned
+/// with no longer predict, along the rest of that reference, what the estimator now believes.
+///
+/// Only factors whose estimate has moved significantly (more than `significance` of its
+/// standard deviations from the planned value) count, so an unobservable factor wandering
+/// inside its uncertainty triggers nothing. The drift is the largest relative change of C_L or
+/// C_D over the remaining reference's (α, V) samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EventReplan {
+    /// Relative coefficient drift that triggers a replan.
+    pub threshold: f64,
+    /// Significance of a factor change, in standard deviations of its estimate.
+    pub significance: f64,
+    /// First check, s (give the estimator time to settle).
+    pub earliest_s: f64,
+    /// Check interval, s.
+    pub check_interval_s: f64,
+    /// Minimum time between the starts of two replans, s.
+    pub min_interval_s: f64,
+    /// No replan with less than this left on the active reference, s.
+    pub min_remaining_s: f64,
+    /// Window the solve is given before the switch, s.
+    pub window_s: f64,
+    /// Largest number of event-driven replans.
+    pub max_replans: usize,
+}
+
+impl Default for EventReplan {
+    fn default() -> Self {
+        Self {
+            threshold: 0.01,
+            significance: 3.0,
+            earliest_s: 150.0,
+            check_interval_s: 10.0,
+            min_interval_s: 100.0,
+            min_remaining_s: 200.0,
+            window_s: 10.0,
+            max_replans: 3,
+        }
+    }
+}
+
+/// Online trajectory regeneration: when, where to, and how. The two triggers compose: the
+/// paper's scheduled replan and event-driven ones.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplanSettings {
+    /// The paper's scheduled replan, if any.
+    pub scheduled: Option<ScheduledReplan>,
+    /// Event-driven replans, if any.
+    pub event: Option<EventReplan>,
+    /// Target of the regenerated trajectory (J_GPM2).
+    pub target: Target,
+    /// Terminal speed and flight-path angle of the regenerated trajectory.
+    pub terminal: TerminalConditions,
+    /// Margin inside the vehicle's α and σ limits the online planner keeps, deg: the limits
+    /// bind at the collocation points only, and the interpolated reference and the tracking
+    /// around it need room.
+    pub limit_margin_deg: f64,
+    /// Planner settings of the online problem.
+    pub planner: PlannerSettings,
+}
+
+impl Default for ReplanSettings {
+    fn default() -> Self {
+        Self {
+            scheduled: None,
+            event: None,
+            target: Target::default(),
+            terminal: TerminalConditions::default(),
+            limit_margin_deg: 1.0,
+            planner: PlannerSettings::online(),
+        }
+    }
+}
+
+impl ReplanSettings {
+    /// True if any replanning is configured.
+    pub fn enabled(&self) -> bool {
+        self.scheduled.is_some() || self.event.is_some()
+    }
+}
+
+/// A target point of J_GPM2. The default is the paper's (50° E, 25° N, 30 km).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Target {
+    /// Altitude, m.
+    pub altitude_m: f64,
+    /// Longitude, deg.
+    pub longitude_deg: f64,
+    /// Latitude, deg.
+    pub latitude_deg: f64,
+}
+
+impl Default for Target {
+    fn default() -> Self {
+        Self {
+            altitude_m: 30_000.0,
+            longitude_deg: 50.0,
+            latitude_deg: 25.0,
+        }
+    }
+}
+
+impl FlightConfig {
+    /// The truth's initial point-mass state: the reference's plus the offsets.
+    pub fn truth_initial(&self, reference_x0: &[f64; 12]) -> [f64; 12] {
+        let o = &self.initial_offset;
+        let mut x = *reference_x0;
+        x[0] += o.altitude_m;
+        x[1] += o.longitude_deg.to_radians();
+        x[2] += o.latitude_deg.to_radians();
+        x[3] += o.speed_mps;
+        x[4] += o.flight_path_deg.to_radians();
+        x[5] += o.heading_deg.to_radians();
+        x
+    }
+
+    /// Check everything before a run; the error names the field by its dotted path.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
+        self.truth_eta
+            .validate()
+            .map_err(|e| e.within("truth_eta"))?;
+        let o = &self.initial_offset;
+        for (name, v) in [
+            ("altitude_m", o.altitude_m),
+            ("longitude_deg", o.longitude_deg),
+            ("latitude_deg", o.latitude_deg),
+            ("speed_mps", o.speed_mps),
+            ("flight_path_deg", o.flight_path_deg),
+            ("heading_deg", o.heading_deg),
+        ] {
+            require_finite(name, v).map_err(|e| e.within("initial_offset"))?;
+        }
+        let r = &self.rates;
+        require_positive("control_hz", r.control_hz).map_err(|e| e.within("rates"))?;
+        require_positive("guidance_hz", r.guidance_hz).map_err(|e| e.within("rates"))?;
+        divides(r.control_hz, r.guidance_hz).map_err(|m| Invalid::new("rates.guidance_hz", m))?;
+        self.estimator
+            .validate()
+            .map_err(|e| e.within("estimator"))?;
+        divides(r.control_hz, self.estimator.rate_hz)
+            .map_err(|m| Invalid::new("estimator.rate_hz", m))?;
+        let s = &self.attitude_sensor;
+        for (name, v) in [
+            ("angle_sigma_deg", s.angle_sigma_deg),
+            ("rate_sigma_deg_s", s.rate_sigma_deg_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Invalid::new(
+                    format!("attitude_sensor.{name}"),
+                    "must be finite and ≥ 0",
+                ));
+            }
+        }
+        let g = &self.guidance;
+        g.weights
+            .validate()
+            .map_err(|e| e.within("guidance.weights"))?;
+        g.terminal_weights
+            .validate()
+            .map_err(|e| e.within("guidance.terminal_weights"))?;
+        require_positive("knot_spacing_s", g.knot_spacing_s).map_err(|e| e.within("guidance"))?;
+        require_positive("moment_margin", g.moment_margin).map_err(|e| e.within("guidance"))?;
+        require_positive("leash_deg", g.leash_deg).map_err(|e| e.within("guidance"))?;
+        if !(g.limit_margin_deg.is_finite() && g.limit_margin_deg >= 0.0) {
+            return Err(Invalid::new(
+                "guidance.limit_margin_deg",
+                "must be finite and ≥ 0",
+            ));
+        }
+        self.control.validate().map_err(|e| e.within("control"))?;
+        if let Some(f) = &self.failure {
+            if f.axis > 2 {
+                return Err(Invalid::new(
+                    "failure.axis",
+                    "must be 0 (roll), 1 (pitch) or 2 (yaw)",
+                ));
+            }
+            require_finite("from_s", f.from_s).map_err(|e| e.within("failure"))?;
+            if !(0.0..=1.0).contains(&f.effectiveness) {
+                return Err(Invalid::new("failure.effectiveness", "must lie in [0, 1]"));
+            }
+        }
+        if let Some(p) = &self.replan.scheduled {
+            require_finite("start_s", p.start_s).map_err(|e| e.within("replan.scheduled"))?;
+            if !(p.switch_s >= p.start_s) {
+                return Err(Invalid::new(
+                    "replan.scheduled.switch_s",
+                    "must not be before start_s",
+                ));
+            }
+        }
+        if let Some(p) = &self.replan.event {
+            for (name, v) in [
+                ("threshold", p.threshold),
+                ("check_interval_s", p.check_interval_s),
+                ("window_s", p.window_s),
+            ] {
+                require_positive(name, v).map_err(|e| e.within("replan.event"))?;
+            }
+            for (name, v) in [
+                ("significance", p.significance),
+                ("earliest_s", p.earliest_s),
+                ("min_interval_s", p.min_interval_s),
+                ("min_remaining_s", p.min_remaining_s),
+            ] {
+                require_finite(name, v).map_err(|e| e.within("replan.event"))?;
+            }
+        }
+        if !(self.replan.limit_margin_deg.is_finite() && self.replan.limit_margin_deg >= 0.0) {
+            return Err(Invalid::new(
+                "replan.limit_margin_deg",
+                "must be finite and ≥ 0",
+            ));
+        }
+        let t = &self.replan.target;
+        for (name, v) in [
+            ("altitude_m", t.altitude_m),
+            ("longitude_deg", t.longitude_deg),
+            ("latitude_deg", t.latitude_deg),
+        ] {
+            require_finite(name, v).map_err(|e| e.within("replan.target"))?;
+        }
+        if !(self.history_hz.is_finite() && self.history_hz >= 0.0) {
+            return Err(Invalid::new("history_hz", "must be finite and ≥ 0"));
+        }
+        Ok(())
+    }
+}
+
+/// `fast` must be an integer multiple of `slow`.
+fn divides(fast: f64, slow: f64) -> Result<(), String> {
+    let ratio = fast / slow;
+    if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 {
+        return Err(format!(
+            "{slow} Hz must divide the control rate {fast} Hz a whole number of times"
+        ));
+    }
+    Ok(())
+}
+
+/// The paper's three closed-loop scenarios (section 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PaperScenario {
+    /// Section 4.2: truth = model, small navigation noise, offline J_GPM1 reference.
+    Normal,
+    /// Section 4.3: C_D +10 %, C_L0 −20 % in the truth, offline reference, guidance on the
+    /// nominal coefficients.
+    CoefficientError,
+    /// Section 4.4: the same errors, the UKF's estimates in the loop, J_GPM2 replanned to
+    /// (50° E, 25° N, 30 km) from the state at 120 s and switched to at 130 s; then replanned
+    /// again when the estimates of factors unobservable at 120 s (η_D2, η_L2: their terms grow
+    /// as the speed falls) have moved (see docs/simulation.md for why one replan cannot be
+    /// enough).
+    OnlineReplan,
+}
+
+impl PaperScenario {
+    /// All three, in the paper's order.
+    pub const ALL: [PaperScenario; 3] = [
+        PaperScenario::Normal,
+        PaperScenario::CoefficientError,
+        PaperScenario::OnlineReplan,
+    ];
+
+    /// Name used on the command line and in file names.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PaperScenario::Normal => "normal",
+            PaperScenario::CoefficientError => "coefficient_error",
+            PaperScenario::OnlineReplan => "online_replan",
+        }
+    }
+
+    /// Parse a name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s || p.name().replace('_', "-") == s)
+    }
+
+    /// The paper's coefficient errors: C_D +10 % (all drag factors 1.1), C_L0 −20 %.
+    pub fn paper_errors() -> CoeffFactors {
+        CoeffFactors {
+            d0: 1.1,
+            d1: 1.1,
+            d2: 1.1,
+            l0: 0.8,
+            l1: 1.0,
+            l2: 1.0,
+        }
+    }
+
+    /// The flight configuration.
+    pub fn config(&self) -> FlightConfig {
+        let mut c = FlightConfig::default();
+        match self {
+            PaperScenario::Normal => {}
+            PaperScenario::CoefficientError => {
+                c.truth_eta = Self::paper_errors();
+                c.guidance.use_estimates = false;
+            }
+            PaperScenario::OnlineReplan => {
+                c.truth_eta = Self::paper_errors();
+                c.replan.scheduled = Some(ScheduledReplan {
+                    start_s: 120.0,
+                    switch_s: 130.0,
+                });
+                c.replan.event = Some(EventReplan::default());
+            }
+        }
+        c
+    }
+}

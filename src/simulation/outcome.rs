@@ -1,0 +1,528 @@
+//! What a closed-loop flight produces: status, terminal errors, path-constraint and attitude
+//! statistics, estimator errors, replan records and, when asked, the time history.
+
+use super::config::FlightConfig;
+use crate::estimation::CoefficientEstimator;
+use crate::results::Table;
+use crate::vehicle::{CoeffFactors, Limits, PathQuantities, Vehicle};
+
+/// How a flight ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FlightStatus {
+    /// Reached the active reference's final time.
+    Completed,
+    /// Left the flight envelope (altitude or speed), with the state that did.
+    LeftEnvelope(String),
+    /// The state stopped being finite.
+    NonFinite,
+    /// The guidance could not compute a gain.
+    GuidanceFailure(String),
+    /// The estimator failed beyond repair.
+    EstimatorFailure(String),
+}
+
+impl FlightStatus {
+    /// Short name for tables.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FlightStatus::Completed => "completed",
+            FlightStatus::LeftEnvelope(_) => "left_envelope",
+            FlightStatus::NonFinite => "non_finite",
+            FlightStatus::GuidanceFailure(_) => "guidance_failure",
+            FlightStatus::EstimatorFailure(_) => "estimator_failure",
+        }
+    }
+
+    /// The reason, empty when completed.
+    pub fn reason(&self) -> String {
+        match self {
+            FlightStatus::Completed => String::new(),
+            FlightStatus::NonFinite => "a state became non-finite".into(),
+            FlightStatus::LeftEnvelope(s)
+            | FlightStatus::GuidanceFailure(s)
+            | FlightStatus::EstimatorFailure(s) => s.clone(),
+        }
+    }
+}
+
+/// Central angle between two points given by (longitude, latitude), rad (haversine).
+pub fn central_angle(lon1: f64, lat1: f64, lon2: f64, lat2: f64) -> f64 {
+    let s_lat = ((lat2 - lat1) * 0.5).sin();
+    let s_lon = ((lon2 - lon1) * 0.5).sin();
+    let a = s_lat * s_lat + lat1.cos() * lat2.cos() * s_lon * s_lon;
+    2.0 * a.sqrt().min(1.0).asin()
+}
+
+/// Terminal errors of the truth against the reference's final point.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TerminalErrors {
+    /// Altitude error, m (truth − reference).
+    pub altitude_m: f64,
+    /// Horizontal position error, great-circle distance at the reference's final radius, m.
+    pub position_m: f64,
+    /// Speed error, m/s.
+    pub speed_mps: f64,
+    /// Flight-path-angle error, deg.
+    pub flight_path_deg: f64,
+    /// Heading error, deg.
+    pub heading_deg: f64,
+}
+
+impl TerminalErrors {
+    /// Errors of `x` against `x_ref`.
+    pub fn between(_v: &Vehicle, x: &[f64; 12], x_ref: &[f64; 12]) -> Self {
+        Self {
+            altitude_m: x[0] - x_ref[0],
+            position_m: x_ref[0] * central_angle(x[1], x[2], x_ref[1], x_ref[2]),
+            speed_mps: x[3] - x_ref[3],
+            flight_path_deg: (x[4] - x_ref[4]).to_degrees(),
+            heading_deg: crate::guidance::wrap_pi(x[5] - x_ref[5]).to_degrees(),
+        }
+    }
+}
+
+/// Running mean, standard deviation and largest magnitude (Welford).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunningStats {
+    n: u64,
+    mean: f64,
+    m2: f64,
+    /// Largest |value| seen.
+    pub max_abs: f64,
+}
+
+impl RunningStats {
+    /// Add a value.
+    pub fn push(&mut self, x: f64) {
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+        self.max_abs = self.max_abs.max(x.abs());
+    }
+
+    /// Population standard deviation (0 for fewer than two values).
+    pub fn std(&self) -> f64 {
+        if self.n < 2 {
+            0.0
+        } else {
+            (self.m2 / self.n as f64).sqrt()
+        }
+    }
+
+    /// Mean.
+    pub fn mean(&self) -> f64 {
+        self.mean
+    }
+}
+
+/// Extremes of the path quantities and time spent beyond each limit.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PathStats {
+    /// Largest heating rate, W/m².
+    pub heat_rate_max_w_m2: f64,
+    /// Largest dynamic pressure, Pa.
+    pub dynamic_pressure_max_pa: f64,
+    /// Largest load factor, g0.
+    pub load_factor_max: f64,
+    /// Time above the heating limit, s.
+    pub heat_rate_over_s: f64,
+    /// Time above the dynamic-pressure limit, s.
+    pub dynamic_pressure_over_s: f64,
+    /// Time above the load-factor limit, s.
+    pub load_factor_over_s: f64,
+    /// Time with α outside its limits, s.
+    pub alpha_over_s: f64,
+    /// Time with |β| above its limit, s.
+    pub beta_over_s: f64,
+    /// Time with |σ| above its limit, s.
+    pub bank_over_s: f64,
+    /// Smallest α, rad.
+    pub alpha_min_rad: f64,
+    /// Largest α, rad.
+    pub alpha_max_rad: f64,
+    /// Largest |β|, rad.
+    pub beta_max_abs_rad: f64,
+    /// Largest |σ|, rad.
+    pub bank_max_abs_rad: f64,
+}
+
+impl PathStats {
+    fn new() -> Self {
+        Self {
+            alpha_min_rad: f64::INFINITY,
+            alpha_max_rad: f64::NEG_INFINITY,
+            ..Self::default()
+        }
+    }
+
+    /// Account one step of length `h_s`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe(
+        &mut self,
+        pq: &PathQuantities<f64>,
+        lim: &Limits,
+        alpha_out: bool,
+        beta_out: bool,
+        bank_out: bool,
+        h_s: f64,
+    ) {
+        self.heat_rate_max_w_m2 = self.heat_rate_max_w_m2.max(pq.heat_rate_w_m2);
+        self.dynamic_pressure_max_pa = self.dynamic_pressure_max_pa.max(pq.dynamic_pressure_pa);
+        self.load_factor_max = self.load_factor_max.max(pq.load_factor);
+        let over = |c: bool| if c { h_s } else { 0.0 };
+        self.heat_rate_over_s += over(pq.heat_rate_w_m2 > lim.heat_rate_max_w_m2);
+        self.dynamic_pressure_over_s += over(pq.dynamic_pressure_pa > lim.dynamic_pressure_max_pa);
+        self.load_factor_over_s += over(pq.load_factor > lim.load_factor_max);
+        self.alpha_over_s += over(alpha_out);
+        self.beta_over_s += over(beta_out);
+        self.bank_over_s += over(bank_out);
+    }
+
+    /// Track the flow-angle extremes.
+    pub fn observe_angles(&mut self, alpha: f64, beta: f64, sigma: f64) {
+        self.alpha_min_rad = self.alpha_min_rad.min(alpha);
+        self.alpha_max_rad = self.alpha_max_rad.max(alpha);
+        self.beta_max_abs_rad = self.beta_max_abs_rad.max(beta.abs());
+        self.bank_max_abs_rad = self.bank_max_abs_rad.max(sigma.abs());
+    }
+}
+
+/// One online trajectory regeneration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplanRecord {
+    /// Time of the state the solve started from, s.
+    pub start_s: f64,
+    /// Wall time of the solve, s.
+    pub wall_s: f64,
+    /// SQP iterations (both stages).
+    pub iterations: usize,
+    /// Solver status (or the error).
+    pub status: String,
+    /// Whether the new reference was accepted (converged).
+    pub accepted: bool,
+    /// Time the guidance switched to it, s (NaN if it never did).
+    pub switch_s: f64,
+    /// Switch delay beyond the scheduled switch time, s.
+    pub delay_s: f64,
+    /// Distance of the planned final point from the target, m.
+    pub planned_miss_m: f64,
+    /// Final time of the new reference, s.
+    pub final_time_s: f64,
+}
+
+/// The outcome of one flight.
+#[derive(Debug, Clone)]
+pub struct FlightOutcome {
+    /// How it ended.
+    pub status: FlightStatus,
+    /// Time it ended, s.
+    pub end_time_s: f64,
+    /// Final time of the reference active at the end, s.
+    pub reference_final_time_s: f64,
+    /// Final truth state.
+    pub final_state: [f64; 12],
+    /// Terminal errors against the active reference's final point.
+    pub terminal: TerminalErrors,
+    /// Distance of the final point from the replan target, m (NaN without replanning).
+    pub target_miss_m: f64,
+    /// Path and flow-angle statistics.
+    pub path: PathStats,
+    /// Standard deviation of the attitude tracking error (α, β, σ) against the guidance
+    /// command, deg.
+    pub attitude_error_std_deg: [f64; 3],
+    /// Largest attitude tracking error (α, β, σ), deg.
+    pub attitude_error_max_deg: [f64; 3],
+    /// Estimator's C_L and C_D errors at 100 s, %.
+    pub cl_error_100s_pct: f64,
+    /// C_D error at 100 s, %.
+    pub cd_error_100s_pct: f64,
+    /// C_L error at the end, %.
+    pub cl_error_end_pct: f64,
+    /// C_D error at the end, %.
+    pub cd_error_end_pct: f64,
+    /// Final factor estimates (d0, d1, d2, l0, l1, l2).
+    pub eta_estimate: [f64; 6],
+    /// Measurements the filter refused.
+    pub filter_rejected: usize,
+    /// Command-model re-seeds (vehicle further than the leash from the command).
+    pub command_reseeds: usize,
+    /// Time the flow-angle commands were held at a limit, s.
+    pub command_limited_s: f64,
+    /// Gain knots solved for the final reference, and how many by the shifted CARE.
+    pub gain_knots: usize,
+    /// Shifted-CARE knots.
+    pub gain_knots_shifted: usize,
+    /// Replans.
+    pub replans: Vec<ReplanRecord>,
+    /// Last guidance moment, N·m.
+    pub last_guidance_moment_n_m: [f64; 3],
+    /// Last control moment command, N·m.
+    pub last_control_moment_n_m: [f64; 3],
+    /// Wall time of the run, s (replans included).
+    pub wall_s: f64,
+    /// Time history, when asked for.
+    pub history: Option<History>,
+    /// The truth's factors (as applied).
+    pub truth_eta: CoeffFactors,
+}
+
+impl FlightOutcome {
+    pub(super) fn new(cfg: &FlightConfig) -> Self {
+        Self {
+            status: FlightStatus::Completed,
+            end_time_s: f64::NAN,
+            reference_final_time_s: f64::NAN,
+            final_state: [f64::NAN; 12],
+            terminal: TerminalErrors::default(),
+            target_miss_m: f64::NAN,
+            path: PathStats::new(),
+            attitude_error_std_deg: [f64::NAN; 3],
+            attitude_error_max_deg: [f64::NAN; 3],
+            cl_error_100s_pct: f64::NAN,
+            cd_error_100s_pct: f64::NAN,
+            cl_error_end_pct: f64::NAN,
+            cd_error_end_pct: f64::NAN,
+            eta_estimate: [f64::NAN; 6],
+            filter_rejected: 0,
+            command_reseeds: 0,
+            command_limited_s: 0.0,
+            gain_knots: 0,
+            gain_knots_shifted: 0,
+            replans: Vec::new(),
+            last_guidance_moment_n_m: [0.0; 3],
+            last_control_moment_n_m: [0.0; 3],
+            wall_s: 0.0,
+            history: None,
+            truth_eta: cfg.truth_eta,
+        }
+    }
+
+    /// Total replan wall time, s.
+    pub fn replan_wall_s(&self) -> f64 {
+        self.replans.iter().map(|r| r.wall_s).sum()
+    }
+
+    /// Largest attitude-error standard deviation over α, β and σ, deg.
+    pub fn attitude_error_std_max_deg(&self) -> f64 {
+        self.attitude_error_std_deg
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+    }
+
+    /// A one-row summary table (columns documented in docs/simulation.md).
+    pub fn summary_table(&self) -> Table {
+        let mut t = Table::default();
+        let one = |x: f64| vec![x];
+        t.f64("end_time_s", one(self.end_time_s));
+        t.f64("reference_final_time_s", one(self.reference_final_time_s));
+        t.bool("completed", vec![self.status == FlightStatus::Completed]);
+        t.f64("terminal_altitude_error_m", one(self.terminal.altitude_m));
+        t.f64("terminal_position_error_m", one(self.terminal.position_m));
+        t.f64("terminal_speed_error_mps", one(self.terminal.speed_mps));
+        t.f64(
+            "terminal_flight_path_error_deg",
+            one(self.terminal.flight_path_deg),
+        );
+        t.f64("terminal_heading_error_deg", one(self.terminal.heading_deg));
+        t.f64("target_miss_m", one(self.target_miss_m));
+        let p = &self.path;
+        t.f64("heat_rate_max_w_m2", one(p.heat_rate_max_w_m2));
+        t.f64("dynamic_pressure_max_pa", one(p.dynamic_pressure_max_pa));
+        t.f64("load_factor_max", one(p.load_factor_max));
+        t.f64("heat_rate_over_s", one(p.heat_rate_over_s));
+        t.f64("dynamic_pressure_over_s", one(p.dynamic_pressure_over_s));
+        t.f64("load_factor_over_s", one(p.load_factor_over_s));
+        t.f64("alpha_over_s", one(p.alpha_over_s));
+        t.f64("beta_over_s", one(p.beta_over_s));
+        t.f64("bank_over_s", one(p.bank_over_s));
+        t.f64("alpha_min_deg", one(p.alpha_min_rad.to_degrees()));
+        t.f64("alpha_max_deg", one(p.alpha_max_rad.to_degrees()));
+        t.f64("beta_max_abs_deg", one(p.beta_max_abs_rad.to_degrees()));
+        t.f64("bank_max_abs_deg", one(p.bank_max_abs_rad.to_degrees()));
+        for (i, n) in ["alpha", "beta", "bank"].iter().enumerate() {
+            t.f64(
+                &format!("{n}_error_std_deg"),
+                one(self.attitude_error_std_deg[i]),
+            );
+            t.f64(
+                &format!("{n}_error_max_deg"),
+                one(self.attitude_error_max_deg[i]),
+            );
+        }
+        t.f64("cl_error_100s_pct", one(self.cl_error_100s_pct));
+        t.f64("cd_error_100s_pct", one(self.cd_error_100s_pct));
+        t.f64("cl_error_end_pct", one(self.cl_error_end_pct));
+        t.f64("cd_error_end_pct", one(self.cd_error_end_pct));
+        for (i, n) in ["d0", "d1", "d2", "l0", "l1", "l2"].iter().enumerate() {
+            t.f64(&format!("eta_{n}_estimate"), one(self.eta_estimate[i]));
+            t.f64(&format!("eta_{n}_truth"), one(self.truth_eta.to_array()[i]));
+        }
+        t.f64("replan_count", one(self.replans.len() as f64));
+        t.f64(
+            "replans_accepted",
+            one(self.replans.iter().filter(|r| r.accepted).count() as f64),
+        );
+        t.f64("replan_wall_s", one(self.replan_wall_s()));
+        t.f64(
+            "replan_iterations",
+            one(self.replans.iter().map(|r| r.iterations as f64).sum()),
+        );
+        t.f64(
+            "replan_delay_s",
+            one(self
+                .replans
+                .iter()
+                .map(|r| r.delay_s)
+                .fold(0.0, |a, b| if b.is_nan() { a } else { a + b })),
+        );
+        t.f64("filter_rejected", one(self.filter_rejected as f64));
+        t.f64("command_reseeds", one(self.command_reseeds as f64));
+        t.f64("command_limited_s", one(self.command_limited_s));
+        t.f64("wall_s", one(self.wall_s));
+        t
+    }
+
+    /// The replans as a table, one row each.
+    pub fn replan_table(&self) -> Table {
+        let r = &self.replans;
+        let col = |f: &dyn Fn(&ReplanRecord) -> f64| r.iter().map(f).collect::<Vec<f64>>();
+        let mut t = Table::default();
+        t.f64("start_s", col(&|x| x.start_s));
+        t.f64("wall_s", col(&|x| x.wall_s));
+        t.f64("iterations", col(&|x| x.iterations as f64));
+        t.bool("accepted", r.iter().map(|x| x.accepted).collect());
+        t.f64("switch_s", col(&|x| x.switch_s));
+        t.f64("delay_s", col(&|x| x.delay_s));
+        t.f64("planned_miss_m", col(&|x| x.planned_miss_m));
+        t.f64("final_time_s", col(&|x| x.final_time_s));
+        t
+    }
+}
+
+/// The sampled time history of a flight (columns documented in docs/simulation.md).
+#[derive(Debug, Clone, Default)]
+pub struct History {
+    cols: Vec<(&'static str, Vec<f64>)>,
+}
+
+impl History {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.cols.first().map_or(0, |c| c.1.len())
+    }
+
+    /// True if empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// A column by name.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.cols
+            .iter()
+            .find(|c| c.0 == name)
+            .map(|c| c.1.as_slice())
+    }
+
+    fn put(&mut self, i: usize, name: &'static str, v: f64) {
+        if self.cols.len() <= i {
+            self.cols.push((name, Vec::new()));
+        }
+        debug_assert_eq!(self.cols[i].0, name);
+        self.cols[i].1.push(v);
+    }
+
+    /// Append one sample.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn push(
+        &mut self,
+        v: &Vehicle,
+        t: f64,
+        x: &[f64; 12],
+        x_ref: &[f64; 12],
+        cmd: &[f64; 6],
+        m_g: &[f64; 3],
+        m_c: &[f64; 3],
+        delta: &[f64; 3],
+        ukf: &CoefficientEstimator,
+        truth_eta: &CoeffFactors,
+    ) {
+        let r0 = v.earth.radius_m;
+        let deg = f64::to_degrees;
+        let te = TerminalErrors::between(v, x, x_ref);
+        let pq = v.path_quantities(x[0], x[3], x[6], truth_eta);
+        let eta = ukf.factors().to_array();
+        let (cl, cd) = ukf.coefficients(x[6]);
+        let vals: [(&'static str, f64); 49] = [
+            ("t_s", t),
+            ("altitude_m", x[0] - r0),
+            ("longitude_deg", deg(x[1])),
+            ("latitude_deg", deg(x[2])),
+            ("speed_mps", x[3]),
+            ("flight_path_deg", deg(x[4])),
+            ("heading_deg", deg(x[5])),
+            ("alpha_deg", deg(x[6])),
+            ("beta_deg", deg(x[7])),
+            ("bank_deg", deg(x[8])),
+            ("omega_x_deg_s", deg(x[9])),
+            ("omega_y_deg_s", deg(x[10])),
+            ("omega_z_deg_s", deg(x[11])),
+            ("ref_altitude_m", x_ref[0] - r0),
+            ("ref_longitude_deg", deg(x_ref[1])),
+            ("ref_latitude_deg", deg(x_ref[2])),
+            ("ref_speed_mps", x_ref[3]),
+            ("ref_flight_path_deg", deg(x_ref[4])),
+            ("ref_heading_deg", deg(x_ref[5])),
+            ("ref_alpha_deg", deg(x_ref[6])),
+            ("ref_bank_deg", deg(x_ref[8])),
+            ("cmd_alpha_deg", deg(cmd[0])),
+            ("cmd_beta_deg", deg(cmd[1])),
+            ("cmd_bank_deg", deg(cmd[2])),
+            ("altitude_error_m", te.altitude_m),
+            ("position_error_m", te.position_m),
+            ("speed_error_mps", te.speed_mps),
+            ("flight_path_error_deg", te.flight_path_deg),
+            ("heading_error_deg", te.heading_deg),
+            ("guidance_mx_n_m", m_g[0]),
+            ("guidance_my_n_m", m_g[1]),
+            ("guidance_mz_n_m", m_g[2]),
+            ("control_mx_n_m", m_c[0]),
+            ("control_my_n_m", m_c[1]),
+            ("control_mz_n_m", m_c[2]),
+            ("deflection_roll_deg", deg(delta[0])),
+            ("deflection_pitch_deg", deg(delta[1])),
+            ("deflection_yaw_deg", deg(delta[2])),
+            ("eta_d0", eta[0]),
+            ("eta_d1", eta[1]),
+            ("eta_d2", eta[2]),
+            ("eta_l0", eta[3]),
+            ("eta_l1", eta[4]),
+            ("eta_l2", eta[5]),
+            (
+                "cl_error_pct",
+                100.0 * (cl / v.aero.cl(x[6], x[3], truth_eta) - 1.0),
+            ),
+            (
+                "cd_error_pct",
+                100.0 * (cd / v.aero.cd(x[6], x[3], truth_eta) - 1.0),
+            ),
+            ("heat_rate_w_m2", pq.heat_rate_w_m2),
+            ("dynamic_pressure_pa", pq.dynamic_pressure_pa),
+            ("load_factor", pq.load_factor),
+        ];
+        for (i, (name, val)) in vals.into_iter().enumerate() {
+            self.put(i, name, val);
+        }
+    }
+
+    /// As a table.
+    pub fn table(&self) -> Table {
+        let mut t = Table::default();
+        for (name, c) in &self.cols {
+            t.f64(name, c.clone());
+        }
+        t
+    }
+}
