@@ -76,20 +76,31 @@ impl CommandModel {
         }
     }
 
-    /// Advance by `dt_s` (one RK4 step, the point-mass state held).
-    pub fn advance(&mut self, vehicle: &Vehicle, eta: &CoeffFactors, pm: &[f64; 6], dt_s: f64) {
+    /// Advance by `dt_s` with the point-mass state held: one Heun step whose first stage is
+    /// `cmd` (the command just issued at the current state), so a control period costs one new
+    /// evaluation of eq. 2. The command moves on the guidance's slow time scale (body
+    /// accelerations ≤ 0.4–2 °/s²), where Heun's error over 20 ms is below 1e-9 rad.
+    pub fn advance(
+        &mut self,
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        pm: &[f64; 6],
+        cmd: &AttitudeCommand,
+        dt_s: f64,
+    ) {
         let m = self.moment_n_m;
-        let f = |a: &[f64; 6]| Self::rhs(vehicle, eta, pm, a, &m);
-        let add = |a: &[f64; 6], k: &[f64; 6], h: f64| -> [f64; 6] {
-            std::array::from_fn(|i| a[i] + h * k[i])
-        };
         let x = self.state;
-        let k1 = f(&x);
-        let k2 = f(&add(&x, &k1, 0.5 * dt_s));
-        let k3 = f(&add(&x, &k2, 0.5 * dt_s));
-        let k4 = f(&add(&x, &k3, dt_s));
-        self.state =
-            std::array::from_fn(|i| x[i] + dt_s / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]));
+        let k1 = [
+            cmd.angle_rates_rad_s[0],
+            cmd.angle_rates_rad_s[1],
+            cmd.angle_rates_rad_s[2],
+            cmd.body_accel_rad_s2[0],
+            cmd.body_accel_rad_s2[1],
+            cmd.body_accel_rad_s2[2],
+        ];
+        let pred: [f64; 6] = std::array::from_fn(|i| x[i] + dt_s * k1[i]);
+        let k2 = Self::rhs(vehicle, eta, pm, &pred, &m);
+        self.state = std::array::from_fn(|i| x[i] + 0.5 * dt_s * (k1[i] + k2[i]));
     }
 
     /// Hold the command inside flow-angle limits `lo`…`hi` (α, β, σ), rad: a command past a

@@ -78,6 +78,10 @@ pub struct InitialOffset {
 }
 
 /// Rates of the loop's parts. The truth is integrated with the control period.
+///
+/// Control at 50 Hz is ten times the actuators' 5 Hz bandwidth; at 100 Hz the terminal errors
+/// and the attitude error change by less than 2 m and 0.0003° (measured, docs/simulation.md)
+/// for twice the cost.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoopRates {
@@ -90,7 +94,7 @@ pub struct LoopRates {
 impl Default for LoopRates {
     fn default() -> Self {
         Self {
-            control_hz: 100.0,
+            control_hz: 50.0,
             guidance_hz: 10.0,
         }
     }

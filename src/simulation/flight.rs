@@ -495,12 +495,17 @@ impl<'a> Loop<'a> {
             let h = self.dt.min(tf - t);
             let eff = self.effectiveness(t);
             x = self.step_truth(&x, &delta_c, eff, h);
-            cmd_model.advance(&v, &eta_g, &nav, h);
+            cmd_model.advance(&v, &eta_g, &nav, &cmd, h);
             if cmd_model.limit(&v, &eta_g, &nav, &cmd_lo, &cmd_hi) {
                 out.command_limited_s += h;
             }
-            t += h;
             k += 1;
+            // Time from the step count, not by summation: a tick due at 120 s lands on it.
+            t = if h < self.dt {
+                tf
+            } else {
+                reference.t0_s + k as f64 * self.dt
+            };
 
             if !x.iter().all(|c| c.is_finite()) {
                 break FlightStatus::NonFinite;
