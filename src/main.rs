@@ -54,6 +54,31 @@ enum Command {
         #[arg(long, default_value = "results/plan")]
         out: PathBuf,
     },
+    /// Fly one closed-loop flight (truth 6-DOF, UKF, LQR guidance, sliding-mode attitude
+    /// control, online replanning) along the mission's offline reference; writes
+    /// OUT/summary.parquet, OUT/history.parquet, OUT/replans.parquet, OUT/reference.parquet
+    /// and the figures OUT/errors.png and OUT/attitude.png.
+    Fly {
+        /// The paper's scenario: normal, coefficient-error or online-replan.
+        #[arg(long, default_value = "normal")]
+        scenario: String,
+        /// Flight configuration TOML (fields of docs/simulation.md); replaces the scenario.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Mission of the offline reference (default: the paper's, as in
+        /// campaigns/paper_offline.toml).
+        #[arg(long)]
+        mission: Option<PathBuf>,
+        /// Seed of the sensor noise (overrides the configuration's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output directory.
+        #[arg(long, default_value = "results/fly")]
+        out: PathBuf,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
     /// Run the UKF coefficient estimator on its own: the paper's coefficient-error case
     /// (C_D +10 %, C_L0 −20 %) flown open loop along a glide α/σ schedule with noisy
     /// navigation measurements; writes the estimate history to OUT/estimate.parquet.
@@ -208,6 +233,21 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Fly {
+            scenario,
+            config,
+            mission,
+            seed,
+            out,
+            no_plots,
+        } => fly(
+            &scenario,
+            config.as_ref(),
+            mission.as_ref(),
+            seed,
+            &out,
+            no_plots,
+        ),
         Command::Estimate {
             seed,
             duration_s,
@@ -277,4 +317,163 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+fn read(path: &PathBuf) -> Result<(String, String), String> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+    Ok((name, text))
+}
+
+fn fly(
+    scenario: &str,
+    config: Option<&PathBuf>,
+    mission: Option<&PathBuf>,
+    seed: Option<u64>,
+    out: &std::path::Path,
+    no_plots: bool,
+) -> Result<(), String> {
+    use reentry::simulation::{FlightConfig, PaperScenario, fly};
+    // Everything is read and validated before the (long) offline solve.
+    let (m, mission_text) = match mission {
+        Some(p) => {
+            let (name, text) = read(p)?;
+            (
+                Mission::from_toml(&name, &text).map_err(|e| e.to_string())?,
+                text,
+            )
+        }
+        None => (
+            Mission::default(),
+            String::from("(built-in paper offline mission)"),
+        ),
+    };
+    let (mut cfg, cfg_text, label) = match config {
+        Some(p) => {
+            let (name, text) = read(p)?;
+            let c = FlightConfig::from_toml(&name, &text).map_err(|e| e.to_string())?;
+            if c.vehicle != m.vehicle {
+                return Err(format!(
+                    "{name}: its vehicle differs from the mission's; give both the same vehicle"
+                ));
+            }
+            (c, text, name)
+        }
+        None => {
+            let s = PaperScenario::from_name(scenario).ok_or_else(|| {
+                format!(
+                    "--scenario: unknown scenario `{scenario}` (normal, coefficient-error, online-replan)"
+                )
+            })?;
+            let mut c = s.config();
+            c.vehicle = m.vehicle;
+            (c, String::new(), s.name().to_string())
+        }
+    };
+    if let Some(s) = seed {
+        cfg.seed = s;
+    }
+    cfg.validate()
+        .map_err(|e| format!("flight configuration: {e}"))?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+
+    let plan = m.plan().map_err(|e| format!("offline reference: {e}"))?;
+    if plan.reference.status != reentry::trajectory::Status::Converged {
+        return Err(format!(
+            "offline reference: the planner did not converge ({})",
+            plan.reference.message
+        ));
+    }
+    println!(
+        "offline reference: {} iterations, {:.2} s, final time {:.1} s",
+        plan.iterations(),
+        plan.wall_s,
+        plan.reference.tf_s
+    );
+    let o = fly(&cfg, &plan.reference, &m.eta).map_err(|e| format!("flight configuration: {e}"))?;
+
+    let cfg_toml = toml::to_string(&cfg).map_err(|e| e.to_string())?;
+    let meta = [
+        ("reentry_version", env!("CARGO_PKG_VERSION").to_string()),
+        ("scenario", label.clone()),
+        ("flight_config", cfg_toml),
+        ("flight_config_file", cfg_text),
+        ("mission", mission_text),
+        ("seed", cfg.seed.to_string()),
+    ];
+    let write = |t: &reentry::results::Table, file: &str| -> Result<std::path::PathBuf, String> {
+        let p = out.join(file);
+        t.write_parquet(&p, &meta).map_err(|e| e.to_string())?;
+        Ok(p)
+    };
+    let mut written = vec![write(&o.summary_table(), "summary.parquet")?];
+    written.push(write(&o.replan_table(), "replans.parquet")?);
+    let (reference, _) = reference_table(&m, &plan);
+    written.push(write(&reference, "reference.parquet")?);
+    if let Some(h) = &o.history {
+        let table = h.table();
+        written.push(write(&table, "history.parquet")?);
+        if !no_plots {
+            let figs = reentry::results::plot::flight_figures(&table, out, &label)
+                .map_err(|e| e.to_string())?;
+            written.extend(figs);
+        }
+    }
+
+    let te = &o.terminal;
+    println!(
+        "{label}: {} at {:.1} s (reference ends at {:.1} s){}",
+        o.status.as_str(),
+        o.end_time_s,
+        o.reference_final_time_s,
+        match o.status.reason() {
+            r if r.is_empty() => String::new(),
+            r => format!(": {r}"),
+        }
+    );
+    println!(
+        "terminal errors: altitude {:.1} m, position {:.1} m, speed {:.3} m/s, flight path {:.4} deg, heading {:.4} deg",
+        te.altitude_m, te.position_m, te.speed_mps, te.flight_path_deg, te.heading_deg
+    );
+    let p = &o.path;
+    println!(
+        "max heating {:.1} kW/m², dynamic pressure {:.1} kPa, load factor {:.3}; AOA {:.2}…{:.2} deg, |bank| ≤ {:.2} deg",
+        p.heat_rate_max_w_m2 / 1e3,
+        p.dynamic_pressure_max_pa / 1e3,
+        p.load_factor_max,
+        p.alpha_min_rad.to_degrees(),
+        p.alpha_max_rad.to_degrees(),
+        p.bank_max_abs_rad.to_degrees()
+    );
+    println!(
+        "attitude error std (AOA, sideslip, bank): {:.4} {:.4} {:.4} deg; C_L/C_D error at 100 s {:.3}/{:.3} %",
+        o.attitude_error_std_deg[0],
+        o.attitude_error_std_deg[1],
+        o.attitude_error_std_deg[2],
+        o.cl_error_100s_pct,
+        o.cd_error_100s_pct
+    );
+    for r in &o.replans {
+        println!(
+            "replan from {:.1} s: {} in {:.2} s ({} iterations), switched at {:.1} s (delay {:.2} s)",
+            r.start_s, r.status, r.wall_s, r.iterations, r.switch_s, r.delay_s
+        );
+    }
+    if cfg.replan.enabled() {
+        println!(
+            "distance to the target at the end: {:.1} m",
+            o.target_miss_m
+        );
+    }
+    println!("flight wall time {:.2} s", o.wall_s);
+    for p in &written {
+        println!("wrote {}", p.display());
+    }
+    if o.status != reentry::simulation::FlightStatus::Completed {
+        return Err(format!(
+            "{label}: the flight ended early: {}",
+            o.status.reason()
+        ));
+    }
+    Ok(())
 }

@@ -290,48 +290,17 @@ impl GainTable {
                 M::<f64, 12, 3>::from_fn(|i, j| b[(i, j)] * du[j] / dx[i]),
             )
         };
-        // dP/dτ with τ = t_f − t.
-        let rhs = |p: &M<f64, 12, 12>, a: &M<f64, 12, 12>, b: &M<f64, 12, 3>| {
-            let pb = p * b;
-            let mut d = a.transpose() * p + p * a - pb * pb.transpose();
-            for i in 0..12 {
-                d[(i, i)] += 1.0;
-            }
-            d
-        };
-        let mut p = M::<f64, 12, 12>::from_fn(|i, j| {
+        let p_final = SMatrix::<f64, 12, 12>::from_fn(|i, j| {
             if i == j {
                 (dx[i] / dxf[i]).powi(2)
             } else {
                 0.0
             }
         });
-        let to_si = |p: &M<f64, 12, 12>, b: &M<f64, 12, 3>| {
+        let gains = riccati_backward(scaled, p_final, t0, tf, n, |p, b| {
             let k_s = b.transpose() * p;
             M::<f64, 3, 12>::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j])
-        };
-        let mut gains = vec![M::<f64, 3, 12>::zeros(); n + 1];
-        let (mut a1, mut b1) = scaled(tf);
-        gains[n] = to_si(&p, &b1);
-        for k in (0..n).rev() {
-            let t_hi = t0 + h * (k + 1) as f64;
-            let (am, bm) = scaled(t_hi - 0.5 * h);
-            let (a0, b0) = scaled(t_hi - h);
-            let k1 = rhs(&p, &a1, &b1);
-            let k2 = rhs(&(p + k1 * (0.5 * h)), &am, &bm);
-            let k3 = rhs(&(p + k2 * (0.5 * h)), &am, &bm);
-            let k4 = rhs(&(p + k3 * h), &a0, &b0);
-            p += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-            p = (p + p.transpose()) * 0.5;
-            if !p.iter().all(|v| v.is_finite()) {
-                return Err(RiccatiError::NotStabilizable(format!(
-                    "the Riccati differential equation diverged at t = {:.1} s",
-                    t_hi - h
-                )));
-            }
-            gains[k] = to_si(&p, &b0);
-            (a1, b1) = (a0, b0);
-        }
+        })?;
         Ok(Self {
             t0_s: t0,
             step_s: h,
@@ -349,5 +318,108 @@ impl GainTable {
         }
         let w = s - k as f64;
         self.gains[k] * (1.0 - w) + self.gains[k + 1] * w
+    }
+}
+
+/// Integrate −Ṗ = AᵀP + PA − PBBᵀP + I (scaled: Q = R = I) backward from P(t_f) = `p_final`
+/// on `n` RK4 steps, returning `gain(P, B)` at the n + 1 grid points from t0 to tf.
+fn riccati_backward<const N: usize, const M: usize, F, G, K>(
+    scaled: F,
+    p_final: SMatrix<f64, N, N>,
+    t0: f64,
+    tf: f64,
+    n: usize,
+    gain: G,
+) -> Result<Vec<K>, RiccatiError>
+where
+    F: Fn(f64) -> (SMatrix<f64, N, N>, SMatrix<f64, N, M>),
+    G: Fn(&SMatrix<f64, N, N>, &SMatrix<f64, N, M>) -> K,
+{
+    let h = (tf - t0) / n as f64;
+    // dP/dτ with τ = t_f − t.
+    let rhs = |p: &SMatrix<f64, N, N>, a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, M>| {
+        let pb = p * b;
+        let mut d = a.transpose() * p + p * a - pb * pb.transpose();
+        for i in 0..N {
+            d[(i, i)] += 1.0;
+        }
+        d
+    };
+    let mut p = p_final;
+    let (mut a1, mut b1) = scaled(tf);
+    let mut out = Vec::with_capacity(n + 1);
+    out.push(gain(&p, &b1));
+    for k in (0..n).rev() {
+        let t_hi = t0 + h * (k + 1) as f64;
+        let (am, bm) = scaled(t_hi - 0.5 * h);
+        let (a0, b0) = scaled(t_hi - h);
+        let k1 = rhs(&p, &a1, &b1);
+        let k2 = rhs(&(p + k1 * (0.5 * h)), &am, &bm);
+        let k3 = rhs(&(p + k2 * (0.5 * h)), &am, &bm);
+        let k4 = rhs(&(p + k3 * h), &a0, &b0);
+        p += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+        p = (p + p.transpose()) * 0.5;
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(RiccatiError::NotStabilizable(format!(
+                "the Riccati differential equation diverged at t = {:.1} s",
+                t_hi - h
+            )));
+        }
+        out.push(gain(&p, &b0));
+        (a1, b1) = (a0, b0);
+    }
+    out.reverse();
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, SMatrix};
+
+    /// Over a horizon long against the closed loop's time constants, the Riccati differential
+    /// equation with constant (A, B) settles on the CARE's stabilizing solution: two independent
+    /// formulations of eq. 26 agree.
+    #[test]
+    fn riccati_differential_equation_settles_on_the_care_solution() {
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let a = SMatrix::<f64, 6, 6>::from_fn(|_, _| 0.5 * rnd());
+        let b = SMatrix::<f64, 6, 2>::from_fn(|_, _| rnd());
+        let p_care = solve_care(
+            &DMatrix::from_column_slice(6, 6, a.as_slice()),
+            &DMatrix::from_column_slice(6, 2, b.as_slice()),
+            &DMatrix::identity(6, 6),
+            &DMatrix::identity(2, 2),
+        )
+        .expect("stabilizable");
+        let ps = riccati_backward(
+            |_| (a, b),
+            SMatrix::<f64, 6, 6>::zeros(),
+            0.0,
+            60.0,
+            6000,
+            |p, _| *p,
+        )
+        .expect("finite");
+        let p0 = DMatrix::from_column_slice(6, 6, ps[0].as_slice());
+        let rel = (&p0 - &p_care).norm() / p_care.norm();
+        assert!(rel < 1e-8, "relative difference {rel:e}");
+        // At the final time P is the terminal weight.
+        assert_eq!(ps[6000], SMatrix::<f64, 6, 6>::zeros());
+    }
+
+    #[test]
+    fn wrap_pi_wraps() {
+        use std::f64::consts::PI;
+        assert!((wrap_pi(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+        assert!((wrap_pi(-3.0 * PI / 2.0) - PI / 2.0).abs() < 1e-15);
+        assert_eq!(wrap_pi(PI), PI);
+        assert!((wrap_pi(0.1) - 0.1).abs() < 1e-16);
     }
 }

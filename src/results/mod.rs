@@ -3,7 +3,9 @@
 //! A table is written to a temporary name in the destination directory and renamed when
 //! complete, so a reader never sees a partial file under the final name.
 
-use arrow::array::{ArrayRef, BooleanArray, Float64Array};
+pub mod plot;
+
+use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 use parquet::arrow::ArrowWriter;
@@ -41,6 +43,8 @@ pub enum Column {
     F64(Vec<f64>),
     /// Booleans.
     Bool(Vec<bool>),
+    /// UTF-8 strings.
+    Str(Vec<String>),
 }
 
 impl Column {
@@ -48,6 +52,7 @@ impl Column {
         match self {
             Column::F64(v) => v.len(),
             Column::Bool(v) => v.len(),
+            Column::Str(v) => v.len(),
         }
     }
 }
@@ -69,6 +74,25 @@ impl Table {
     pub fn bool(&mut self, name: &str, values: Vec<bool>) -> &mut Self {
         self.columns.push((name.to_string(), Column::Bool(values)));
         self
+    }
+
+    /// Append a string column.
+    pub fn str(&mut self, name: &str, values: Vec<String>) -> &mut Self {
+        self.columns.push((name.to_string(), Column::Str(values)));
+        self
+    }
+
+    /// A float column by name.
+    pub fn f64_column(&self, name: &str) -> Option<&[f64]> {
+        self.columns.iter().find_map(|(n, c)| match c {
+            Column::F64(v) if n == name => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// Column names in order.
+    pub fn names(&self) -> Vec<&str> {
+        self.columns.iter().map(|c| c.0.as_str()).collect()
     }
 
     /// Number of rows (of the first column).
@@ -98,6 +122,7 @@ impl Table {
                 let dt = match c {
                     Column::F64(_) => DataType::Float64,
                     Column::Bool(_) => DataType::Boolean,
+                    Column::Str(_) => DataType::Utf8,
                 };
                 Field::new(n, dt, false)
             })
@@ -109,6 +134,7 @@ impl Table {
                 match c {
                     Column::F64(v) => Arc::new(Float64Array::from(v.clone())),
                     Column::Bool(v) => Arc::new(BooleanArray::from(v.clone())),
+                    Column::Str(v) => Arc::new(StringArray::from(v.clone())),
                 }
             })
             .collect();

@@ -306,6 +306,15 @@ impl Default for Target {
 }
 
 impl FlightConfig {
+    /// Read and validate a flight configuration (TOML; every field not given keeps the
+    /// default of the paper's normal case). Errors name file, line and key.
+    pub fn from_toml(file: &str, text: &str) -> Result<Self, crate::config::ConfigError> {
+        let c: FlightConfig = crate::config::parse_toml(file, text)?;
+        c.validate()
+            .map_err(|e| crate::config::ConfigError::from_invalid(file, text, e))?;
+        Ok(c)
+    }
+
     /// The truth's initial point-mass state: the reference's plus the offsets.
     pub fn truth_initial(&self, reference_x0: &[f64; 12]) -> [f64; 12] {
         let o = &self.initial_offset;

@@ -317,7 +317,8 @@ impl FlightOutcome {
         let one = |x: f64| vec![x];
         t.f64("end_time_s", one(self.end_time_s));
         t.f64("reference_final_time_s", one(self.reference_final_time_s));
-        t.bool("completed", vec![self.status == FlightStatus::Completed]);
+        t.str("status", vec![self.status.as_str().to_string()]);
+        t.str("reason", vec![self.status.reason()]);
         t.f64("terminal_altitude_error_m", one(self.terminal.altitude_m));
         t.f64("terminal_position_error_m", one(self.terminal.position_m));
         t.f64("terminal_speed_error_mps", one(self.terminal.speed_mps));
@@ -393,6 +394,7 @@ impl FlightOutcome {
         t.f64("wall_s", col(&|x| x.wall_s));
         t.f64("iterations", col(&|x| x.iterations as f64));
         t.bool("accepted", r.iter().map(|x| x.accepted).collect());
+        t.str("status", r.iter().map(|x| x.status.clone()).collect());
         t.f64("switch_s", col(&|x| x.switch_s));
         t.f64("delay_s", col(&|x| x.delay_s));
         t.f64("planned_miss_m", col(&|x| x.planned_miss_m));

@@ -1,0 +1,225 @@
+//! PNG figures of one flight, after the paper's Figures 3, 4 and 8 (position, velocity, path
+//! and heading errors over time) and Figure 9 (AOA and bank of guidance, control and
+//! reference). Drawn with plotters into bitmaps; the text font (DejaVu Sans, bundled under
+//! `assets/fonts` with its licence) is compiled in so figures need no system fonts.
+
+use super::ResultsError;
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+fn font() {
+    FONT.call_once(|| {
+        // The bytes are a valid TrueType font compiled in; registration can only fail on
+        // unparsable data, which a test would catch.
+        let _ = register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
+        );
+    });
+}
+
+/// One curve: label, colour, samples.
+pub struct Curve<'a> {
+    /// Legend label.
+    pub label: &'a str,
+    /// Colour.
+    pub color: RGBColor,
+    /// Values, one per time sample.
+    pub values: &'a [f64],
+}
+
+/// One panel: title, y-axis label and curves over the shared time axis.
+pub struct Panel<'a> {
+    /// Panel title.
+    pub title: &'a str,
+    /// Y-axis label with unit.
+    pub y_label: &'a str,
+    /// Curves.
+    pub curves: Vec<Curve<'a>>,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> ResultsError {
+    ResultsError::Format {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Draw `panels` stacked in a grid of `cols` columns against `t_s`, into a PNG at `path`.
+pub fn draw_panels(
+    path: &Path,
+    title: &str,
+    t_s: &[f64],
+    panels: &[Panel],
+    cols: usize,
+) -> Result<(), ResultsError> {
+    font();
+    let rows = panels.len().div_ceil(cols.max(1));
+    let size = (700 * cols as u32, 320 * rows as u32 + 40);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(path, e))?;
+    let areas = root.split_evenly((rows, cols));
+    let (t0, t1) = (
+        t_s.first().copied().unwrap_or(0.0),
+        t_s.last().copied().unwrap_or(1.0),
+    );
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for c in &panel.curves {
+            for v in c.values.iter().filter(|v| v.is_finite()) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        if !lo.is_finite() {
+            (lo, hi) = (-1.0, 1.0);
+        }
+        let pad = ((hi - lo) * 0.05).max(1e-9);
+        let mut chart = ChartBuilder::on(area)
+            .caption(panel.title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(32)
+            .y_label_area_size(64)
+            .build_cartesian_2d(t0..t1.max(t0 + 1e-9), (lo - pad)..(hi + pad))
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc(panel.y_label)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        for c in &panel.curves {
+            let color = c.color;
+            chart
+                .draw_series(LineSeries::new(
+                    t_s.iter()
+                        .zip(c.values)
+                        .filter(|(_, v)| v.is_finite())
+                        .map(|(t, v)| (*t, *v)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| err(path, e))?
+                .label(c.label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
+        }
+        if panel.curves.len() > 1 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 12))
+                .draw()
+                .map_err(|e| err(path, e))?;
+        }
+    }
+    root.present().map_err(|e| err(path, e))?;
+    Ok(())
+}
+
+/// The two figures of a flight's history (columns of docs/simulation.md): `errors.png`
+/// (Figures 3/4/8) and `attitude.png` (Figure 9), in `dir`. Returns their paths.
+pub fn flight_figures(
+    history: &crate::results::Table,
+    dir: &Path,
+    title: &str,
+) -> Result<Vec<PathBuf>, ResultsError> {
+    let col = |name: &str| -> Result<&[f64], ResultsError> {
+        history
+            .f64_column(name)
+            .ok_or_else(|| ResultsError::Format {
+                path: dir.display().to_string(),
+                message: format!("history has no column {name}"),
+            })
+    };
+    let t = col("t_s")?;
+    let blue = RGBColor(31, 119, 180);
+    let orange = RGBColor(255, 127, 14);
+    let green = RGBColor(44, 160, 44);
+    let one = |title, y_label, values| Panel {
+        title,
+        y_label,
+        curves: vec![Curve {
+            label: title,
+            color: blue,
+            values,
+        }],
+    };
+    let errors = [
+        Panel {
+            title: "position errors",
+            y_label: "m",
+            curves: vec![
+                Curve {
+                    label: "altitude",
+                    color: blue,
+                    values: col("altitude_error_m")?,
+                },
+                Curve {
+                    label: "horizontal (great circle)",
+                    color: orange,
+                    values: col("position_error_m")?,
+                },
+            ],
+        },
+        one("speed error", "m/s", col("speed_error_mps")?),
+        one(
+            "flight-path-angle error",
+            "deg",
+            col("flight_path_error_deg")?,
+        ),
+        one("heading error", "deg", col("heading_error_deg")?),
+    ];
+    let three = |title, y_label, g, c, r| -> Result<Panel, ResultsError> {
+        Ok(Panel {
+            title,
+            y_label,
+            curves: vec![
+                Curve {
+                    label: "guidance",
+                    color: orange,
+                    values: col(g)?,
+                },
+                Curve {
+                    label: "control (flown)",
+                    color: blue,
+                    values: col(c)?,
+                },
+                Curve {
+                    label: "reference",
+                    color: green,
+                    values: col(r)?,
+                },
+            ],
+        })
+    };
+    let attitude = [
+        three(
+            "angle of attack",
+            "deg",
+            "cmd_alpha_deg",
+            "alpha_deg",
+            "ref_alpha_deg",
+        )?,
+        three(
+            "bank angle",
+            "deg",
+            "cmd_bank_deg",
+            "bank_deg",
+            "ref_bank_deg",
+        )?,
+    ];
+    let e_path = dir.join("errors.png");
+    draw_panels(&e_path, &format!("{title}: tracking errors"), t, &errors, 2)?;
+    let a_path = dir.join("attitude.png");
+    draw_panels(&a_path, &format!("{title}: AOA and bank"), t, &attitude, 1)?;
+    Ok(vec![e_path, a_path])
+}
