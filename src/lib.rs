@@ -2,7 +2,10 @@
 //! (IGC) of a re-entry hypersonic vehicle (CAV-H class).
 //!
 //! Modules follow the closed loop's data flow: [`vehicle`] (parameters, aerodynamics, path
-//! quantities) → [`dynamics`] (equations of motion, actuators, integration). Equation numbers in
+//! quantities) → [`dynamics`] (equations of motion, actuators, integration) → [`trajectory`]
+//! (GPM reference generation) → [`estimation`] (UKF) → [`guidance`] (LQR) → [`control`]
+//! (sliding-mode attitude control) → [`simulation`] (the closed loop) → [`results`] (Parquet,
+//! figures). Equation numbers in
 //! doc comments refer to the source paper (`shared/seed/`); `docs/` lists parameters and
 //! conventions.
 

@@ -397,7 +397,7 @@ impl FlightConfig {
         }
         if let Some(p) = &self.replan.scheduled {
             require_finite("start_s", p.start_s).map_err(|e| e.within("replan.scheduled"))?;
-            if !(p.switch_s >= p.start_s) {
+            if p.switch_s.is_nan() || p.switch_s < p.start_s {
                 return Err(Invalid::new(
                     "replan.scheduled.switch_s",
                     "must not be before start_s",

@@ -367,7 +367,7 @@ impl<'a> Loop<'a> {
                 break FlightStatus::Completed;
             }
             // Navigation filter (eqs. 15–18), inputs held over its period.
-            if k > 0 && k % self.filter_every == 0 {
+            if k > 0 && k.is_multiple_of(self.filter_every) {
                 let z = navigation_measurement(
                     x.as_slice(),
                     est_cfg.position_sigma_m,
@@ -381,7 +381,7 @@ impl<'a> Loop<'a> {
                 }
             }
             att_meas = self.measure_attitude(&x);
-            if k % self.filter_every == 0 {
+            if k.is_multiple_of(self.filter_every) {
                 filter_inputs = (att_meas[0], att_meas[2]);
             }
             let nav = ukf.state();
@@ -397,7 +397,7 @@ impl<'a> Loop<'a> {
                     coefficient_errors_pct(&v, &ukf, &cfg.truth_eta, &x, att_meas[0]);
             }
 
-            if k % self.guidance_every == 0 {
+            if k.is_multiple_of(self.guidance_every) {
                 // Replanning (paper section 4.4, or event-driven).
                 let x_hat: [f64; 12] =
                     std::array::from_fn(|i| if i < 6 { nav[i] } else { att_meas[i - 6] });
@@ -537,7 +537,7 @@ impl<'a> Loop<'a> {
             err_beta.push(xs[7] - cmd_model.state[1]);
             err_sigma.push(wrap_pi(xs[8] - cmd_model.state[2]));
 
-            if self.history_every > 0 && k % self.history_every == 0 {
+            if self.history_every > 0 && k.is_multiple_of(self.history_every) {
                 hist.push(
                     &v,
                     t,
