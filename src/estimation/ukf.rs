@@ -72,6 +72,8 @@ pub struct Ukf<const N: usize, const M: usize> {
     lambda: f64,
     wm: [f64; 2],
     wc: [f64; 2],
+    /// Sigma-point storage reused across periods (no allocation in the loop).
+    pts: Vec<SVector<f64, N>>,
 }
 
 impl<const N: usize, const M: usize> Ukf<N, M> {
@@ -97,6 +99,7 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
             lambda,
             wm: [w0, wi],
             wc: [w0 + 1.0 - params.alpha * params.alpha + params.beta, wi],
+            pts: Vec::with_capacity(2 * N + 1),
         }
     }
 
@@ -131,9 +134,9 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         Err(UkfError::NotPositiveDefinite("sigma points"))
     }
 
-    fn sigma_points(&self) -> Result<Vec<SVector<f64, N>>, UkfError> {
+    fn sigma_points(&self, pts: &mut Vec<SVector<f64, N>>) -> Result<(), UkfError> {
         let l = self.sqrt_scaled()?;
-        let mut pts = Vec::with_capacity(2 * N + 1);
+        pts.clear();
         pts.push(self.x);
         for i in 0..N {
             pts.push(self.x + l.column(i));
@@ -141,7 +144,7 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         for i in 0..N {
             pts.push(self.x - l.column(i));
         }
-        Ok(pts)
+        Ok(())
     }
 
     fn weight(&self, k: usize, w: &[f64; 2]) -> f64 {
@@ -153,7 +156,19 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     where
         F: FnMut(&SVector<f64, N>) -> SVector<f64, N>,
     {
-        let pts: Vec<SVector<f64, N>> = self.sigma_points()?.iter().map(&mut f).collect();
+        let mut pts = std::mem::take(&mut self.pts);
+        let drawn = self.sigma_points(&mut pts);
+        let out = drawn.and_then(|()| {
+            for p in pts.iter_mut() {
+                *p = f(p);
+            }
+            self.predict_from(&pts)
+        });
+        self.pts = pts;
+        out
+    }
+
+    fn predict_from(&mut self, pts: &[SVector<f64, N>]) -> Result<(), UkfError> {
         let mut x = SVector::<f64, N>::zeros();
         for (k, p) in pts.iter().enumerate() {
             x += p * self.weight(k, &self.wm);
@@ -161,7 +176,8 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         let mut cov = self.q;
         for (k, p) in pts.iter().enumerate() {
             let d = p - x;
-            cov += d * d.transpose() * self.weight(k, &self.wc);
+            // In-place rank-one update: the outer product is most of a period's arithmetic.
+            cov.ger(self.weight(k, &self.wc), &d, &d, 1.0);
         }
         let cov = (cov + cov.transpose()) * 0.5;
         if !x.iter().chain(cov.iter()).all(|v| v.is_finite()) {
@@ -177,8 +193,23 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     where
         H: FnMut(&SVector<f64, N>) -> SVector<f64, M>,
     {
-        let pts = self.sigma_points()?;
-        let zs: Vec<SVector<f64, M>> = pts.iter().map(&mut h).collect();
+        let mut pts = std::mem::take(&mut self.pts);
+        let drawn = self.sigma_points(&mut pts);
+        let out = drawn.and_then(|()| self.update_from(&pts, z, &mut h));
+        self.pts = pts;
+        out
+    }
+
+    fn update_from<H>(
+        &mut self,
+        pts: &[SVector<f64, N>],
+        z: &SVector<f64, M>,
+        h: &mut H,
+    ) -> Result<UpdateInfo, UkfError>
+    where
+        H: FnMut(&SVector<f64, N>) -> SVector<f64, M>,
+    {
+        let zs: Vec<SVector<f64, M>> = pts.iter().map(h).collect();
         let mut zm = SVector::<f64, M>::zeros();
         for (k, zk) in zs.iter().enumerate() {
             zm += zk * self.weight(k, &self.wm);
@@ -189,8 +220,8 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
             let dz = zk - zm;
             let dx = xk - self.x;
             let wc = self.weight(k, &self.wc);
-            s += dz * dz.transpose() * wc;
-            pxz += dx * dz.transpose() * wc;
+            s.ger(wc, &dz, &dz, 1.0);
+            pxz.ger(wc, &dx, &dz, 1.0);
         }
         let s = (s + s.transpose()) * 0.5;
         let chol = s
