@@ -127,3 +127,44 @@ fn online_replan_under_coefficient_errors_meets_the_paper_bounds() {
     // The UKF's C_L and C_D errors at 100 s: the paper reports 0.86 % and 0.75 %.
     assert!(o.cl_error_100s_pct.abs() <= 0.86 && o.cd_error_100s_pct.abs() <= 0.75);
 }
+
+/// Failures: an 80 % loss of roll effectiveness from 300 s is absorbed (the SMC does not know
+/// of it; the moments the reference needs are small against the surfaces' authority, so the
+/// flight meets the normal-case bounds), while a total loss leaves the bank uncontrollable: the
+/// run ends as its own failure (left the envelope, with a reason), not the program's.
+#[test]
+fn roll_effectiveness_losses_partial_absorbed_total_fails_the_run() {
+    let mut cfg = PaperScenario::Normal.config();
+    let mut fail = |effectiveness: f64| {
+        cfg.failure = Some(reentry::simulation::ActuatorFailure {
+            axis: 0,
+            from_s: 300.0,
+            effectiveness,
+        });
+        let o = fly(&cfg, &offline().reference, &CoeffFactors::NOMINAL).expect("valid");
+        eprintln!(
+            "roll effectiveness {effectiveness}: {:?}, terminal {:?}, attitude error std {:?}",
+            o.status, o.terminal, o.attitude_error_std_deg
+        );
+        o
+    };
+    let partial = fail(0.2);
+    assert_eq!(partial.status, FlightStatus::Completed);
+    let te = &partial.terminal;
+    assert!(
+        te.altitude_m.abs() <= 120.0 && te.position_m <= 120.0,
+        "{te:?}"
+    );
+    assert!(te.speed_mps.abs() <= 0.4, "{te:?}");
+    let total = fail(0.0);
+    assert!(
+        matches!(total.status, FlightStatus::LeftEnvelope(_)),
+        "{:?}",
+        total.status
+    );
+    assert!(!total.status.reason().is_empty());
+    assert!(total.end_time_s > 300.0 && total.end_time_s < offline().reference.tf_s);
+    let healthy = normal().attitude_error_std_deg[2];
+    assert!(total.attitude_error_std_deg[2] > 20.0 * healthy);
+    assert!(total.final_state.iter().all(|v| v.is_finite()));
+}
