@@ -4,11 +4,12 @@
 //! Modules follow the closed loop's data flow: [`vehicle`] (parameters, aerodynamics, path
 //! quantities) → [`dynamics`] (equations of motion, actuators, integration) → [`trajectory`]
 //! (GPM reference generation) → [`estimation`] (UKF) → [`guidance`] (LQR) → [`control`]
-//! (sliding-mode attitude control) → [`simulation`] (the closed loop) → [`results`] (Parquet,
-//! figures). Equation numbers in
+//! (sliding-mode attitude control) → [`simulation`] (the closed loop) → [`campaign`]
+//! (definition, dispersions, runner) → [`results`] (Parquet datasets, figures). Equation numbers in
 //! doc comments refer to the source paper (`shared/seed/`); `docs/` lists parameters and
 //! conventions.
 
+pub mod campaign;
 pub mod config;
 pub mod control;
 pub mod dynamics;

@@ -54,6 +54,24 @@ enum Command {
         #[arg(long, default_value = "results/plan")]
         out: PathBuf,
     },
+    /// Run a dispersion campaign: every run a full closed-loop flight, in parallel, one row per
+    /// run in a Parquet dataset (OUT/part-*.parquet and a manifest; docs/results.md).
+    Run {
+        /// Campaign TOML (see campaigns/ and docs/campaigns.md).
+        campaign: PathBuf,
+        /// Output directory (default results/<campaign name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Run only shard K of N: the runs with id ≡ K (mod N).
+        #[arg(long)]
+        shard: Option<String>,
+        /// Continue an interrupted campaign in OUT (refused if the campaign file changed).
+        #[arg(long)]
+        resume: bool,
+    },
     /// Fly one closed-loop flight (truth 6-DOF, UKF, LQR guidance, sliding-mode attitude
     /// control, online replanning) along the mission's offline reference; writes
     /// OUT/summary.parquet, OUT/history.parquet, OUT/replans.parquet, OUT/reference.parquet
@@ -233,6 +251,13 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Run {
+            campaign,
+            out,
+            threads,
+            shard,
+            resume,
+        } => run_campaign_cmd(&campaign, out, threads, shard.as_deref(), resume),
         Command::Fly {
             scenario,
             config,
@@ -475,5 +500,55 @@ fn fly(
             o.status.reason()
         ));
     }
+    Ok(())
+}
+
+fn run_campaign_cmd(
+    path: &PathBuf,
+    out: Option<PathBuf>,
+    threads: usize,
+    shard: Option<&str>,
+    resume: bool,
+) -> Result<(), String> {
+    use reentry::campaign::{Campaign, RunOptions, Shard, run_campaign};
+    let (name, text) = read(path)?;
+    let c = Campaign::from_toml(&name, &text).map_err(|e| e.to_string())?;
+    let shard = match shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::ALL,
+    };
+    let out = out.unwrap_or_else(|| reentry::campaign::runner::default_out(&c));
+    let opts = RunOptions {
+        out: out.clone(),
+        threads,
+        shard,
+        resume,
+        progress: true,
+    };
+    let s = run_campaign(&c, &text, &opts).map_err(|e| format!("{name}: {e}"))?;
+    let rate = if s.flown > 0 {
+        100.0 * s.successes as f64 / s.flown as f64
+    } else {
+        f64::NAN
+    };
+    println!(
+        "{}: {} runs in shard {}/{}, {} already done, {} flown: {} successes ({rate:.1} %), {} errors",
+        c.name,
+        s.runs_in_shard,
+        shard.index,
+        shard.count,
+        s.already_done,
+        s.flown,
+        s.successes,
+        s.errors
+    );
+    let fly_s = (s.wall_s - s.reference_wall_s).max(1e-9);
+    println!(
+        "wall {:.1} s (offline reference {:.1} s), {:.2} runs/s",
+        s.wall_s,
+        s.reference_wall_s,
+        s.flown as f64 / fly_s
+    );
+    println!("results in {}", out.display());
     Ok(())
 }

@@ -3,9 +3,10 @@
 //! A table is written to a temporary name in the destination directory and renamed when
 //! complete, so a reader never sees a partial file under the final name.
 
+pub mod dataset;
 pub mod plot;
 
-use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray};
+use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt64Array};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 use parquet::arrow::ArrowWriter;
@@ -45,6 +46,10 @@ pub enum Column {
     Bool(Vec<bool>),
     /// UTF-8 strings.
     Str(Vec<String>),
+    /// Nullable UTF-8 strings.
+    OptStr(Vec<Option<String>>),
+    /// Unsigned 64-bit integers.
+    U64(Vec<u64>),
 }
 
 impl Column {
@@ -53,6 +58,8 @@ impl Column {
             Column::F64(v) => v.len(),
             Column::Bool(v) => v.len(),
             Column::Str(v) => v.len(),
+            Column::OptStr(v) => v.len(),
+            Column::U64(v) => v.len(),
         }
     }
 }
@@ -79,6 +86,19 @@ impl Table {
     /// Append a string column.
     pub fn str(&mut self, name: &str, values: Vec<String>) -> &mut Self {
         self.columns.push((name.to_string(), Column::Str(values)));
+        self
+    }
+
+    /// Append a nullable string column.
+    pub fn opt_str(&mut self, name: &str, values: Vec<Option<String>>) -> &mut Self {
+        self.columns
+            .push((name.to_string(), Column::OptStr(values)));
+        self
+    }
+
+    /// Append an unsigned integer column.
+    pub fn u64(&mut self, name: &str, values: Vec<u64>) -> &mut Self {
+        self.columns.push((name.to_string(), Column::U64(values)));
         self
     }
 
@@ -122,9 +142,10 @@ impl Table {
                 let dt = match c {
                     Column::F64(_) => DataType::Float64,
                     Column::Bool(_) => DataType::Boolean,
-                    Column::Str(_) => DataType::Utf8,
+                    Column::Str(_) | Column::OptStr(_) => DataType::Utf8,
+                    Column::U64(_) => DataType::UInt64,
                 };
-                Field::new(n, dt, false)
+                Field::new(n, dt, matches!(c, Column::OptStr(_)))
             })
             .collect();
         let arrays: Vec<ArrayRef> = self
@@ -135,6 +156,8 @@ impl Table {
                     Column::F64(v) => Arc::new(Float64Array::from(v.clone())),
                     Column::Bool(v) => Arc::new(BooleanArray::from(v.clone())),
                     Column::Str(v) => Arc::new(StringArray::from(v.clone())),
+                    Column::OptStr(v) => Arc::new(StringArray::from(v.clone())),
+                    Column::U64(v) => Arc::new(UInt64Array::from(v.clone())),
                 }
             })
             .collect();

@@ -18,6 +18,8 @@ pub struct FlightConfig {
     pub vehicle: Vehicle,
     /// The truth's coefficient factors η (1 = the model is right).
     pub truth_eta: CoeffFactors,
+    /// The truth's air density as a multiple of the model's (1 = the model is right).
+    pub truth_density_factor: f64,
     /// Offsets of the truth's initial point-mass state from the reference's initial state.
     pub initial_offset: InitialOffset,
     /// Loop rates.
@@ -45,6 +47,7 @@ impl Default for FlightConfig {
         Self {
             vehicle: Vehicle::default(),
             truth_eta: CoeffFactors::NOMINAL,
+            truth_density_factor: 1.0,
             initial_offset: InitialOffset::default(),
             rates: LoopRates::default(),
             estimator: EstimatorSettings::default(),
@@ -315,6 +318,13 @@ impl FlightConfig {
         Ok(c)
     }
 
+    /// The truth's vehicle: the model's with the truth's air density.
+    pub fn truth_vehicle(&self) -> Vehicle {
+        let mut v = self.vehicle;
+        v.atmosphere.rho0_kg_m3 *= self.truth_density_factor;
+        v
+    }
+
     /// The truth's initial point-mass state: the reference's plus the offsets.
     pub fn truth_initial(&self, reference_x0: &[f64; 12]) -> [f64; 12] {
         let o = &self.initial_offset;
@@ -334,6 +344,7 @@ impl FlightConfig {
         self.truth_eta
             .validate()
             .map_err(|e| e.within("truth_eta"))?;
+        require_positive("truth_density_factor", self.truth_density_factor)?;
         let o = &self.initial_offset;
         for (name, v) in [
             ("altitude_m", o.altitude_m),

@@ -97,6 +97,7 @@ pub fn fly(
 struct Loop<'a> {
     cfg: &'a FlightConfig,
     v: Vehicle,
+    truth: Vehicle,
     act: SecondOrderActuator,
     smc: SlidingModeController,
     dt: f64,
@@ -118,6 +119,7 @@ impl<'a> Loop<'a> {
         Self {
             cfg,
             v: cfg.vehicle,
+            truth: cfg.truth_vehicle(),
             act: SecondOrderActuator::from_params(&cfg.vehicle.actuator),
             smc: SlidingModeController { gains: cfg.control },
             dt,
@@ -151,7 +153,7 @@ impl<'a> Loop<'a> {
 
     /// One control period of the truth with deflection commands held.
     fn step_truth(&self, x: &Truth, cmd: &[f64; 3], eff: [f64; 3], h: f64) -> Truth {
-        let v = &self.v;
+        let v = &self.truth;
         let eta = &self.cfg.truth_eta;
         let act = &self.act;
         let mut f = |_t: f64, s: &Truth| -> Truth {
@@ -522,7 +524,9 @@ impl<'a> Loop<'a> {
 
             // Path constraints and limits, on the truth.
             let xs: [f64; 12] = std::array::from_fn(|i| x[i]);
-            let pq = v.path_quantities(xs[0], xs[3], xs[6], &cfg.truth_eta);
+            let pq = self
+                .truth
+                .path_quantities(xs[0], xs[3], xs[6], &cfg.truth_eta);
             out.path.observe(
                 &pq,
                 &lim,
@@ -539,7 +543,7 @@ impl<'a> Loop<'a> {
 
             if self.history_every > 0 && k.is_multiple_of(self.history_every) {
                 hist.push(
-                    &v,
+                    &self.truth,
                     t,
                     &xs,
                     &active.reference.state_at(t),

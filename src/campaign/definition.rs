@@ -1,0 +1,346 @@
+//! Campaign files: what to fly, how many times, with which dispersions, judged how.
+//! Every key is documented in docs/campaigns.md.
+
+use super::dispersion::{
+    CorrelatedGroup, Distribution, FailureDraw, apply, finish_failure, is_quantity, lhs_stratum,
+    uniform,
+};
+use crate::config::{ConfigError, Invalid, parse_toml, require_positive};
+use crate::simulation::FlightConfig;
+use crate::trajectory::mission::Mission;
+use crate::vehicle::Vehicle;
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, Normal};
+use std::collections::BTreeMap;
+
+/// How the uniform numbers behind the dispersions are spread over the runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Independent draws per run.
+    #[default]
+    Random,
+    /// Latin hypercube: each quantity's runs fill its probability strata once each.
+    LatinHypercube,
+}
+
+/// Whether a path-limit exceedance fails a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitMode {
+    /// Any time beyond a limit fails the run.
+    Hard,
+    /// Exceedances are recorded but do not fail the run.
+    #[default]
+    Soft,
+}
+
+/// What makes a run a success (besides completing).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuccessCriteria {
+    /// Largest |terminal altitude error|, m.
+    pub max_altitude_error_m: f64,
+    /// Largest terminal position error, m.
+    pub max_position_error_m: f64,
+    /// Largest |terminal speed error|, m/s.
+    pub max_speed_error_mps: f64,
+    /// Heating, dynamic pressure and load factor limits.
+    pub path_limits: LimitMode,
+    /// Flow-angle (α, β, σ) limits.
+    pub flow_angle_limits: LimitMode,
+}
+
+impl Default for SuccessCriteria {
+    fn default() -> Self {
+        Self {
+            max_altitude_error_m: 500.0,
+            max_position_error_m: 1000.0,
+            max_speed_error_mps: 5.0,
+            path_limits: LimitMode::Soft,
+            flow_angle_limits: LimitMode::Hard,
+        }
+    }
+}
+
+/// Campaign output settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSettings {
+    /// Runs per Parquet part file (each part is one row group).
+    pub part_runs: usize,
+}
+
+impl Default for OutputSettings {
+    fn default() -> Self {
+        Self { part_runs: 64 }
+    }
+}
+
+/// A campaign.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Campaign {
+    /// Name (the default output directory is results/<name>).
+    pub name: String,
+    /// Number of runs.
+    pub runs: u64,
+    /// Master seed.
+    pub seed: u64,
+    /// Sampling of the dispersions.
+    #[serde(default)]
+    pub sampling: Sampling,
+    /// Vehicle overrides (the model everything believes; the truth differs by its factors).
+    #[serde(default)]
+    pub vehicle: Vehicle,
+    /// The offline reference problem (its `vehicle` is the campaign's).
+    #[serde(default)]
+    pub mission: Mission,
+    /// The closed-loop flight every run starts from (its `vehicle` is the campaign's).
+    #[serde(default)]
+    pub flight: FlightConfig,
+    /// Success criteria.
+    #[serde(default)]
+    pub success: SuccessCriteria,
+    /// Dispersed quantities.
+    #[serde(default)]
+    pub dispersions: BTreeMap<String, Distribution>,
+    /// Correlated normal groups.
+    #[serde(default)]
+    pub correlated: Vec<CorrelatedGroup>,
+    /// Output settings.
+    #[serde(default)]
+    pub output: OutputSettings,
+}
+
+/// One run's inputs as applied.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunInputs {
+    /// Run id.
+    pub run_id: u64,
+    /// Seed of the run's sensor noise.
+    pub seed: u64,
+    /// The flight to fly.
+    pub flight: FlightConfig,
+    /// Dispersed quantities, in [`Campaign::quantities`] order, as applied.
+    pub values: Vec<f64>,
+}
+
+impl Campaign {
+    /// Read and validate a campaign file; errors name file, line and key.
+    pub fn from_toml(file: &str, text: &str) -> Result<Self, ConfigError> {
+        let mut c: Campaign = parse_toml(file, text)?;
+        for key in ["mission.vehicle", "flight.vehicle"] {
+            if crate::config::locate_key(text, key).is_some() {
+                return Err(ConfigError::from_invalid(
+                    file,
+                    text,
+                    Invalid::new(
+                        key,
+                        "give the vehicle once, as the top-level [vehicle] table",
+                    ),
+                ));
+            }
+        }
+        c.mission.vehicle = c.vehicle;
+        c.flight.vehicle = c.vehicle;
+        c.validate()
+            .map_err(|e| ConfigError::from_invalid(file, text, e))?;
+        Ok(c)
+    }
+
+    /// Check everything; the error names the offending key by its dotted path.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        if self.name.is_empty()
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(Invalid::new(
+                "name",
+                "must be non-empty letters, digits, '_' or '-' (it names the output directory)",
+            ));
+        }
+        if self.runs == 0 {
+            return Err(Invalid::new("runs", "must be at least 1"));
+        }
+        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
+        self.mission.validate().map_err(|e| e.within("mission"))?;
+        self.flight.validate().map_err(|e| e.within("flight"))?;
+        let s = &self.success;
+        for (k, v) in [
+            ("max_altitude_error_m", s.max_altitude_error_m),
+            ("max_position_error_m", s.max_position_error_m),
+            ("max_speed_error_mps", s.max_speed_error_mps),
+        ] {
+            require_positive(k, v).map_err(|e| e.within("success"))?;
+        }
+        if self.output.part_runs == 0 {
+            return Err(Invalid::new("output.part_runs", "must be at least 1"));
+        }
+        for (name, d) in &self.dispersions {
+            let path = format!("dispersions.{name}");
+            if !is_quantity(name) {
+                return Err(Invalid::new(
+                    path,
+                    "is not a dispersible quantity (docs/campaigns.md lists them)",
+                ));
+            }
+            d.validate(&path)?;
+            check_range(name, d, &path)?;
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for (k, g) in self.correlated.iter().enumerate() {
+            let path = format!("correlated.{k}");
+            g.factor(&path)?;
+            for q in &g.quantities {
+                if !is_quantity(q) {
+                    return Err(Invalid::new(
+                        format!("{path}.quantities"),
+                        format!("`{q}` is not a dispersible quantity"),
+                    ));
+                }
+                if self.dispersions.contains_key(q) || seen.contains(&q.as_str()) {
+                    return Err(Invalid::new(
+                        format!("{path}.quantities"),
+                        format!("`{q}` is dispersed twice"),
+                    ));
+                }
+                seen.push(q);
+            }
+        }
+        Ok(())
+    }
+
+    /// The dispersed quantity names in column order (sorted).
+    pub fn quantities(&self) -> Vec<String> {
+        let mut q: Vec<String> = self.dispersions.keys().cloned().collect();
+        for g in &self.correlated {
+            q.extend(g.quantities.iter().cloned());
+        }
+        q.sort();
+        q
+    }
+
+    fn u(&self, run_id: u64, name: &str, strata: Option<&BTreeMap<String, Vec<u64>>>) -> f64 {
+        let u = uniform(self.seed, run_id, name);
+        match (self.sampling, strata) {
+            (Sampling::LatinHypercube, Some(s)) => {
+                let k = s[name][run_id as usize];
+                (k as f64 + u) / self.runs as f64
+            }
+            _ => u,
+        }
+    }
+
+    /// Latin hypercube strata of every quantity (None for random sampling).
+    pub fn strata(&self) -> Option<BTreeMap<String, Vec<u64>>> {
+        (self.sampling == Sampling::LatinHypercube).then(|| {
+            self.quantities()
+                .into_iter()
+                .map(|q| {
+                    let perm = (0..self.runs)
+                        .map(|r| lhs_stratum(self.seed, self.runs, r, &q))
+                        .collect::<Vec<_>>();
+                    (q, perm)
+                })
+                .collect()
+        })
+    }
+
+    /// The inputs of run `run_id`, from (master seed, run id, quantity name) alone.
+    pub fn inputs(&self, run_id: u64, strata: Option<&BTreeMap<String, Vec<u64>>>) -> RunInputs {
+        let mut flight = self.flight.clone();
+        let mut failure = FailureDraw::default();
+        let mut drawn: BTreeMap<String, f64> = BTreeMap::new();
+        for (name, d) in &self.dispersions {
+            drawn.insert(name.clone(), d.quantile(self.u(run_id, name, strata)));
+        }
+        let n = Normal::standard();
+        for g in &self.correlated {
+            let l = g.factor("correlated").expect("validated");
+            let z: Vec<f64> = g
+                .quantities
+                .iter()
+                .map(|q| n.inverse_cdf(self.u(run_id, q, strata)))
+                .collect();
+            for (i, q) in g.quantities.iter().enumerate() {
+                let x = g.mean[i] + (0..=i).map(|j| l[(i, j)] * z[j]).sum::<f64>();
+                drawn.insert(q.clone(), x);
+            }
+        }
+        for (name, v) in &drawn {
+            apply(name, *v, &mut flight, &mut failure);
+        }
+        finish_failure(&failure, &mut flight);
+        let seed = super::dispersion::stream_seed(self.seed, run_id, "noise");
+        flight.seed = seed;
+        flight.history_hz = 0.0;
+        RunInputs {
+            run_id,
+            seed,
+            flight,
+            values: drawn.values().copied().collect(),
+        }
+    }
+
+    /// A stable 64-bit hash of the campaign text (FNV-1a), recorded with the results.
+    pub fn text_hash(text: &str) -> String {
+        format!("{:016x}", super::dispersion::fnv1a(text))
+    }
+}
+
+/// Ranges a quantity's distribution must respect (a factor must stay > 0, a noise ≥ 0, a
+/// probability-like value in [0, 1]).
+fn check_range(name: &str, d: &Distribution, path: &str) -> Result<(), Invalid> {
+    let positive = name.starts_with("eta_") || name == "density_factor";
+    let nonneg = name.ends_with("_sigma_m")
+        || name.ends_with("_sigma_mps")
+        || name.ends_with("_sigma_deg")
+        || name.ends_with("_sigma_deg_s");
+    let (lo, hi) = support(d);
+    if positive && lo <= 0.0 {
+        return Err(Invalid::new(
+            path,
+            "a factor must stay > 0: use a truncated_normal, uniform or log_normal bounded above 0",
+        ));
+    }
+    if nonneg && lo < 0.0 {
+        return Err(Invalid::new(
+            path,
+            "a noise level must stay ≥ 0: use a distribution bounded below by 0",
+        ));
+    }
+    let unit = matches!(name, "failure_effectiveness" | "failure_occurs");
+    if unit && (lo < 0.0 || hi > 1.0) {
+        return Err(Invalid::new(path, "must stay within [0, 1]"));
+    }
+    if name == "failure_axis" && (lo < 0.0 || hi > 2.0) {
+        return Err(Invalid::new(path, "axes are 0 (roll), 1 (pitch), 2 (yaw)"));
+    }
+    Ok(())
+}
+
+/// The support [lo, hi] of a distribution.
+fn support(d: &Distribution) -> (f64, f64) {
+    match d {
+        Distribution::Fixed { value } => (*value, *value),
+        Distribution::Normal { mean, sigma } => {
+            if *sigma == 0.0 {
+                (*mean, *mean)
+            } else {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            }
+        }
+        Distribution::TruncatedNormal { low, high, .. } | Distribution::Uniform { low, high } => {
+            (*low, *high)
+        }
+        Distribution::LogNormal { .. } => (f64::MIN_POSITIVE, f64::INFINITY),
+        Distribution::Bernoulli { .. } => (0.0, 1.0),
+        Distribution::Choice { values, .. } => (
+            values.iter().copied().fold(f64::INFINITY, f64::min),
+            values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ),
+    }
+}

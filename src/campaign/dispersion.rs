@@ -1,0 +1,441 @@
+//! Dispersions: distributions, the catalogue of dispersed quantities, and reproducible sampling.
+//!
+//! Every value is drawn by inverting its distribution's CDF at a uniform number u. u comes
+//! from a generator seeded by (master seed, run id, quantity name) alone (DESIGN.md §6), so a
+//! run's inputs do not depend on threads, shards, order, or on other quantities being added.
+//! Latin hypercube sampling replaces u by (π(run) + u)/runs with π a permutation of the strata
+//! drawn from (master seed, quantity name).
+
+use crate::config::Invalid;
+use crate::simulation::{ActuatorFailure, FlightConfig};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ContinuousCDF, Normal};
+
+/// A distribution of one dispersed quantity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "dist", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Distribution {
+    /// Always `value`.
+    Fixed {
+        /// The value.
+        value: f64,
+    },
+    /// Normal N(mean, sigma²).
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation (≥ 0).
+        sigma: f64,
+    },
+    /// Normal N(mean, sigma²) restricted to [low, high].
+    TruncatedNormal {
+        /// Mean of the parent normal.
+        mean: f64,
+        /// Standard deviation of the parent normal (> 0).
+        sigma: f64,
+        /// Lower bound.
+        low: f64,
+        /// Upper bound.
+        high: f64,
+    },
+    /// Uniform on [low, high].
+    Uniform {
+        /// Lower bound.
+        low: f64,
+        /// Upper bound.
+        high: f64,
+    },
+    /// Log-normal: exp(N(ln median, sigma_log²)).
+    LogNormal {
+        /// Median (> 0).
+        median: f64,
+        /// Standard deviation of the logarithm (≥ 0).
+        sigma_log: f64,
+    },
+    /// 1 with probability p, else 0.
+    Bernoulli {
+        /// Probability of 1, in [0, 1].
+        p: f64,
+    },
+    /// One of `values`, with `weights` (equal if absent).
+    Choice {
+        /// The values.
+        values: Vec<f64>,
+        /// Relative weights (≥ 0, not all 0), as many as values.
+        #[serde(default)]
+        weights: Option<Vec<f64>>,
+    },
+}
+
+fn std_normal() -> Normal {
+    Normal::standard()
+}
+
+impl Distribution {
+    /// Check the parameters; the error names the field under `path`.
+    pub fn validate(&self, path: &str) -> Result<(), Invalid> {
+        let bad = |field: &str, msg: &str| Err(Invalid::new(format!("{path}.{field}"), msg));
+        let finite = |field: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                bad(field, "must be a finite number")
+            }
+        };
+        match self {
+            Distribution::Fixed { value } => finite("value", *value),
+            Distribution::Normal { mean, sigma } => {
+                finite("mean", *mean)?;
+                finite("sigma", *sigma)?;
+                if *sigma < 0.0 {
+                    return bad("sigma", "must be ≥ 0");
+                }
+                Ok(())
+            }
+            Distribution::TruncatedNormal {
+                mean,
+                sigma,
+                low,
+                high,
+            } => {
+                for (f, v) in [
+                    ("mean", mean),
+                    ("sigma", sigma),
+                    ("low", low),
+                    ("high", high),
+                ] {
+                    finite(f, *v)?;
+                }
+                if *sigma <= 0.0 {
+                    return bad("sigma", "must be > 0");
+                }
+                if low >= high {
+                    return bad("low", "must be below high");
+                }
+                // The kept mass must not vanish numerically.
+                let n = std_normal();
+                let mass = n.cdf((high - mean) / sigma) - n.cdf((low - mean) / sigma);
+                if mass < 1e-9 {
+                    return bad("low", "the interval [low, high] holds no probability");
+                }
+                Ok(())
+            }
+            Distribution::Uniform { low, high } => {
+                finite("low", *low)?;
+                finite("high", *high)?;
+                if low > high {
+                    return bad("low", "must not exceed high");
+                }
+                Ok(())
+            }
+            Distribution::LogNormal { median, sigma_log } => {
+                finite("median", *median)?;
+                finite("sigma_log", *sigma_log)?;
+                if *median <= 0.0 {
+                    return bad("median", "must be > 0");
+                }
+                if *sigma_log < 0.0 {
+                    return bad("sigma_log", "must be ≥ 0");
+                }
+                Ok(())
+            }
+            Distribution::Bernoulli { p } => {
+                if !(0.0..=1.0).contains(p) {
+                    return bad("p", "must lie in [0, 1]");
+                }
+                Ok(())
+            }
+            Distribution::Choice { values, weights } => {
+                if values.is_empty() {
+                    return bad("values", "must not be empty");
+                }
+                for v in values {
+                    finite("values", *v)?;
+                }
+                if let Some(w) = weights {
+                    if w.len() != values.len() {
+                        return bad("weights", "must have as many entries as values");
+                    }
+                    if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                        return bad("weights", "must be finite and ≥ 0");
+                    }
+                    if w.iter().sum::<f64>() <= 0.0 {
+                        return bad("weights", "must not all be 0");
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The value at cumulative probability `u` ∈ (0, 1) (the inverse CDF).
+    pub fn quantile(&self, u: f64) -> f64 {
+        let n = std_normal();
+        match self {
+            Distribution::Fixed { value } => *value,
+            Distribution::Normal { mean, sigma } => mean + sigma * n.inverse_cdf(u),
+            Distribution::TruncatedNormal {
+                mean,
+                sigma,
+                low,
+                high,
+            } => {
+                let (a, b) = (n.cdf((low - mean) / sigma), n.cdf((high - mean) / sigma));
+                (mean + sigma * n.inverse_cdf(a + u * (b - a))).clamp(*low, *high)
+            }
+            Distribution::Uniform { low, high } => low + u * (high - low),
+            Distribution::LogNormal { median, sigma_log } => {
+                median * (sigma_log * n.inverse_cdf(u)).exp()
+            }
+            Distribution::Bernoulli { p } => {
+                if u < *p {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Distribution::Choice { values, weights } => {
+                let w: Vec<f64> = match weights {
+                    Some(w) => w.clone(),
+                    None => vec![1.0; values.len()],
+                };
+                let total: f64 = w.iter().sum();
+                let mut acc = 0.0;
+                for (v, wi) in values.iter().zip(&w) {
+                    acc += wi / total;
+                    if u < acc {
+                        return *v;
+                    }
+                }
+                *values.last().expect("validated non-empty")
+            }
+        }
+    }
+}
+
+/// Correlated normal quantities: x = mean + L z, L the Cholesky factor of `covariance`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CorrelatedGroup {
+    /// Quantity names (from the catalogue).
+    pub quantities: Vec<String>,
+    /// Means.
+    pub mean: Vec<f64>,
+    /// Covariance, row by row (symmetric positive definite).
+    pub covariance: Vec<Vec<f64>>,
+}
+
+impl CorrelatedGroup {
+    /// Check shapes and definiteness; returns the Cholesky factor.
+    pub fn factor(&self, path: &str) -> Result<nalgebra::DMatrix<f64>, Invalid> {
+        let n = self.quantities.len();
+        if n == 0 {
+            return Err(Invalid::new(
+                format!("{path}.quantities"),
+                "must not be empty",
+            ));
+        }
+        if self.mean.len() != n || self.mean.iter().any(|m| !m.is_finite()) {
+            return Err(Invalid::new(
+                format!("{path}.mean"),
+                format!("must hold {n} finite numbers, one per quantity"),
+            ));
+        }
+        if self.covariance.len() != n || self.covariance.iter().any(|r| r.len() != n) {
+            return Err(Invalid::new(
+                format!("{path}.covariance"),
+                format!("must be a {n}×{n} matrix"),
+            ));
+        }
+        let c = nalgebra::DMatrix::from_fn(n, n, |i, j| self.covariance[i][j]);
+        if c.iter().any(|v| !v.is_finite()) || (&c - c.transpose()).amax() > 1e-12 * c.amax() {
+            return Err(Invalid::new(
+                format!("{path}.covariance"),
+                "must be finite and symmetric",
+            ));
+        }
+        c.cholesky()
+            .map(|ch| ch.l())
+            .ok_or_else(|| Invalid::new(format!("{path}.covariance"), "must be positive definite"))
+    }
+}
+
+/// The dispersible quantities, with what they set. Sorted by name (the column order).
+pub const QUANTITIES: &[(&str, &str)] = &[
+    (
+        "attitude_angle_sigma_deg",
+        "attitude sensor noise on α, β, σ, deg",
+    ),
+    (
+        "attitude_rate_sigma_deg_s",
+        "attitude sensor noise on body rates, deg/s",
+    ),
+    ("density_factor", "truth air density / model air density"),
+    ("eta_d0", "truth factor of C_D0"),
+    ("eta_d1", "truth factor of C_D1"),
+    ("eta_d2", "truth factor of C_D2"),
+    ("eta_l0", "truth factor of C_L0"),
+    ("eta_l1", "truth factor of C_L1"),
+    ("eta_l2", "truth factor of C_L2"),
+    ("failure_axis", "failed axis: 0 roll, 1 pitch, 2 yaw"),
+    (
+        "failure_effectiveness",
+        "remaining effectiveness of the failed axis, 0…1",
+    ),
+    (
+        "failure_occurs",
+        "1 if the run has an actuator failure, else 0",
+    ),
+    ("failure_time_s", "onset of the failure, s"),
+    ("initial_altitude_m", "offset of the initial altitude, m"),
+    (
+        "initial_flight_path_deg",
+        "offset of the initial flight-path angle, deg",
+    ),
+    ("initial_heading_deg", "offset of the initial heading, deg"),
+    (
+        "initial_latitude_deg",
+        "offset of the initial latitude, deg",
+    ),
+    (
+        "initial_longitude_deg",
+        "offset of the initial longitude, deg",
+    ),
+    ("initial_speed_mps", "offset of the initial speed, m/s"),
+    (
+        "nav_position_sigma_m",
+        "navigation position noise per axis, m",
+    ),
+    ("nav_speed_sigma_mps", "navigation speed noise, m/s"),
+];
+
+/// Whether `name` is in the catalogue.
+pub fn is_quantity(name: &str) -> bool {
+    QUANTITIES.iter().any(|q| q.0 == name)
+}
+
+/// Failure quantities applied with defaults when only some are dispersed.
+const FAILURE_DEFAULT: ActuatorFailure = ActuatorFailure {
+    axis: 0,
+    from_s: 300.0,
+    effectiveness: 0.5,
+};
+
+/// Set the quantity `name` to `value` in `cfg`. Failure quantities are gathered in
+/// `failure` and applied by [`finish_failure`].
+pub fn apply(name: &str, value: f64, cfg: &mut FlightConfig, failure: &mut FailureDraw) {
+    let e = &mut cfg.truth_eta;
+    let o = &mut cfg.initial_offset;
+    match name {
+        "attitude_angle_sigma_deg" => cfg.attitude_sensor.angle_sigma_deg = value,
+        "attitude_rate_sigma_deg_s" => cfg.attitude_sensor.rate_sigma_deg_s = value,
+        "density_factor" => cfg.truth_density_factor = value,
+        "eta_d0" => e.d0 = value,
+        "eta_d1" => e.d1 = value,
+        "eta_d2" => e.d2 = value,
+        "eta_l0" => e.l0 = value,
+        "eta_l1" => e.l1 = value,
+        "eta_l2" => e.l2 = value,
+        "failure_axis" => failure.axis = Some(value),
+        "failure_effectiveness" => failure.effectiveness = Some(value),
+        "failure_occurs" => failure.occurs = Some(value),
+        "failure_time_s" => failure.time_s = Some(value),
+        "initial_altitude_m" => o.altitude_m = value,
+        "initial_flight_path_deg" => o.flight_path_deg = value,
+        "initial_heading_deg" => o.heading_deg = value,
+        "initial_latitude_deg" => o.latitude_deg = value,
+        "initial_longitude_deg" => o.longitude_deg = value,
+        "initial_speed_mps" => o.speed_mps = value,
+        "nav_position_sigma_m" => cfg.estimator.position_sigma_m = value,
+        "nav_speed_sigma_mps" => cfg.estimator.speed_sigma_mps = value,
+        _ => unreachable!("quantity names are validated against the catalogue"),
+    }
+}
+
+/// The failure quantities drawn for one run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FailureDraw {
+    /// `failure_occurs`.
+    pub occurs: Option<f64>,
+    /// `failure_axis`.
+    pub axis: Option<f64>,
+    /// `failure_time_s`.
+    pub time_s: Option<f64>,
+    /// `failure_effectiveness`.
+    pub effectiveness: Option<f64>,
+}
+
+/// Apply the failure draws: a failure exists if `failure_occurs` drew 1, or, when it is not
+/// dispersed, if the base flight has one or any other failure quantity is dispersed; missing
+/// fields come from the base failure or the defaults (roll, 300 s, 0.5).
+pub fn finish_failure(draw: &FailureDraw, cfg: &mut FlightConfig) {
+    let any_other = draw.axis.is_some() || draw.time_s.is_some() || draw.effectiveness.is_some();
+    let exists = match draw.occurs {
+        Some(o) => o >= 0.5,
+        None => cfg.failure.is_some() || any_other,
+    };
+    if !exists {
+        cfg.failure = None;
+        return;
+    }
+    let base = cfg.failure.unwrap_or(FAILURE_DEFAULT);
+    cfg.failure = Some(ActuatorFailure {
+        axis: draw
+            .axis
+            .map_or(base.axis, |a| a.round().clamp(0.0, 2.0) as usize),
+        from_s: draw.time_s.unwrap_or(base.from_s),
+        effectiveness: draw
+            .effectiveness
+            .map_or(base.effectiveness, |e| e.clamp(0.0, 1.0)),
+    });
+}
+
+/// 64-bit FNV-1a of a string: a stable name hash (std's hasher is not stable across
+/// releases, and the seeds must be).
+pub fn fnv1a(s: &str) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in s.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// SplitMix64 finalizer: decorrelates nearby integers.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The seed of the stream of (master seed, run id, name).
+pub fn stream_seed(master: u64, run_id: u64, name: &str) -> u64 {
+    mix(mix(mix(master) ^ fnv1a(name)) ^ run_id)
+}
+
+/// A uniform number in (0, 1) from the stream of (master, run, name).
+pub fn uniform(master: u64, run_id: u64, name: &str) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(master, run_id, name));
+    // Open interval: the inverse CDFs are infinite at 0 and 1.
+    loop {
+        let u: f64 = rng.random();
+        if u > 0.0 {
+            return u;
+        }
+    }
+}
+
+/// The stratum of `run_id` among `runs` for quantity `name` under Latin hypercube sampling: a
+/// permutation of 0..runs drawn from (master, name) by Fisher–Yates.
+pub fn lhs_stratum(master: u64, runs: u64, run_id: u64, name: &str) -> u64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(master, u64::MAX, name));
+    let mut perm: Vec<u64> = (0..runs).collect();
+    for i in (1..perm.len()).rev() {
+        let j = rng.random_range(0..=i);
+        perm.swap(i, j);
+    }
+    perm[run_id as usize]
+}

@@ -1,0 +1,10 @@
+//! The campaign: definition (campaign files), dispersions, and the parallel runner
+//! (docs/campaigns.md, docs/results.md).
+
+pub mod definition;
+pub mod dispersion;
+pub mod runner;
+
+pub use definition::{Campaign, RunInputs, Sampling, SuccessCriteria};
+pub use dispersion::Distribution;
+pub use runner::{CampaignError, CampaignSummary, RunOptions, Shard, run_campaign};

@@ -1,0 +1,429 @@
+//! Running a campaign: the offline reference once, the runs in parallel (rayon), each run's
+//! failure its own, rows written to the dataset as runs finish.
+
+use super::definition::{Campaign, LimitMode, RunInputs};
+use crate::results::Table;
+use crate::results::dataset::{Dataset, DatasetError, Manifest};
+use crate::simulation::{FlightOutcome, FlightStatus, fly};
+use crate::trajectory::Solution;
+use crate::vehicle::CoeffFactors;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+
+/// Schema version of the run table (docs/results.md).
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A shard K/N: the runs with id ≡ K (mod N).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// K, 0-based.
+    pub index: u64,
+    /// N.
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole campaign.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parse "K/N".
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard: expected K/N, got `{s}`"))?;
+        let k: u64 = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard: bad K in `{s}`"))?;
+        let n: u64 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard: bad N in `{s}`"))?;
+        if n == 0 || k >= n {
+            return Err(format!("--shard: need 0 ≤ K < N, got `{s}`"));
+        }
+        Ok(Shard { index: k, count: n })
+    }
+
+    /// Whether run `id` belongs to this shard.
+    pub fn contains(&self, id: u64) -> bool {
+        id % self.count == self.index
+    }
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Worker threads (0: rayon's default).
+    pub threads: usize,
+    /// Shard.
+    pub shard: Shard,
+    /// Continue an interrupted campaign in `out`.
+    pub resume: bool,
+    /// Show a progress bar (it stays quiet when stderr is not a terminal anyway).
+    pub progress: bool,
+}
+
+/// Errors that stop a campaign (a run's own failure never does).
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    /// The output directory or its files.
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    /// The offline reference could not be planned.
+    #[error("offline reference: {0}")]
+    Reference(String),
+    /// Thread pool.
+    #[error("thread pool: {0}")]
+    Pool(String),
+}
+
+/// What a campaign did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignSummary {
+    /// Runs in this shard.
+    pub runs_in_shard: u64,
+    /// Runs already complete before this invocation (resume).
+    pub already_done: u64,
+    /// Runs flown now.
+    pub flown: u64,
+    /// Successes among the runs flown now.
+    pub successes: u64,
+    /// Runs with status `error` among those flown now.
+    pub errors: u64,
+    /// Wall time, s (reference planning included).
+    pub wall_s: f64,
+    /// Wall time of the offline reference, s.
+    pub reference_wall_s: f64,
+}
+
+/// One run's row.
+#[derive(Debug, Clone)]
+pub struct RunRow {
+    inputs: RunInputs,
+    status: &'static str,
+    success: bool,
+    reason: Option<String>,
+    outcome: Option<FlightOutcome>,
+}
+
+/// Test hook: `REENTRY_FAULT_INJECT="panic:3,nonfinite:5"` makes run 3 panic and run 5 start
+/// from a non-finite state, to exercise the failure paths (docs/campaigns.md).
+fn injected_fault(run_id: u64) -> Option<&'static str> {
+    let spec = std::env::var("REENTRY_FAULT_INJECT").ok()?;
+    for item in spec.split(',') {
+        let (kind, id) = item.split_once(':')?;
+        if id.trim().parse::<u64>().ok() == Some(run_id) {
+            return match kind.trim() {
+                "panic" => Some("panic"),
+                "nonfinite" => Some("nonfinite"),
+                _ => None,
+            };
+        }
+    }
+    None
+}
+
+/// Fly one run; never panics (a panic inside becomes the row's `error`).
+pub fn fly_run(
+    campaign: &Campaign,
+    reference: &Solution<12, 3>,
+    reference_eta: &CoeffFactors,
+    inputs: RunInputs,
+) -> RunRow {
+    let fault = injected_fault(inputs.run_id);
+    let mut flight = inputs.flight.clone();
+    if fault == Some("nonfinite") {
+        flight.initial_offset.speed_mps = f64::NAN;
+    }
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        if fault == Some("panic") {
+            panic!("injected fault (REENTRY_FAULT_INJECT)");
+        }
+        fly(&flight, reference, reference_eta)
+    }));
+    let (status, success, reason, outcome) = match result {
+        Err(p) => {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "panic".into());
+            ("error", false, Some(format!("panic: {msg}")), None)
+        }
+        Ok(Err(invalid)) => (
+            "error",
+            false,
+            Some(format!("invalid run inputs: {invalid}")),
+            None,
+        ),
+        Ok(Ok(o)) => {
+            let (status, reason) = match &o.status {
+                FlightStatus::Completed => ("ok", None),
+                FlightStatus::LeftEnvelope(r) => {
+                    ("failed", Some(format!("left the envelope: {r}")))
+                }
+                other => (
+                    "error",
+                    Some(format!("{}: {}", other.as_str(), other.reason())),
+                ),
+            };
+            let success = status == "ok" && judge(campaign, &o).is_none();
+            let reason = reason.or_else(|| judge(campaign, &o));
+            (status, success, reason, Some(o))
+        }
+    };
+    RunRow {
+        inputs,
+        status,
+        success,
+        reason,
+        outcome,
+    }
+}
+
+/// Why a completed run is not a success, if it is not.
+fn judge(c: &Campaign, o: &FlightOutcome) -> Option<String> {
+    let s = &c.success;
+    let t = &o.terminal;
+    let mut why = Vec::new();
+    if t.altitude_m.abs().is_nan() || t.altitude_m.abs() > s.max_altitude_error_m {
+        why.push(format!("altitude error {:.1} m", t.altitude_m));
+    }
+    if t.position_m.is_nan() || t.position_m > s.max_position_error_m {
+        why.push(format!("position error {:.1} m", t.position_m));
+    }
+    if t.speed_mps.abs().is_nan() || t.speed_mps.abs() > s.max_speed_error_mps {
+        why.push(format!("speed error {:.3} m/s", t.speed_mps));
+    }
+    let p = &o.path;
+    if s.path_limits == LimitMode::Hard {
+        for (name, v) in [
+            ("heating", p.heat_rate_over_s),
+            ("dynamic pressure", p.dynamic_pressure_over_s),
+            ("load factor", p.load_factor_over_s),
+        ] {
+            if v > 0.0 {
+                why.push(format!("{name} over its limit for {v:.2} s"));
+            }
+        }
+    }
+    if s.flow_angle_limits == LimitMode::Hard {
+        for (name, v) in [
+            ("AOA", p.alpha_over_s),
+            ("sideslip", p.beta_over_s),
+            ("bank", p.bank_over_s),
+        ] {
+            if v > 0.0 {
+                why.push(format!("{name} outside its limits for {v:.2} s"));
+            }
+        }
+    }
+    (!why.is_empty()).then(|| why.join("; "))
+}
+
+/// The run table of `rows` (columns documented in docs/results.md).
+pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
+    let mut t = Table::default();
+    let f = |g: &dyn Fn(&FlightOutcome) -> f64| -> Vec<f64> {
+        rows.iter()
+            .map(|r| r.outcome.as_ref().map_or(f64::NAN, g))
+            .collect()
+    };
+    t.u64("run_id", rows.iter().map(|r| r.inputs.run_id).collect());
+    t.u64("seed", rows.iter().map(|r| r.inputs.seed).collect());
+    t.str(
+        "status",
+        rows.iter().map(|r| r.status.to_string()).collect(),
+    );
+    t.bool("success", rows.iter().map(|r| r.success).collect());
+    t.opt_str("reason", rows.iter().map(|r| r.reason.clone()).collect());
+    for (i, q) in quantities.iter().enumerate() {
+        t.f64(q, rows.iter().map(|r| r.inputs.values[i]).collect());
+    }
+    t.bool(
+        "failure_applied",
+        rows.iter()
+            .map(|r| r.inputs.flight.failure.is_some())
+            .collect(),
+    );
+    t.f64("final_time_s", f(&|o| o.end_time_s));
+    t.f64("final_altitude_error_m", f(&|o| o.terminal.altitude_m));
+    t.f64("final_position_error_m", f(&|o| o.terminal.position_m));
+    t.f64("final_speed_error_mps", f(&|o| o.terminal.speed_mps));
+    t.f64("final_gamma_error_deg", f(&|o| o.terminal.flight_path_deg));
+    t.f64("final_heading_error_deg", f(&|o| o.terminal.heading_deg));
+    t.f64("target_miss_m", f(&|o| o.target_miss_m));
+    t.f64("max_heat_rate_w_m2", f(&|o| o.path.heat_rate_max_w_m2));
+    t.f64(
+        "max_dynamic_pressure_pa",
+        f(&|o| o.path.dynamic_pressure_max_pa),
+    );
+    t.f64("max_load_factor", f(&|o| o.path.load_factor_max));
+    t.f64("heat_rate_violation_s", f(&|o| o.path.heat_rate_over_s));
+    t.f64(
+        "dynamic_pressure_violation_s",
+        f(&|o| o.path.dynamic_pressure_over_s),
+    );
+    t.f64("load_factor_violation_s", f(&|o| o.path.load_factor_over_s));
+    t.f64(
+        "flow_angle_violation_s",
+        f(&|o| o.path.alpha_over_s + o.path.beta_over_s + o.path.bank_over_s),
+    );
+    t.f64("alpha_min_deg", f(&|o| o.path.alpha_min_rad.to_degrees()));
+    t.f64("alpha_max_deg", f(&|o| o.path.alpha_max_rad.to_degrees()));
+    t.f64(
+        "bank_max_abs_deg",
+        f(&|o| o.path.bank_max_abs_rad.to_degrees()),
+    );
+    t.f64(
+        "attitude_error_std_deg",
+        f(&|o| o.attitude_error_std_max_deg()),
+    );
+    t.f64("replan_count", f(&|o| o.replans.len() as f64));
+    t.f64("replan_wall_s", f(&|o| o.replan_wall_s()));
+    t.f64(
+        "replan_iterations",
+        f(&|o| o.replans.iter().map(|r| r.iterations as f64).sum()),
+    );
+    t.opt_str(
+        "replan_status",
+        rows.iter()
+            .map(|r| {
+                r.outcome.as_ref().and_then(|o| {
+                    (!o.replans.is_empty()).then(|| {
+                        o.replans
+                            .iter()
+                            .map(|x| x.status.clone())
+                            .collect::<Vec<_>>()
+                            .join(",")
+                    })
+                })
+            })
+            .collect(),
+    );
+    t.f64("ukf_cl_error_pct_100s", f(&|o| o.cl_error_100s_pct));
+    t.f64("ukf_cd_error_pct_100s", f(&|o| o.cd_error_100s_pct));
+    t.f64("run_wall_s", f(&|o| o.wall_s));
+    t
+}
+
+/// Run `campaign` (whose file text is `text`, recorded and hashed) into `opts.out`.
+///
+/// Everything is validated before the output directory is touched; on `resume` the runs
+/// already in complete part files are skipped and a changed campaign is refused.
+pub fn run_campaign(
+    campaign: &Campaign,
+    text: &str,
+    opts: &RunOptions,
+) -> Result<CampaignSummary, CampaignError> {
+    let start = std::time::Instant::now();
+    let manifest = Manifest {
+        campaign: campaign.name.clone(),
+        campaign_hash: Campaign::text_hash(text),
+        schema_version: SCHEMA_VERSION,
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        master_seed: campaign.seed,
+        runs: campaign.runs,
+        shard: format!("{}/{}", opts.shard.index, opts.shard.count),
+    };
+    let t_ref = std::time::Instant::now();
+    let plan = campaign
+        .mission
+        .plan()
+        .map_err(|e| CampaignError::Reference(e.to_string()))?;
+    if plan.reference.status != crate::trajectory::Status::Converged {
+        return Err(CampaignError::Reference(format!(
+            "the planner did not converge ({})",
+            plan.reference.message
+        )));
+    }
+    let reference_wall_s = t_ref.elapsed().as_secs_f64();
+    let reference = plan.reference;
+    let eta = campaign.mission.eta;
+    let mut dataset = Dataset::open(&opts.out, &manifest, text, opts.resume)?;
+    let done = dataset.completed_run_ids()?;
+    let todo: Vec<u64> = (0..campaign.runs)
+        .filter(|id| opts.shard.contains(*id) && !done.contains(id))
+        .collect();
+    let in_shard = (0..campaign.runs)
+        .filter(|id| opts.shard.contains(*id))
+        .count() as u64;
+    let already = in_shard - todo.len() as u64;
+
+    let strata = campaign.strata();
+    let quantities = campaign.quantities();
+
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if opts.threads > 0 {
+            b = b.num_threads(opts.threads);
+        }
+        b.build().map_err(|e| CampaignError::Pool(e.to_string()))?
+    };
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(todo.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}",
+        )
+        .expect("static template"),
+    );
+    let (tx, rx) = mpsc::channel::<RunRow>();
+    let part_runs = campaign.output.part_runs;
+    let (mut successes, mut errors, mut flown) = (0u64, 0u64, 0u64);
+    let write_result = std::thread::scope(|scope| -> Result<(), DatasetError> {
+        let producer = scope.spawn(|| {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, &id| {
+                    let inputs = campaign.inputs(id, strata.as_ref());
+                    let row = fly_run(campaign, &reference, &eta, inputs);
+                    // The receiver outlives the producers unless writing failed, in which
+                    // case the campaign is stopping anyway.
+                    let _ = tx.send(row);
+                });
+            })
+        });
+        let mut buffer: Vec<RunRow> = Vec::with_capacity(part_runs);
+        let mut result = Ok(());
+        for row in rx {
+            flown += 1;
+            successes += row.success as u64;
+            errors += (row.status == "error") as u64;
+            bar.inc(1);
+            bar.set_message(format!("{successes} successes"));
+            buffer.push(row);
+            if buffer.len() >= part_runs && result.is_ok() {
+                result = dataset.write_part(&rows_table(&quantities, &buffer));
+                buffer.clear();
+            }
+        }
+        if !buffer.is_empty() && result.is_ok() {
+            result = dataset.write_part(&rows_table(&quantities, &buffer));
+        }
+        let _ = producer.join();
+        result
+    });
+    bar.finish_and_clear();
+    write_result?;
+    Ok(CampaignSummary {
+        runs_in_shard: in_shard,
+        already_done: already,
+        flown,
+        successes,
+        errors,
+        wall_s: start.elapsed().as_secs_f64(),
+        reference_wall_s,
+    })
+}
+
+/// Default output directory of a campaign: results/<name>.
+pub fn default_out(campaign: &Campaign) -> PathBuf {
+    Path::new("results").join(&campaign.name)
+}

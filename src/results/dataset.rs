@@ -1,0 +1,266 @@
+//! A campaign's results directory: Parquet part files written as runs finish, and a manifest.
+//!
+//! Layout (docs/results.md): `part-K-of-N-SSSSS.parquet` (shard K of N, part sequence number),
+//! each written to `….parquet.tmp` and renamed when complete, so an interrupted campaign
+//! leaves only complete parts under the final names; `manifest-K-of-N.json`, rewritten
+//! atomically after every part. Shards of one campaign may share a directory. Resume is by the
+//! set of run ids found in the complete parts, never by a count.
+
+use super::{ResultsError, Table};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+/// What identifies a campaign's results.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Campaign name.
+    pub campaign: String,
+    /// FNV-1a hash of the campaign text.
+    pub campaign_hash: String,
+    /// Schema version of the run table.
+    pub schema_version: u32,
+    /// Crate version that wrote it.
+    pub crate_version: String,
+    /// Master seed.
+    pub master_seed: u64,
+    /// Runs in the whole campaign.
+    pub runs: u64,
+    /// Shard "K/N".
+    pub shard: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct ManifestFile {
+    #[serde(flatten)]
+    manifest: Manifest,
+    parts: Vec<PartEntry>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct PartEntry {
+    file: String,
+    rows: usize,
+}
+
+/// Errors of the results directory.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The directory holds results and resume was not asked for.
+    #[error(
+        "{0} already holds results of this shard; give --resume to continue them or another --out"
+    )]
+    Exists(String),
+    /// The directory holds results of a different campaign (or campaign text).
+    #[error(
+        "{dir} holds results of a different campaign file ({found} vs {expected}); refusing to resume into it"
+    )]
+    Changed {
+        /// The directory.
+        dir: String,
+        /// Hash found.
+        found: String,
+        /// Hash of the campaign given.
+        expected: String,
+    },
+    /// Writing or reading failed.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What happened.
+        message: String,
+    },
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> DatasetError {
+    DatasetError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// An open results directory for one shard.
+#[derive(Debug)]
+pub struct Dataset {
+    dir: PathBuf,
+    prefix: String,
+    file: ManifestFile,
+    next_part: usize,
+    metadata: Vec<(String, String)>,
+}
+
+impl Dataset {
+    /// Open (create, or on `resume` continue) the directory `dir` for `manifest`'s shard.
+    pub fn open(
+        dir: &Path,
+        manifest: &Manifest,
+        campaign_text: &str,
+        resume: bool,
+    ) -> Result<Self, DatasetError> {
+        let prefix = format!("part-{}", manifest.shard.replace('/', "-of-"));
+        let mpath = dir.join(format!(
+            "manifest-{}.json",
+            manifest.shard.replace('/', "-of-")
+        ));
+        // Any manifest in the directory must be of the same campaign text.
+        if dir.is_dir() {
+            for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
+                let p = e.map_err(|e| io(dir, e))?.path();
+                let name = p.file_name().map(|n| n.to_string_lossy().to_string());
+                if name
+                    .as_deref()
+                    .is_some_and(|n| n.starts_with("manifest-") && n.ends_with(".json"))
+                {
+                    let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
+                    let m: ManifestFile = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
+                    if m.manifest.campaign_hash != manifest.campaign_hash {
+                        return Err(DatasetError::Changed {
+                            dir: dir.display().to_string(),
+                            found: m.manifest.campaign_hash,
+                            expected: manifest.campaign_hash.clone(),
+                        });
+                    }
+                }
+            }
+        }
+        if mpath.exists() && !resume {
+            return Err(DatasetError::Exists(dir.display().to_string()));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        // Leftovers of an interrupted write are not data.
+        for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
+            let p = e.map_err(|e| io(dir, e))?.path();
+            let name = p.file_name().map(|n| n.to_string_lossy().to_string());
+            if name
+                .as_deref()
+                .is_some_and(|n| n.starts_with(&prefix) && n.ends_with(".tmp"))
+            {
+                std::fs::remove_file(&p).map_err(|e| io(&p, e))?;
+            }
+        }
+        let mut ds = Self {
+            dir: dir.to_path_buf(),
+            prefix,
+            file: ManifestFile {
+                manifest: manifest.clone(),
+                parts: Vec::new(),
+            },
+            next_part: 0,
+            metadata: vec![
+                ("campaign".into(), campaign_text.to_string()),
+                ("campaign_hash".into(), manifest.campaign_hash.clone()),
+                ("schema_version".into(), manifest.schema_version.to_string()),
+                ("reentry_version".into(), manifest.crate_version.clone()),
+                ("master_seed".into(), manifest.master_seed.to_string()),
+                ("shard".into(), manifest.shard.clone()),
+            ],
+        };
+        // The parts on disk are the truth (a kill between a rename and the manifest update
+        // leaves a part the manifest does not list).
+        let parts = ds.part_files()?;
+        ds.next_part = parts
+            .iter()
+            .filter_map(|p| {
+                p.file_stem()?
+                    .to_string_lossy()
+                    .rsplit('-')
+                    .next()?
+                    .parse::<usize>()
+                    .ok()
+            })
+            .max()
+            .map_or(0, |m| m + 1);
+        ds.file.parts = parts
+            .iter()
+            .map(|p| {
+                Ok(PartEntry {
+                    file: p
+                        .file_name()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .to_string(),
+                    rows: part_rows(p)?,
+                })
+            })
+            .collect::<Result<_, DatasetError>>()?;
+        ds.write_manifest()?;
+        Ok(ds)
+    }
+
+    fn part_files(&self) -> Result<Vec<PathBuf>, DatasetError> {
+        let mut v = Vec::new();
+        for e in std::fs::read_dir(&self.dir).map_err(|e| io(&self.dir, e))? {
+            let p = e.map_err(|e| io(&self.dir, e))?.path();
+            let name = p.file_name().map(|n| n.to_string_lossy().to_string());
+            if name
+                .as_deref()
+                .is_some_and(|n| n.starts_with(&self.prefix) && n.ends_with(".parquet"))
+            {
+                v.push(p);
+            }
+        }
+        v.sort();
+        Ok(v)
+    }
+
+    /// Run ids in the complete part files of this shard.
+    pub fn completed_run_ids(&self) -> Result<BTreeSet<u64>, DatasetError> {
+        use arrow::array::UInt64Array;
+        use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+        let mut ids = BTreeSet::new();
+        for p in self.part_files()? {
+            let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
+            let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+                .and_then(|b| b.build())
+                .map_err(|e| io(&p, e))?;
+            for batch in reader {
+                let batch = batch.map_err(|e| io(&p, e))?;
+                let col = batch
+                    .column_by_name("run_id")
+                    .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+                    .ok_or_else(|| io(&p, "no run_id column"))?;
+                ids.extend(col.values().iter().copied());
+            }
+        }
+        Ok(ids)
+    }
+
+    /// Write `table` as the next part (temporary name, then rename), then the manifest.
+    pub fn write_part(&mut self, table: &Table) -> Result<(), DatasetError> {
+        let name = format!("{}-{:05}.parquet", self.prefix, self.next_part);
+        let path = self.dir.join(&name);
+        let meta: Vec<(&str, String)> = self
+            .metadata
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.clone()))
+            .collect();
+        table.write_parquet(&path, &meta)?;
+        self.next_part += 1;
+        self.file.parts.push(PartEntry {
+            file: name,
+            rows: table.rows(),
+        });
+        self.write_manifest()
+    }
+
+    fn write_manifest(&self) -> Result<(), DatasetError> {
+        let shard = self.file.manifest.shard.replace('/', "-of-");
+        let path = self.dir.join(format!("manifest-{shard}.json"));
+        let tmp = self.dir.join(format!("manifest-{shard}.json.tmp"));
+        let text = serde_json::to_string_pretty(&self.file).map_err(|e| io(&path, e))?;
+        std::fs::write(&tmp, text + "\n").map_err(|e| io(&tmp, e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))
+    }
+}
+
+/// Rows of a complete part file (from its footer).
+fn part_rows(p: &Path) -> Result<usize, DatasetError> {
+    let f = std::fs::File::open(p).map_err(|e| io(p, e))?;
+    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .map_err(|e| io(p, e))?;
+    Ok(b.metadata().file_metadata().num_rows() as usize)
+}
