@@ -110,8 +110,8 @@ pub struct RunRow {
     outcome: Option<FlightOutcome>,
 }
 
-/// Test hook: `REENTRY_FAULT_INJECT="panic:3,nonfinite:5"` makes run 3 panic and run 5 start
-/// from a non-finite state, to exercise the failure paths (docs/campaigns.md).
+/// Test hook: `REENTRY_FAULT_INJECT="panic:3,nonfinite:5"` makes run 3 panic and run 5's
+/// state overflow to non-finite, to exercise the failure paths (docs/campaigns.md).
 fn injected_fault(run_id: u64) -> Option<&'static str> {
     let spec = std::env::var("REENTRY_FAULT_INJECT").ok()?;
     for item in spec.split(',') {
@@ -137,7 +137,8 @@ pub fn fly_run(
     let fault = injected_fault(inputs.run_id);
     let mut flight = inputs.flight.clone();
     if fault == Some("nonfinite") {
-        flight.initial_offset.speed_mps = f64::NAN;
+        // A valid but absurd drag factor: the state overflows to non-finite within a step.
+        flight.truth_eta.d0 = 1e300;
     }
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         if fault == Some("panic") {

@@ -1,0 +1,331 @@
+//! The campaign engine through the binary: reproducibility across threads and shards, resume
+//! after SIGKILL, per-run failures, and the corpus of bad campaign files.
+
+use arrow::array::{Array, BooleanArray, Float64Array, StringArray, UInt64Array};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("reentry-campaign-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A small campaign: a coarse offline mesh (faster to plan), no replanning, a few dispersions.
+fn small_campaign(dir: &Path, runs: u64, sampling: &str) -> PathBuf {
+    let text = format!(
+        r#"name = "small"
+runs = {runs}
+seed = 11
+sampling = "{sampling}"
+
+[mission.planner]
+segments = 12
+nodes = 96
+
+[dispersions]
+eta_d0 = {{ dist = "truncated_normal", mean = 1.0, sigma = 0.02, low = 0.9, high = 1.1 }}
+eta_l1 = {{ dist = "log_normal", median = 1.0, sigma_log = 0.01 }}
+initial_speed_mps = {{ dist = "normal", mean = 0.0, sigma = 2.0 }}
+nav_position_sigma_m = {{ dist = "uniform", low = 5.0, high = 15.0 }}
+failure_occurs = {{ dist = "bernoulli", p = 0.3 }}
+failure_axis = {{ dist = "choice", values = [0.0, 1.0, 2.0] }}
+
+[[correlated]]
+quantities = ["eta_l0", "eta_d1"]
+mean = [1.0, 1.0]
+covariance = [[0.0004, 0.0002], [0.0002, 0.0004]]
+
+[output]
+part_runs = 2
+"#
+    );
+    let p = dir.join("small.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn reentry() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_reentry"))
+}
+
+fn run(campaign: &Path, out: &Path, extra: &[&str]) {
+    let o = reentry()
+        .arg("run")
+        .arg(campaign)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Every row of every complete part in `dir`, keyed by run id; each row is the list of
+/// (column, value) with wall times left out. Values are compared exactly (floats by bits).
+fn rows(dir: &Path) -> BTreeMap<u64, Vec<(String, String)>> {
+    let mut out = BTreeMap::new();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    files.sort();
+    for f in files {
+        let reader = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap())
+            .unwrap()
+            .build()
+            .unwrap();
+        for batch in reader {
+            let batch = batch.unwrap();
+            let schema = batch.schema();
+            let ids = batch
+                .column_by_name("run_id")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<UInt64Array>()
+                .unwrap()
+                .clone();
+            for r in 0..batch.num_rows() {
+                let mut row = Vec::new();
+                for (c, field) in schema.fields().iter().enumerate() {
+                    let name = field.name();
+                    if name.ends_with("wall_s") {
+                        continue;
+                    }
+                    let col = batch.column(c);
+                    let any = col.as_any();
+                    let v = if col.is_null(r) {
+                        "null".to_string()
+                    } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+                        format!("{:016x}", a.value(r).to_bits())
+                    } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+                        a.value(r).to_string()
+                    } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+                        a.value(r).to_string()
+                    } else if let Some(a) = any.downcast_ref::<StringArray>() {
+                        a.value(r).to_string()
+                    } else {
+                        panic!("unexpected column type of {name}")
+                    };
+                    row.push((name.clone(), v));
+                }
+                assert!(
+                    out.insert(ids.value(r), row).is_none(),
+                    "run {} appears twice",
+                    ids.value(r)
+                );
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn threads_and_shards_give_the_same_rows() {
+    let dir = tmp("repro");
+    for sampling in ["random", "latin_hypercube"] {
+        let c = small_campaign(&dir, 6, sampling);
+        let one = dir.join(format!("{sampling}-t1"));
+        let two = dir.join(format!("{sampling}-t2"));
+        run(&c, &one, &["--threads", "1"]);
+        run(&c, &two, &["--threads", "2"]);
+        let a = rows(&one);
+        assert_eq!(a.len(), 6);
+        assert_eq!(a, rows(&two), "{sampling}: threads 1 vs 2");
+        // Three shards into one directory: their union is the unsharded campaign.
+        let shards = dir.join(format!("{sampling}-shards"));
+        for k in 0..3 {
+            run(&c, &shards, &["--shard", &format!("{k}/3"), "--threads", "1"]);
+        }
+        assert_eq!(a, rows(&shards), "{sampling}: union of shards");
+        // The dispersed inputs really vary, and runs are distinct.
+        let eta: Vec<&String> = a
+            .values()
+            .map(|r| &r.iter().find(|(n, _)| n == "eta_d0").unwrap().1)
+            .collect();
+        assert!(eta.windows(2).any(|w| w[0] != w[1]));
+    }
+}
+
+#[test]
+fn a_killed_campaign_resumes_to_exactly_the_uninterrupted_rows() {
+    let dir = tmp("resume");
+    let c = small_campaign(&dir, 8, "random");
+    let full = dir.join("full");
+    run(&c, &full, &["--threads", "1"]);
+    let expected = rows(&full);
+    assert_eq!(expected.len(), 8);
+    // Kill points: during the offline solve (nothing written), after one part, after three.
+    for (k, parts_before_kill) in [0usize, 1, 3].iter().enumerate() {
+        let out = dir.join(format!("killed{k}"));
+        let mut child = reentry()
+            .arg("run")
+            .arg(&c)
+            .arg("--out")
+            .arg(&out)
+            .args(["--threads", "1"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        loop {
+            let parts = std::fs::read_dir(&out)
+                .map(|d| {
+                    d.filter(|e| {
+                        let n = e.as_ref().unwrap().file_name();
+                        let n = n.to_string_lossy();
+                        n.starts_with("part-") && n.ends_with(".parquet")
+                    })
+                    .count()
+                })
+                .unwrap_or(0);
+            let planning = *parts_before_kill == 0 && t0.elapsed().as_secs_f64() > 1.0;
+            if (*parts_before_kill > 0 && parts >= *parts_before_kill) || planning {
+                break;
+            }
+            if child.try_wait().unwrap().is_some() {
+                panic!("campaign finished before the kill point {parts_before_kill}");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        if out.exists() {
+            // Whatever is there under a final name is complete data.
+            let partial = rows(&out);
+            assert!(partial.len() < 8);
+            for (id, row) in &partial {
+                assert_eq!(Some(row), expected.get(id), "run {id} before resume");
+            }
+        }
+        run(&c, &out, &["--threads", "1", "--resume"]);
+        assert_eq!(rows(&out), expected, "kill point {parts_before_kill}");
+    }
+    // Resuming a finished campaign flies nothing and changes nothing.
+    run(&c, &full, &["--resume"]);
+    assert_eq!(rows(&full), expected);
+    // Without --resume an existing result directory is refused.
+    let o = reentry().arg("run").arg(&c).arg("--out").arg(&full).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    // A changed campaign file refuses to resume into the old directory.
+    let text = std::fs::read_to_string(&c).unwrap().replace("seed = 11", "seed = 12");
+    let changed = dir.join("changed.toml");
+    std::fs::write(&changed, text).unwrap();
+    let o = reentry()
+        .arg("run")
+        .arg(&changed)
+        .arg("--out")
+        .arg(&full)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("different campaign"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
+    let dir = tmp("faults");
+    let c = small_campaign(&dir, 6, "random");
+    let out = dir.join("out");
+    let o = reentry()
+        .arg("run")
+        .arg(&c)
+        .arg("--out")
+        .arg(&out)
+        .env("REENTRY_FAULT_INJECT", "panic:1,nonfinite:4")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = rows(&out);
+    assert_eq!(r.len(), 6);
+    let get = |id: u64, col: &str| {
+        r[&id]
+            .iter()
+            .find(|(n, _)| n == col)
+            .map(|x| x.1.clone())
+            .unwrap()
+    };
+    assert_eq!(get(1, "status"), "error");
+    assert!(get(1, "reason").contains("panic"), "{}", get(1, "reason"));
+    assert_eq!(get(4, "status"), "error");
+    assert!(get(4, "reason").contains("non_finite"), "{}", get(4, "reason"));
+    for id in [0, 2, 3, 5] {
+        assert_ne!(get(id, "status"), "error", "run {id}: {}", get(id, "reason"));
+    }
+}
+
+#[test]
+fn bad_campaign_files_name_line_and_key_and_write_nothing() {
+    let dir = tmp("bad");
+    let head = "name = \"bad\"\nruns = 4\nseed = 1\n";
+    // (text after the header, key expected in the message, line expected)
+    let cases: &[(&str, &str, usize)] = &[
+        ("colour = \"red\"\n", "colour", 4),
+        ("[dispersions]\neta_d0 = { dist = \"normal\", mean = 1.0, sigma = -0.1 }\n", "dispersions.eta_d0", 5),
+        ("[dispersions]\neta_d0 = { dist = \"uniform\", low = 1.2, high = 0.8 }\n", "dispersions.eta_d0", 5),
+        ("[dispersions]\neta_d0 = { dist = \"uniform\", low = 0.0, high = 1.2 }\n", "dispersions.eta_d0", 5),
+        ("[dispersions]\nfailure_occurs = { dist = \"bernoulli\", p = 1.5 }\n", "dispersions.failure_occurs", 5),
+        ("[dispersions]\nwind_speed = { dist = \"fixed\", value = 3.0 }\n", "dispersions.wind_speed", 5),
+        ("[dispersions]\neta_d0 = { dist = \"gamma\", k = 2.0 }\n", "dispersions.eta_d0", 5),
+        ("[dispersions]\nnav_position_sigma_m = { dist = \"normal\", mean = 10.0, sigma = 3.0 }\n", "dispersions.nav_position_sigma_m", 5),
+        ("[dispersions]\neta_l0 = { dist = \"log_normal\", median = -1.0, sigma_log = 0.1 }\n", "dispersions.eta_l0", 5),
+        ("[dispersions]\nfailure_axis = { dist = \"choice\", values = [0.0, 3.0] }\n", "dispersions.failure_axis", 5),
+        ("[dispersions]\nfailure_axis = { dist = \"choice\", values = [0.0, 1.0], weights = [1.0] }\n", "dispersions.failure_axis", 5),
+        ("[[correlated]]\nquantities = [\"eta_d0\", \"eta_d1\"]\nmean = [1.0, 1.0]\ncovariance = [[1.0, 2.0], [2.0, 1.0]]\n", "correlated.0.covariance", 7),
+        ("[flight.rates]\ncontrol_hz = -50.0\n", "flight.rates.control_hz", 5),
+        ("[flight.truth_eta]\nl1 = 0.0\n", "flight.truth_eta.l1", 5),
+        ("[mission.planner]\nsegments = \"many\"\n", "segments", 5),
+        ("[success]\nmax_position_error_m = -5.0\n", "success.max_position_error_m", 5),
+        ("[flight.vehicle]\nmass_kg = 900.0\n", "flight.vehicle", 4),
+        ("[output]\npart_runs = 0\n", "output.part_runs", 5),
+        ("[vehicle]\nmass_kg = -1.0\n", "vehicle.mass_kg", 5),
+    ];
+    assert!(cases.len() >= 15);
+    for (k, (body, key, line)) in cases.iter().enumerate() {
+        let file = dir.join(format!("bad{k}.toml"));
+        std::fs::write(&file, format!("{head}{body}")).unwrap();
+        let out = dir.join(format!("out{k}"));
+        let o = reentry()
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "case {k} was accepted");
+        assert!(err.contains(&format!("bad{k}.toml")), "case {k}: {err}");
+        assert!(err.contains(key), "case {k}: expected key {key}: {err}");
+        assert!(err.contains(&format!("line {line}")), "case {k}: expected line {line}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "case {k}: {err}");
+        assert!(!out.exists(), "case {k}: an output directory was created");
+    }
+    // Missing required keys and a non-positive run count.
+    for (k, text) in ["runs = 3\nseed = 1\n", "name = \"x\"\nruns = 0\nseed = 1\n"]
+        .iter()
+        .enumerate()
+    {
+        let file = dir.join(format!("req{k}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let o = reentry().arg("run").arg(&file).output().unwrap();
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(&format!("req{k}.toml")), "{err}");
+    }
+}
