@@ -144,7 +144,11 @@ fn threads_and_shards_give_the_same_rows() {
         // Three shards into one directory: their union is the unsharded campaign.
         let shards = dir.join(format!("{sampling}-shards"));
         for k in 0..3 {
-            run(&c, &shards, &["--shard", &format!("{k}/3"), "--threads", "1"]);
+            run(
+                &c,
+                &shards,
+                &["--shard", &format!("{k}/3"), "--threads", "1"],
+            );
         }
         assert_eq!(a, rows(&shards), "{sampling}: union of shards");
         // The dispersed inputs really vary, and runs are distinct.
@@ -215,11 +219,19 @@ fn a_killed_campaign_resumes_to_exactly_the_uninterrupted_rows() {
     run(&c, &full, &["--resume"]);
     assert_eq!(rows(&full), expected);
     // Without --resume an existing result directory is refused.
-    let o = reentry().arg("run").arg(&c).arg("--out").arg(&full).output().unwrap();
+    let o = reentry()
+        .arg("run")
+        .arg(&c)
+        .arg("--out")
+        .arg(&full)
+        .output()
+        .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
     // A changed campaign file refuses to resume into the old directory.
-    let text = std::fs::read_to_string(&c).unwrap().replace("seed = 11", "seed = 12");
+    let text = std::fs::read_to_string(&c)
+        .unwrap()
+        .replace("seed = 11", "seed = 12");
     let changed = dir.join("changed.toml");
     std::fs::write(&changed, text).unwrap();
     let o = reentry()
@@ -264,9 +276,18 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
     assert_eq!(get(1, "status"), "error");
     assert!(get(1, "reason").contains("panic"), "{}", get(1, "reason"));
     assert_eq!(get(4, "status"), "error");
-    assert!(get(4, "reason").contains("non_finite"), "{}", get(4, "reason"));
+    assert!(
+        get(4, "reason").contains("non_finite"),
+        "{}",
+        get(4, "reason")
+    );
     for id in [0, 2, 3, 5] {
-        assert_ne!(get(id, "status"), "error", "run {id}: {}", get(id, "reason"));
+        assert_ne!(
+            get(id, "status"),
+            "error",
+            "run {id}: {}",
+            get(id, "reason")
+        );
     }
 }
 
@@ -277,21 +298,73 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
     // (text after the header, key expected in the message, line expected)
     let cases: &[(&str, &str, usize)] = &[
         ("colour = \"red\"\n", "colour", 4),
-        ("[dispersions]\neta_d0 = { dist = \"normal\", mean = 1.0, sigma = -0.1 }\n", "dispersions.eta_d0", 5),
-        ("[dispersions]\neta_d0 = { dist = \"uniform\", low = 1.2, high = 0.8 }\n", "dispersions.eta_d0", 5),
-        ("[dispersions]\neta_d0 = { dist = \"uniform\", low = 0.0, high = 1.2 }\n", "dispersions.eta_d0", 5),
-        ("[dispersions]\nfailure_occurs = { dist = \"bernoulli\", p = 1.5 }\n", "dispersions.failure_occurs", 5),
-        ("[dispersions]\nwind_speed = { dist = \"fixed\", value = 3.0 }\n", "dispersions.wind_speed", 5),
-        ("[dispersions]\neta_d0 = { dist = \"gamma\", k = 2.0 }\n", "dispersions.eta_d0", 5),
-        ("[dispersions]\nnav_position_sigma_m = { dist = \"normal\", mean = 10.0, sigma = 3.0 }\n", "dispersions.nav_position_sigma_m", 5),
-        ("[dispersions]\neta_l0 = { dist = \"log_normal\", median = -1.0, sigma_log = 0.1 }\n", "dispersions.eta_l0", 5),
-        ("[dispersions]\nfailure_axis = { dist = \"choice\", values = [0.0, 3.0] }\n", "dispersions.failure_axis", 5),
-        ("[dispersions]\nfailure_axis = { dist = \"choice\", values = [0.0, 1.0], weights = [1.0] }\n", "dispersions.failure_axis", 5),
-        ("[[correlated]]\nquantities = [\"eta_d0\", \"eta_d1\"]\nmean = [1.0, 1.0]\ncovariance = [[1.0, 2.0], [2.0, 1.0]]\n", "correlated.0.covariance", 7),
-        ("[flight.rates]\ncontrol_hz = -50.0\n", "flight.rates.control_hz", 5),
+        (
+            "[dispersions]\neta_d0 = { dist = \"normal\", mean = 1.0, sigma = -0.1 }\n",
+            "dispersions.eta_d0",
+            5,
+        ),
+        (
+            "[dispersions]\neta_d0 = { dist = \"uniform\", low = 1.2, high = 0.8 }\n",
+            "dispersions.eta_d0",
+            5,
+        ),
+        (
+            "[dispersions]\neta_d0 = { dist = \"uniform\", low = 0.0, high = 1.2 }\n",
+            "dispersions.eta_d0",
+            5,
+        ),
+        (
+            "[dispersions]\nfailure_occurs = { dist = \"bernoulli\", p = 1.5 }\n",
+            "dispersions.failure_occurs",
+            5,
+        ),
+        (
+            "[dispersions]\nwind_speed = { dist = \"fixed\", value = 3.0 }\n",
+            "dispersions.wind_speed",
+            5,
+        ),
+        (
+            "[dispersions]\neta_d0 = { dist = \"gamma\", k = 2.0 }\n",
+            "dispersions.eta_d0",
+            5,
+        ),
+        (
+            "[dispersions]\nnav_position_sigma_m = { dist = \"normal\", mean = 10.0, sigma = 3.0 }\n",
+            "dispersions.nav_position_sigma_m",
+            5,
+        ),
+        (
+            "[dispersions]\neta_l0 = { dist = \"log_normal\", median = -1.0, sigma_log = 0.1 }\n",
+            "dispersions.eta_l0",
+            5,
+        ),
+        (
+            "[dispersions]\nfailure_axis = { dist = \"choice\", values = [0.0, 3.0] }\n",
+            "dispersions.failure_axis",
+            5,
+        ),
+        (
+            "[dispersions]\nfailure_axis = { dist = \"choice\", values = [0.0, 1.0], weights = [1.0] }\n",
+            "dispersions.failure_axis",
+            5,
+        ),
+        (
+            "[[correlated]]\nquantities = [\"eta_d0\", \"eta_d1\"]\nmean = [1.0, 1.0]\ncovariance = [[1.0, 2.0], [2.0, 1.0]]\n",
+            "correlated.0.covariance",
+            7,
+        ),
+        (
+            "[flight.rates]\ncontrol_hz = -50.0\n",
+            "flight.rates.control_hz",
+            5,
+        ),
         ("[flight.truth_eta]\nl1 = 0.0\n", "flight.truth_eta.l1", 5),
         ("[mission.planner]\nsegments = \"many\"\n", "segments", 5),
-        ("[success]\nmax_position_error_m = -5.0\n", "success.max_position_error_m", 5),
+        (
+            "[success]\nmax_position_error_m = -5.0\n",
+            "success.max_position_error_m",
+            5,
+        ),
         ("[flight.vehicle]\nmass_kg = 900.0\n", "flight.vehicle", 4),
         ("[output]\npart_runs = 0\n", "output.part_runs", 5),
         ("[vehicle]\nmass_kg = -1.0\n", "vehicle.mass_kg", 5),
@@ -312,7 +385,10 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
         assert!(!o.status.success(), "case {k} was accepted");
         assert!(err.contains(&format!("bad{k}.toml")), "case {k}: {err}");
         assert!(err.contains(key), "case {k}: expected key {key}: {err}");
-        assert!(err.contains(&format!("line {line}")), "case {k}: expected line {line}: {err}");
+        assert!(
+            err.contains(&format!("line {line}")),
+            "case {k}: expected line {line}: {err}"
+        );
         assert_eq!(err.trim().lines().count(), 1, "case {k}: {err}");
         assert!(!out.exists(), "case {k}: an output directory was created");
     }

@@ -1,0 +1,104 @@
+"""Open a campaign's results directory with Python polars and pyarrow and check the schema
+documented in docs/results.md (schema version 1). Exit status 1 on any mismatch.
+
+Usage: python3 analysis/check_results.py RESULTS_DIR [--runs N]
+"""
+
+import glob
+import json
+import os
+import sys
+
+import polars as pl
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+REQUIRED = {
+    "run_id": pl.UInt64,
+    "seed": pl.UInt64,
+    "status": pl.String,
+    "success": pl.Boolean,
+    "reason": pl.String,
+    "failure_applied": pl.Boolean,
+    "final_time_s": pl.Float64,
+    "final_altitude_error_m": pl.Float64,
+    "final_position_error_m": pl.Float64,
+    "final_speed_error_mps": pl.Float64,
+    "final_gamma_error_deg": pl.Float64,
+    "final_heading_error_deg": pl.Float64,
+    "target_miss_m": pl.Float64,
+    "max_heat_rate_w_m2": pl.Float64,
+    "max_dynamic_pressure_pa": pl.Float64,
+    "max_load_factor": pl.Float64,
+    "heat_rate_violation_s": pl.Float64,
+    "dynamic_pressure_violation_s": pl.Float64,
+    "load_factor_violation_s": pl.Float64,
+    "flow_angle_violation_s": pl.Float64,
+    "alpha_min_deg": pl.Float64,
+    "alpha_max_deg": pl.Float64,
+    "bank_max_abs_deg": pl.Float64,
+    "attitude_error_std_deg": pl.Float64,
+    "replan_count": pl.Float64,
+    "replan_wall_s": pl.Float64,
+    "replan_iterations": pl.Float64,
+    "replan_status": pl.String,
+    "ukf_cl_error_pct_100s": pl.Float64,
+    "ukf_cd_error_pct_100s": pl.Float64,
+    "run_wall_s": pl.Float64,
+}
+
+
+def fail(msg):
+    print(f"check_results: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def main():
+    args = sys.argv[1:]
+    if not args:
+        fail("usage: check_results.py RESULTS_DIR [--runs N]")
+    root = args[0]
+    runs = int(args[args.index("--runs") + 1]) if "--runs" in args else None
+    parts = sorted(glob.glob(os.path.join(root, "part-*.parquet")))
+    if not parts:
+        fail(f"no part files in {root}")
+    df = pl.read_parquet(parts).sort("run_id")
+    for name, dtype in REQUIRED.items():
+        if name not in df.columns:
+            fail(f"missing column {name}")
+        if df.schema[name] != dtype:
+            fail(f"column {name} is {df.schema[name]}, expected {dtype}")
+    if df["run_id"].n_unique() != df.height:
+        fail("duplicate run ids")
+    if runs is not None and df["run_id"].to_list() != list(range(runs)):
+        fail(f"expected run ids 0..{runs - 1}, got {df['run_id'].to_list()}")
+    bad = set(df["status"].unique().to_list()) - {"ok", "failed", "error"}
+    if bad:
+        fail(f"unexpected statuses {bad}")
+    if df.filter(pl.col("success") & (pl.col("status") != "ok")).height:
+        fail("a success that is not ok")
+    # pyarrow sees the same rows, and the key-value metadata of docs/results.md.
+    table = ds.dataset(parts, format="parquet").to_table()
+    if table.num_rows != df.height:
+        fail("pyarrow and polars disagree on the row count")
+    meta = pq.read_metadata(parts[0]).metadata
+    for key in [b"campaign", b"campaign_hash", b"schema_version", b"reentry_version", b"master_seed"]:
+        if key not in meta:
+            fail(f"metadata key {key.decode()} missing")
+    if meta[b"schema_version"] != b"1":
+        fail(f"schema version {meta[b'schema_version']!r}")
+    manifests = glob.glob(os.path.join(root, "manifest-*.json"))
+    if not manifests:
+        fail("no manifest")
+    for m in manifests:
+        with open(m) as f:
+            json.load(f)
+    rate = df["success"].mean()
+    print(
+        f"{root}: {df.height} runs, {len(df.columns)} columns, success rate {rate:.3f}, "
+        f"statuses {dict(df.group_by('status').len().iter_rows())}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,43 @@
+//! The campaigns shipped in campaigns/ parse, and the paper's three are the scenarios the
+//! closed-loop tests fly.
+
+use reentry::campaign::Campaign;
+use reentry::simulation::PaperScenario;
+
+fn load(name: &str) -> Campaign {
+    let path = format!("{}/campaigns/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    Campaign::from_toml(&path, &text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn shipped_campaigns_parse_and_the_paper_ones_match_the_scenarios() {
+    for (file, scenario) in [
+        ("paper_normal", PaperScenario::Normal),
+        ("paper_coefficient_error", PaperScenario::CoefficientError),
+        ("paper_online_replan", PaperScenario::OnlineReplan),
+    ] {
+        let c = load(file);
+        assert_eq!(c.runs, 1);
+        assert!(c.dispersions.is_empty() && c.correlated.is_empty());
+        let mut flight = c.inputs(0, None).flight;
+        // The campaign derives the noise seed and drops the history; the rest is the preset.
+        let mut preset = scenario.config();
+        preset.seed = flight.seed;
+        preset.history_hz = 0.0;
+        flight.vehicle = preset.vehicle;
+        assert_eq!(flight, preset, "{file}");
+    }
+    let d = load("dispersion");
+    assert_eq!(d.runs, 1000);
+    assert!(d.dispersions.len() >= 15);
+    assert!(d.flight.replan.scheduled.is_some());
+    // Failures in about 10 % of the runs.
+    let strata = d.strata();
+    let with_failure = (0..d.runs)
+        .filter(|&r| d.inputs(r, strata.as_ref()).flight.failure.is_some())
+        .count();
+    assert!((80..=120).contains(&with_failure), "{with_failure}");
+    let ci = load("ci_coefficient_error");
+    assert!(ci.runs <= 16);
+}
