@@ -277,11 +277,23 @@ impl Campaign {
         let seed = super::dispersion::stream_seed(self.seed, run_id, "noise");
         flight.seed = seed;
         flight.history_hz = 0.0;
+        // Record what the flight uses: failure fields as applied (NaN when the run has no
+        // failure), the rest as drawn (they are applied unchanged).
+        let values = drawn
+            .iter()
+            .map(|(name, v)| match (name.as_str(), &flight.failure) {
+                ("failure_axis", Some(f)) => f.axis as f64,
+                ("failure_time_s", Some(f)) => f.from_s,
+                ("failure_effectiveness", Some(f)) => f.effectiveness,
+                ("failure_axis" | "failure_time_s" | "failure_effectiveness", None) => f64::NAN,
+                _ => *v,
+            })
+            .collect();
         RunInputs {
             run_id,
             seed,
             flight,
-            values: drawn.values().copied().collect(),
+            values,
         }
     }
 
