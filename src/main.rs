@@ -72,6 +72,32 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Summarize a campaign's results with polars: success rate with its Wilson interval,
+    /// statuses, percentiles of terminal errors and replan time, violations, the ten worst runs
+    /// and the dispersed quantities that drive misses and failures (docs/analysis.md).
+    Summarize {
+        /// Results directory (all part files of all shards).
+        dir: PathBuf,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Confidence of the success-rate interval.
+        #[arg(long, default_value_t = 0.95)]
+        confidence: f64,
+    },
+    /// The CI gate: fail (one sentence, non-zero exit) when the lower confidence bound of the
+    /// success rate is below P, when any run has status error, or when the dataset is empty or
+    /// incomplete for its campaign.
+    Check {
+        /// Results directory.
+        dir: PathBuf,
+        /// Required lower bound of the success rate, 0…1.
+        #[arg(long)]
+        min_success: f64,
+        /// Confidence of the bound.
+        #[arg(long, default_value_t = 0.95)]
+        confidence: f64,
+    },
     /// Fly one closed-loop flight (truth 6-DOF, UKF, LQR guidance, sliding-mode attitude
     /// control, online replanning) along the mission's offline reference; writes
     /// OUT/summary.parquet, OUT/history.parquet, OUT/replans.parquet, OUT/reference.parquet
@@ -251,6 +277,16 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Summarize {
+            dir,
+            json,
+            confidence,
+        } => summarize_cmd(&dir, json, confidence),
+        Command::Check {
+            dir,
+            min_success,
+            confidence,
+        } => check_cmd(&dir, min_success, confidence),
         Command::Run {
             campaign,
             out,
@@ -550,5 +586,114 @@ fn run_campaign_cmd(
         s.flown as f64 / fly_s
     );
     println!("results in {}", out.display());
+    Ok(())
+}
+
+fn confidence_ok(c: f64) -> Result<(), String> {
+    if c.is_finite() && c > 0.0 && c < 1.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "--confidence must lie strictly between 0 and 1, got {c}"
+        ))
+    }
+}
+
+fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(), String> {
+    use reentry_analysis::{Results, summarize};
+    confidence_ok(confidence)?;
+    let r = Results::load(dir).map_err(|e| e.to_string())?;
+    let s = summarize(&r, confidence).map_err(|e| e.to_string())?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
+    println!(
+        "{} ({}): {} runs, {} missing; {} successes, rate {:.3}, {:.0} % Wilson interval [{:.3}, {:.3}]",
+        if s.campaign.is_empty() {
+            "?"
+        } else {
+            &s.campaign
+        },
+        dir.display(),
+        s.runs,
+        s.missing_runs,
+        s.successes,
+        s.success_rate,
+        100.0 * s.confidence,
+        s.success_interval.0,
+        s.success_interval.1
+    );
+    let st: Vec<String> = s
+        .status_counts
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    println!("statuses: {}", st.join(", "));
+    println!(
+        "{:<26} {:>6} {:>12} {:>12} {:>12} {:>12}",
+        "|value|", "n", "p50", "p90", "p99", "max"
+    );
+    for p in &s.percentiles {
+        println!(
+            "{:<26} {:>6} {:>12.4} {:>12.4} {:>12.4} {:>12.4}",
+            p.column, p.n, p.p50, p.p90, p.p99, p.max
+        );
+    }
+    let vc: Vec<String> = s
+        .violation_counts
+        .iter()
+        .map(|(k, v)| format!("{k}: {v} runs"))
+        .collect();
+    println!("violations: {}", vc.join(", "));
+    println!("worst runs by terminal position error:");
+    for w in &s.worst {
+        let inputs: Vec<String> = w
+            .inputs
+            .iter()
+            .map(|(k, v)| format!("{k}={v:.4}"))
+            .collect();
+        println!(
+            "  run {:>6} {:<7} {:>12.1} m  {}",
+            w.run_id,
+            w.status,
+            w.final_position_error_m,
+            inputs.join(" ")
+        );
+    }
+    println!("drivers (Spearman rank correlation with position error, with failure):");
+    for d in &s.drivers {
+        println!(
+            "  {:<28} {:>7.3} {:>7.3}",
+            d.quantity, d.rank_corr_position_error, d.rank_corr_failure
+        );
+    }
+    Ok(())
+}
+
+fn check_cmd(dir: &std::path::Path, min_success: f64, confidence: f64) -> Result<(), String> {
+    use reentry_analysis::{Results, check, summarize};
+    confidence_ok(confidence)?;
+    if !(0.0..=1.0).contains(&min_success) {
+        return Err(format!(
+            "--min-success must lie in [0, 1], got {min_success}"
+        ));
+    }
+    let r = Results::load(dir).map_err(|e| e.to_string())?;
+    if let Some(why) = check(&r, min_success, confidence).map_err(|e| e.to_string())? {
+        return Err(format!("check failed: {why}"));
+    }
+    let s = summarize(&r, confidence).map_err(|e| e.to_string())?;
+    println!(
+        "check passed: {}/{} successes, {:.0} % lower bound {:.3} ≥ {min_success}, no errors, all {} runs present",
+        s.successes,
+        s.runs,
+        100.0 * confidence,
+        s.success_interval.0,
+        s.runs
+    );
     Ok(())
 }

@@ -1,0 +1,477 @@
+//! The polars side of `reentry`: load a campaign's results directory (every part file of every
+//! shard), summarize it (success rate with its confidence interval, error statistics,
+//! violations, worst runs, what drives the misses) and gate CI on it.
+//!
+//! The simulation library does not depend on polars; the `reentry` binary brings the two
+//! together. Columns are those of docs/results.md.
+
+pub mod stats;
+
+use polars::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+/// Errors of the analysis.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// A file could not be read.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file or directory.
+        path: String,
+        /// What happened.
+        message: String,
+    },
+    /// Polars refused the data.
+    #[error("{path}: {source}")]
+    Polars {
+        /// The file or directory.
+        path: String,
+        /// The cause.
+        source: PolarsError,
+    },
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> AnalysisError {
+    AnalysisError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// What the manifests say the dataset should hold.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Expected {
+    /// Campaign name.
+    pub campaign: String,
+    /// Runs in the whole campaign.
+    pub runs: u64,
+    /// Shards "K/N" present.
+    pub shards: Vec<String>,
+    /// Run ids the present shards should hold.
+    pub run_ids: BTreeSet<u64>,
+}
+
+/// A loaded results directory.
+pub struct Results {
+    /// All rows of all part files, sorted by run id.
+    pub frame: DataFrame,
+    /// The manifests' expectations (None without a manifest).
+    pub expected: Option<Expected>,
+    /// Dispersed-quantity columns (docs/results.md: between `reason` and `failure_applied`).
+    pub quantities: Vec<String>,
+    /// The directory.
+    pub dir: PathBuf,
+}
+
+fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
+        let p = e.map_err(|e| io(dir, e))?.path();
+        let name = p.file_name().map(|n| n.to_string_lossy().to_string());
+        if name
+            .as_deref()
+            .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        {
+            v.push(p);
+        }
+    }
+    v.sort();
+    Ok(v)
+}
+
+fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
+    let mut exp: Option<Expected> = None;
+    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
+        let p = e.map_err(|e| io(dir, e))?.path();
+        let name = p.file_name().map(|n| n.to_string_lossy().to_string());
+        if !name
+            .as_deref()
+            .is_some_and(|n| n.starts_with("manifest-") && n.ends_with(".json"))
+        {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
+        let runs = v["runs"].as_u64().ok_or_else(|| io(&p, "no runs"))?;
+        let shard = v["shard"]
+            .as_str()
+            .ok_or_else(|| io(&p, "no shard"))?
+            .to_string();
+        let campaign = v["campaign"].as_str().unwrap_or_default().to_string();
+        let (k, n) = shard
+            .split_once('/')
+            .and_then(|(k, n)| Some((k.parse::<u64>().ok()?, n.parse::<u64>().ok()?)))
+            .ok_or_else(|| io(&p, format!("bad shard {shard}")))?;
+        let e = exp.get_or_insert_with(|| Expected {
+            campaign: campaign.clone(),
+            runs,
+            shards: Vec::new(),
+            run_ids: BTreeSet::new(),
+        });
+        e.shards.push(shard);
+        e.run_ids.extend((0..runs).filter(|id| id % n == k));
+    }
+    Ok(exp)
+}
+
+impl Results {
+    /// Load every part file in `dir` (all shards) with polars.
+    pub fn load(dir: &Path) -> Result<Self, AnalysisError> {
+        let pol = |e: PolarsError| AnalysisError::Polars {
+            path: dir.display().to_string(),
+            source: e,
+        };
+        if !dir.is_dir() {
+            return Err(io(dir, "no such results directory"));
+        }
+        let mut frame: Option<DataFrame> = None;
+        for p in part_files(dir)? {
+            let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
+            let df = ParquetReader::new(f)
+                .finish()
+                .map_err(|e| AnalysisError::Polars {
+                    path: p.display().to_string(),
+                    source: e,
+                })?;
+            match frame.as_mut() {
+                None => frame = Some(df),
+                Some(all) => {
+                    all.vstack_mut(&df).map_err(pol)?;
+                }
+            }
+        }
+        let frame = match frame {
+            Some(f) => f
+                .sort(["run_id"], SortMultipleOptions::default())
+                .map_err(pol)?,
+            None => DataFrame::empty(),
+        };
+        let names: Vec<String> = frame
+            .get_column_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let quantities = match (
+            names.iter().position(|n| n == "reason"),
+            names.iter().position(|n| n == "failure_applied"),
+        ) {
+            (Some(a), Some(b)) if b > a => names[a + 1..b].to_vec(),
+            _ => Vec::new(),
+        };
+        Ok(Self {
+            frame,
+            expected: manifests(dir)?,
+            quantities,
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    fn pol(&self, e: PolarsError) -> AnalysisError {
+        AnalysisError::Polars {
+            path: self.dir.display().to_string(),
+            source: e,
+        }
+    }
+
+    /// A float column as values (NaN for nulls).
+    pub fn f64s(&self, name: &str) -> Result<Vec<f64>, AnalysisError> {
+        let c = self.frame.column(name).map_err(|e| self.pol(e))?;
+        let s = c
+            .as_materialized_series()
+            .cast(&DataType::Float64)
+            .map_err(|e| self.pol(e))?;
+        let ca = s.f64().map_err(|e| self.pol(e))?;
+        Ok(ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+    }
+
+    /// A string column (None for nulls).
+    pub fn strs(&self, name: &str) -> Result<Vec<Option<String>>, AnalysisError> {
+        let c = self.frame.column(name).map_err(|e| self.pol(e))?;
+        let ca = c
+            .as_materialized_series()
+            .str()
+            .map_err(|e| self.pol(e))?
+            .clone();
+        Ok(ca.iter().map(|v| v.map(str::to_string)).collect())
+    }
+
+    /// A boolean column.
+    pub fn bools(&self, name: &str) -> Result<Vec<bool>, AnalysisError> {
+        let c = self.frame.column(name).map_err(|e| self.pol(e))?;
+        let ca = c
+            .as_materialized_series()
+            .bool()
+            .map_err(|e| self.pol(e))?
+            .clone();
+        Ok(ca.iter().map(|v| v.unwrap_or(false)).collect())
+    }
+
+    /// Run ids.
+    pub fn run_ids(&self) -> Result<Vec<u64>, AnalysisError> {
+        let c = self.frame.column("run_id").map_err(|e| self.pol(e))?;
+        let ca = c
+            .as_materialized_series()
+            .u64()
+            .map_err(|e| self.pol(e))?
+            .clone();
+        Ok(ca.iter().map(|v| v.unwrap_or(u64::MAX)).collect())
+    }
+
+    /// Rows whose `status` is `status` (a polars filter).
+    pub fn count_status(&self, status: &str) -> Result<usize, AnalysisError> {
+        if self.frame.height() == 0 {
+            return Ok(0);
+        }
+        let df = self
+            .frame
+            .clone()
+            .lazy()
+            .filter(col("status").eq(lit(status)))
+            .collect()
+            .map_err(|e| self.pol(e))?;
+        Ok(df.height())
+    }
+
+    /// Run ids the manifests expect but no part holds.
+    pub fn missing_runs(&self) -> Result<Vec<u64>, AnalysisError> {
+        let have: BTreeSet<u64> = self.run_ids()?.into_iter().collect();
+        Ok(match &self.expected {
+            Some(e) => e.run_ids.difference(&have).copied().collect(),
+            None => Vec::new(),
+        })
+    }
+}
+
+/// Percentiles of one quantity.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Percentiles {
+    /// Column.
+    pub column: String,
+    /// Finite values counted.
+    pub n: usize,
+    /// 50th percentile.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+/// One of the worst runs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorstRun {
+    /// Run id.
+    pub run_id: u64,
+    /// Status.
+    pub status: String,
+    /// Terminal position error, m.
+    pub final_position_error_m: f64,
+    /// Its dispersed inputs (name, value).
+    pub inputs: Vec<(String, f64)>,
+}
+
+/// How a dispersed quantity drives misses and failures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Driver {
+    /// Quantity.
+    pub quantity: String,
+    /// Spearman rank correlation with the terminal position error (finite rows).
+    pub rank_corr_position_error: f64,
+    /// Spearman rank correlation with failure (1 = not a success).
+    pub rank_corr_failure: f64,
+}
+
+/// The summary of a results directory (`reentry summarize --json`, docs/analysis.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Campaign name (from the manifests).
+    pub campaign: String,
+    /// Rows.
+    pub runs: usize,
+    /// Runs the manifests expect but no part holds.
+    pub missing_runs: usize,
+    /// Successes.
+    pub successes: usize,
+    /// Success rate.
+    pub success_rate: f64,
+    /// Wilson score interval of the success rate at `confidence`.
+    pub success_interval: (f64, f64),
+    /// Confidence of the interval.
+    pub confidence: f64,
+    /// Rows per status (ok, failed, error).
+    pub status_counts: Vec<(String, usize)>,
+    /// Percentiles of terminal errors (absolute values) and replan wall time.
+    pub percentiles: Vec<Percentiles>,
+    /// Runs with any time beyond each limit.
+    pub violation_counts: Vec<(String, usize)>,
+    /// The ten worst runs by terminal position error.
+    pub worst: Vec<WorstRun>,
+    /// Dispersed quantities by |rank correlation| with the position error, largest first.
+    pub drivers: Vec<Driver>,
+}
+
+/// Summarize `r` at `confidence` (e.g. 0.95).
+pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError> {
+    let n = r.frame.height();
+    let (success, status, ids) = if n == 0 {
+        (Vec::new(), Vec::new(), Vec::new())
+    } else {
+        (r.bools("success")?, r.strs("status")?, r.run_ids()?)
+    };
+    let k = success.iter().filter(|s| **s).count();
+    let mut status_counts = Vec::new();
+    for s in ["ok", "failed", "error"] {
+        status_counts.push((s.to_string(), if n == 0 { 0 } else { r.count_status(s)? }));
+    }
+    let mut percentiles = Vec::new();
+    let mut violation_counts = Vec::new();
+    let mut worst = Vec::new();
+    let mut drivers = Vec::new();
+    if n > 0 {
+        for c in [
+            "final_altitude_error_m",
+            "final_position_error_m",
+            "final_speed_error_mps",
+            "final_gamma_error_deg",
+            "final_heading_error_deg",
+            "replan_wall_s",
+        ] {
+            let v: Vec<f64> = r.f64s(c)?.into_iter().map(f64::abs).collect();
+            let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
+            percentiles.push(Percentiles {
+                column: c.to_string(),
+                n: v.iter().filter(|x| x.is_finite()).count(),
+                p50: q[0],
+                p90: q[1],
+                p99: q[2],
+                max: q[3],
+            });
+        }
+        for c in [
+            "heat_rate_violation_s",
+            "dynamic_pressure_violation_s",
+            "load_factor_violation_s",
+            "flow_angle_violation_s",
+        ] {
+            let v = r.f64s(c)?;
+            violation_counts.push((c.to_string(), v.iter().filter(|x| **x > 0.0).count()));
+        }
+        let pos = r.f64s("final_position_error_m")?;
+        let inputs: Vec<Vec<f64>> = r
+            .quantities
+            .iter()
+            .map(|q| r.f64s(q))
+            .collect::<Result<_, _>>()?;
+        let mut order: Vec<usize> = (0..n).collect();
+        // Worst first; a run without a position error (it never finished) counts as worst.
+        order.sort_by(|&a, &b| {
+            let key = |x: f64| if x.is_finite() { x } else { f64::INFINITY };
+            key(pos[b])
+                .total_cmp(&key(pos[a]))
+                .then(ids[a].cmp(&ids[b]))
+        });
+        for &i in order.iter().take(10) {
+            worst.push(WorstRun {
+                run_id: ids[i],
+                status: status[i].clone().unwrap_or_default(),
+                final_position_error_m: pos[i],
+                inputs: r
+                    .quantities
+                    .iter()
+                    .zip(&inputs)
+                    .map(|(q, v)| (q.clone(), v[i]))
+                    .collect(),
+            });
+        }
+        let failure: Vec<f64> = success.iter().map(|s| if *s { 0.0 } else { 1.0 }).collect();
+        for (q, v) in r.quantities.iter().zip(&inputs) {
+            drivers.push(Driver {
+                quantity: q.clone(),
+                rank_corr_position_error: stats::spearman(v, &pos),
+                rank_corr_failure: stats::spearman(v, &failure),
+            });
+        }
+        drivers.sort_by(|a, b| {
+            let m = |d: &Driver| {
+                d.rank_corr_position_error
+                    .abs()
+                    .max(d.rank_corr_failure.abs())
+            };
+            let (ma, mb) = (m(a), m(b));
+            let key = |x: f64| if x.is_nan() { -1.0 } else { x };
+            key(mb)
+                .total_cmp(&key(ma))
+                .then(a.quantity.cmp(&b.quantity))
+        });
+    }
+    Ok(Summary {
+        campaign: r
+            .expected
+            .as_ref()
+            .map(|e| e.campaign.clone())
+            .unwrap_or_default(),
+        runs: n,
+        missing_runs: r.missing_runs()?.len(),
+        successes: k,
+        success_rate: if n == 0 {
+            f64::NAN
+        } else {
+            k as f64 / n as f64
+        },
+        success_interval: stats::wilson(k as u64, n as u64, confidence),
+        confidence,
+        status_counts,
+        percentiles,
+        violation_counts,
+        worst,
+        drivers,
+    })
+}
+
+/// The CI gate: None if the dataset passes, else the one-sentence reason.
+pub fn check(
+    r: &Results,
+    min_success: f64,
+    confidence: f64,
+) -> Result<Option<String>, AnalysisError> {
+    let dir = r.dir.display();
+    if r.expected.is_none() {
+        return Ok(Some(format!(
+            "{dir} has no manifest: it is not a campaign's results"
+        )));
+    }
+    let n = r.frame.height();
+    if n == 0 {
+        return Ok(Some(format!("{dir} holds no runs")));
+    }
+    let missing = r.missing_runs()?;
+    if !missing.is_empty() {
+        return Ok(Some(format!(
+            "{dir} is incomplete: {} of its campaign's runs are missing (first: run {})",
+            missing.len(),
+            missing[0]
+        )));
+    }
+    let errors = r.count_status("error")?;
+    if errors > 0 {
+        return Ok(Some(format!(
+            "{errors} of {n} runs ended with status error"
+        )));
+    }
+    let s = summarize(r, confidence)?;
+    if s.success_interval.0 < min_success {
+        return Ok(Some(format!(
+            "success rate {}/{} = {:.3}: its {:.0} % lower confidence bound {:.3} is below the required {min_success}",
+            s.successes,
+            s.runs,
+            s.success_rate,
+            100.0 * confidence,
+            s.success_interval.0
+        )));
+    }
+    Ok(None)
+}

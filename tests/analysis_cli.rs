@@ -1,0 +1,274 @@
+//! `reentry summarize` and `reentry check` through the binary, on datasets with known values
+//! written with the campaign's own dataset writer.
+
+use reentry::results::Table;
+use reentry::results::dataset::{Dataset, Manifest};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("reentry-analysis-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// One synthetic run.
+#[derive(Clone)]
+struct Row {
+    status: &'static str,
+    success: bool,
+    position_m: f64,
+    driver: f64,
+    noise: f64,
+}
+
+fn table(ids: &[u64], rows: &[Row]) -> Table {
+    let mut t = Table::default();
+    let f = |g: &dyn Fn(&Row) -> f64| rows.iter().map(g).collect::<Vec<f64>>();
+    t.u64("run_id", ids.to_vec());
+    t.u64("seed", ids.iter().map(|i| i * 7 + 1).collect());
+    t.str(
+        "status",
+        rows.iter().map(|r| r.status.to_string()).collect(),
+    );
+    t.bool("success", rows.iter().map(|r| r.success).collect());
+    t.opt_str(
+        "reason",
+        rows.iter()
+            .map(|r| (!r.success).then(|| "position error".to_string()))
+            .collect(),
+    );
+    t.f64("eta_d0", f(&|r| r.driver));
+    t.f64("nav_position_sigma_m", f(&|r| r.noise));
+    t.bool("failure_applied", vec![false; rows.len()]);
+    t.f64("final_time_s", f(&|_| 2400.0));
+    t.f64("final_altitude_error_m", f(&|r| -0.5 * r.position_m));
+    t.f64("final_position_error_m", f(&|r| r.position_m));
+    for c in [
+        "final_speed_error_mps",
+        "final_gamma_error_deg",
+        "final_heading_error_deg",
+        "target_miss_m",
+        "max_heat_rate_w_m2",
+        "max_dynamic_pressure_pa",
+        "max_load_factor",
+        "dynamic_pressure_violation_s",
+        "load_factor_violation_s",
+        "flow_angle_violation_s",
+        "alpha_min_deg",
+        "alpha_max_deg",
+        "bank_max_abs_deg",
+        "attitude_error_std_deg",
+        "replan_count",
+        "replan_iterations",
+        "ukf_cl_error_pct_100s",
+        "ukf_cd_error_pct_100s",
+        "run_wall_s",
+    ] {
+        t.f64(c, f(&|r| r.position_m / 1000.0));
+    }
+    t.f64(
+        "heat_rate_violation_s",
+        f(&|r| if r.position_m > 18.0 { 1.5 } else { 0.0 }),
+    );
+    t.f64("replan_wall_s", f(&|r| r.position_m / 10.0));
+    t.opt_str("replan_status", vec![None; rows.len()]);
+    t
+}
+
+/// Write `rows` (run ids 0…) into `dir` as parts of `per_part` rows, with the manifest of a
+/// campaign of `runs` runs.
+fn write(dir: &Path, rows: &[Row], runs: u64, per_part: usize) {
+    let m = Manifest {
+        campaign: "synthetic".into(),
+        campaign_hash: "0123456789abcdef".into(),
+        schema_version: 1,
+        crate_version: "test".into(),
+        master_seed: 1,
+        runs,
+        shard: "0/1".into(),
+    };
+    let mut ds = Dataset::open(dir, &m, "name = \"synthetic\"", false).unwrap();
+    let ids: Vec<u64> = (0..rows.len() as u64).collect();
+    for (chunk_ids, chunk) in ids.chunks(per_part).zip(rows.chunks(per_part)) {
+        ds.write_part(&table(chunk_ids, chunk)).unwrap();
+    }
+}
+
+/// 20 runs: position errors 1…20 m, equal to the driver; successes are those under 16 m; run
+/// 17 left the envelope ("failed").
+fn twenty() -> Vec<Row> {
+    (1..=20)
+        .map(|k| {
+            let p = k as f64;
+            Row {
+                status: if k == 17 { "failed" } else { "ok" },
+                success: p < 16.0,
+                position_m: p,
+                driver: 1.0 + p / 100.0,
+                noise: ((k * 7919) % 13) as f64,
+            }
+        })
+        .collect()
+}
+
+fn reentry(args: &[&str], dir: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_reentry"))
+        .args(&args[..1])
+        .arg(dir)
+        .args(&args[1..])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn summaries_are_right() {
+    let dir = tmp("summary");
+    write(&dir, &twenty(), 20, 6);
+    let o = reentry(&["summarize", "--json"], &dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["runs"], 20);
+    assert_eq!(s["successes"], 15);
+    assert_eq!(s["missing_runs"], 0);
+    assert_eq!(s["campaign"], "synthetic");
+    // Wilson interval, computed independently from the tabulated z(0.975).
+    let z = 1.959963984540054;
+    let (k, n) = (15.0f64, 20.0f64);
+    let p = k / n;
+    let c = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / (1.0 + z * z / n);
+    let lo = s["success_interval"][0].as_f64().unwrap();
+    let hi = s["success_interval"][1].as_f64().unwrap();
+    assert!(
+        (lo - (c - h)).abs() < 1e-9 && (hi - (c + h)).abs() < 1e-9,
+        "{lo} {hi}"
+    );
+    // Statuses.
+    let counts: Vec<(String, u64)> = s["status_counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| (v[0].as_str().unwrap().to_string(), v[1].as_u64().unwrap()))
+        .collect();
+    assert_eq!(
+        counts,
+        vec![("ok".into(), 19), ("failed".into(), 1), ("error".into(), 0)]
+    );
+    // Percentiles of 1…20 (linear): p50 10.5, p90 18.1, p99 19.81, max 20.
+    let pos = s["percentiles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["column"] == "final_position_error_m")
+        .unwrap();
+    for (key, want) in [("p50", 10.5), ("p90", 18.1), ("p99", 19.81), ("max", 20.0)] {
+        assert!(
+            (pos[key].as_f64().unwrap() - want).abs() < 1e-9,
+            "{key}: {pos}"
+        );
+    }
+    // Altitude errors are stored negative; the percentiles are of magnitudes.
+    let alt = s["percentiles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["column"] == "final_altitude_error_m")
+        .unwrap();
+    assert!((alt["max"].as_f64().unwrap() - 10.0).abs() < 1e-12);
+    // Heating violations in runs 19 and 20.
+    let v = s["violation_counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v[0] == "heat_rate_violation_s")
+        .unwrap();
+    assert_eq!(v[1], 2);
+    // Worst runs: ids 19, 18, …, 10 (position errors 20…11).
+    let worst: Vec<u64> = s["worst"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["run_id"].as_u64().unwrap())
+        .collect();
+    assert_eq!(worst, (10..20).rev().collect::<Vec<u64>>());
+    // The driver that equals the miss ranks first, with rank correlation 1.
+    let d0 = &s["drivers"][0];
+    assert_eq!(d0["quantity"], "eta_d0");
+    assert!((d0["rank_corr_position_error"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!(d0["rank_corr_failure"].as_f64().unwrap() > 0.7);
+    // The text form works too.
+    let o = reentry(&["summarize"], &dir);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("15 successes"));
+}
+
+#[test]
+fn check_is_the_ci_gate() {
+    // Good: 15/20, Wilson 95 % lower bound 0.531.
+    let good = tmp("good");
+    write(&good, &twenty(), 20, 6);
+    let pass = reentry(&["check", "--min-success", "0.5"], &good);
+    assert!(
+        pass.status.success(),
+        "{}",
+        String::from_utf8_lossy(&pass.stderr)
+    );
+    // Below the threshold.
+    let fail = reentry(&["check", "--min-success", "0.6"], &good);
+    assert!(!fail.status.success());
+    let err = String::from_utf8_lossy(&fail.stderr);
+    assert!(
+        err.contains("lower confidence bound") && err.contains("0.6"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1);
+    // A run with status error.
+    let with_error = tmp("error");
+    let mut rows = twenty();
+    rows[3].status = "error";
+    rows[3].success = false;
+    write(&with_error, &rows, 20, 6);
+    let o = reentry(&["check", "--min-success", "0.1"], &with_error);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("status error"));
+    // Empty: a manifest and no part.
+    let empty = tmp("empty");
+    write(&empty, &[], 20, 6);
+    let o = reentry(&["check", "--min-success", "0.1"], &empty);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no runs"));
+    // Missing part files: one part of the good dataset removed.
+    let missing = tmp("missing");
+    write(&missing, &twenty(), 20, 6);
+    std::fs::remove_file(missing.join("part-0-of-1-00001.parquet")).unwrap();
+    let o = reentry(&["check", "--min-success", "0.1"], &missing);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("incomplete") && err.contains("6 of"), "{err}");
+    // Not a results directory at all.
+    let o = reentry(&["check", "--min-success", "0.1"], &tmp("nothing"));
+    assert!(!o.status.success());
+}
+
+/// `cargo test --release --test analysis_cli -- --ignored --nocapture`: summarize 100 000 rows
+/// (50 parts of 2000) and print the wall time.
+#[test]
+#[ignore]
+fn summarize_a_hundred_thousand_rows() {
+    let dir = tmp("big");
+    let rows: Vec<Row> = (0..100_000u64)
+        .map(|k| Row {
+            status: if k % 97 == 0 { "failed" } else { "ok" },
+            success: k % 5 != 0,
+            position_m: ((k * 2654435761) % 100_000) as f64 / 10.0,
+            driver: (k % 1000) as f64,
+            noise: (k % 13) as f64,
+        })
+        .collect();
+    write(&dir, &rows, 100_000, 2000);
+    let t = std::time::Instant::now();
+    let o = reentry(&["summarize", "--json"], &dir);
+    assert!(o.status.success());
+    eprintln!("summarize 100 000 rows: {:.3} s", t.elapsed().as_secs_f64());
+}
