@@ -91,6 +91,18 @@ pub fn require_finite(path: &str, v: f64) -> Result<(), Invalid> {
     }
 }
 
+/// `v` must be finite and ≥ 0; the error names `path`.
+pub fn require_nonnegative(path: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            path,
+            format!("must be finite and ≥ 0, got {v}"),
+        ))
+    }
+}
+
 impl ConfigError {
     /// Attach file and line to a validation failure by locating its key in `text`.
     pub fn from_invalid(file: &str, text: &str, invalid: Invalid) -> Self {

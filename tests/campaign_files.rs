@@ -32,12 +32,14 @@ fn shipped_campaigns_parse_and_the_paper_ones_match_the_scenarios() {
     assert_eq!(d.runs, 1000);
     assert!(d.dispersions.len() >= 15);
     assert!(d.flight.replan.scheduled.is_some());
-    // Failures in about 10 % of the runs.
+    // Failures in 10 % of the runs: with Latin hypercube strata of width 1/1000, u < 0.1 holds
+    // in exactly the 100 lowest strata.
     let strata = d.strata();
     let with_failure = (0..d.runs)
         .filter(|&r| d.inputs(r, strata.as_ref()).flight.failure.is_some())
         .count();
     assert!((80..=120).contains(&with_failure), "{with_failure}");
+    assert_eq!(with_failure, 100);
     let ci = load("ci_coefficient_error");
     assert!(ci.runs <= 16);
 }

@@ -66,7 +66,12 @@ fn normal_conditions_meet_the_paper_bounds() {
     assert!(te.speed_mps.abs() <= 0.4, "{te:?}");
     assert!(o.attitude_error_std_max_deg() <= 0.05);
     // The reference respects the heating limit at its nodes; the flight stays within 1 %.
-    assert!(o.path.heat_rate_max_w_m2 <= 1.01 * 2.0e6, "{:?}", o.path);
+    let limit = PaperScenario::Normal
+        .config()
+        .vehicle
+        .limits
+        .heat_rate_max_w_m2;
+    assert!(o.path.heat_rate_max_w_m2 <= 1.01 * limit, "{:?}", o.path);
     assert!(o.history.as_ref().is_some_and(|h| h.len() > 2000));
 }
 
@@ -122,7 +127,21 @@ fn online_replan_under_coefficient_errors_meets_the_paper_bounds() {
         "{:?}",
         o.attitude_error_std_deg
     );
-    // The reference it ends on reaches the target: the final miss is the tracking error's order.
+    // The reference it ends on reaches the target, so by the triangle inequality the final miss
+    // is at most the tracking error plus the planned miss.
+    let planned = o
+        .replans
+        .iter()
+        .rev()
+        .find(|r| r.accepted)
+        .unwrap()
+        .planned_miss_m;
+    let bound = e.altitude_m.abs() + e.position_m + planned;
+    assert!(
+        o.target_miss_m <= bound + 1.0,
+        "{} vs {bound}",
+        o.target_miss_m
+    );
     assert!(o.target_miss_m < 500.0, "{}", o.target_miss_m);
     // The UKF's C_L and C_D errors at 100 s: the paper reports 0.86 % and 0.75 %.
     assert!(o.cl_error_100s_pct.abs() <= 0.86 && o.cd_error_100s_pct.abs() <= 0.75);
@@ -166,5 +185,7 @@ fn roll_effectiveness_losses_partial_absorbed_total_fails_the_run() {
     assert!(total.end_time_s > 300.0 && total.end_time_s < offline().reference.tf_s);
     let healthy = normal().attitude_error_std_deg[2];
     assert!(total.attitude_error_std_deg[2] > 20.0 * healthy);
+    // The bank could not follow: the command model was re-seeded at its leash.
+    assert!(total.command_reseeds > 0);
     assert!(total.final_state.iter().all(|v| v.is_finite()));
 }

@@ -39,10 +39,15 @@ fn fly_writes_summary_history_and_figures() {
         let bytes = std::fs::read(out_dir.join(f)).unwrap();
         assert_eq!(&bytes[..4], b"PAR1", "{f}");
     }
-    for f in ["errors.png", "attitude.png"] {
+    // Sizes from plot::draw_panels: 700 px per column, 320 px per row plus a 40 px title;
+    // errors.png is 2×2 panels, attitude.png 1×2.
+    for (f, w, h) in [("errors.png", 1400, 680), ("attitude.png", 700, 680)] {
         let bytes = std::fs::read(out_dir.join(f)).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f}");
         assert!(bytes.len() > 20_000, "{f}: {} bytes", bytes.len());
+        let be =
+            |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+        assert_eq!((be(16), be(20)), (w, h), "{f}: IHDR size");
     }
     // The summary row holds the terminal errors; they are small in the normal case.
     let file = std::fs::File::open(out_dir.join("summary.parquet")).unwrap();

@@ -2,8 +2,8 @@
 //! Every key is documented in docs/campaigns.md.
 
 use super::dispersion::{
-    CorrelatedGroup, Distribution, FailureDraw, apply, finish_failure, is_quantity, lhs_stratum,
-    uniform,
+    CorrelatedGroup, Distribution, FailureDraw, apply, finish_failure, is_quantity,
+    lhs_permutation, uniform,
 };
 use crate::config::{ConfigError, Invalid, parse_toml, require_positive};
 use crate::simulation::FlightConfig;
@@ -240,9 +240,7 @@ impl Campaign {
             self.quantities()
                 .into_iter()
                 .map(|q| {
-                    let perm = (0..self.runs)
-                        .map(|r| lhs_stratum(self.seed, self.runs, r, &q))
-                        .collect::<Vec<_>>();
+                    let perm = lhs_permutation(self.seed, self.runs, &q);
                     (q, perm)
                 })
                 .collect()

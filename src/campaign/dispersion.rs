@@ -428,14 +428,14 @@ pub fn uniform(master: u64, run_id: u64, name: &str) -> f64 {
     }
 }
 
-/// The stratum of `run_id` among `runs` for quantity `name` under Latin hypercube sampling: a
-/// permutation of 0..runs drawn from (master, name) by Fisher–Yates.
-pub fn lhs_stratum(master: u64, runs: u64, run_id: u64, name: &str) -> u64 {
+/// The strata of quantity `name` under Latin hypercube sampling: entry r is run r's stratum
+/// among `runs`, a permutation of 0..runs drawn from (master, name) by Fisher–Yates.
+pub fn lhs_permutation(master: u64, runs: u64, name: &str) -> Vec<u64> {
     let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(master, u64::MAX, name));
     let mut perm: Vec<u64> = (0..runs).collect();
     for i in (1..perm.len()).rev() {
         let j = rng.random_range(0..=i);
         perm.swap(i, j);
     }
-    perm[run_id as usize]
+    perm
 }

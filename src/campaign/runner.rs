@@ -172,8 +172,9 @@ pub fn fly_run(
                     Some(format!("{}: {}", other.as_str(), other.reason())),
                 ),
             };
-            let success = status == "ok" && judge(campaign, &o).is_none();
-            let reason = reason.or_else(|| judge(campaign, &o));
+            let verdict = judge(campaign, &o);
+            let success = status == "ok" && verdict.is_none();
+            let reason = reason.or(verdict);
             (status, success, reason, Some(o))
         }
     };

@@ -14,7 +14,7 @@
 //!   (K₀₁ = 0.012/s) can only hold at the cost of a large error. `flow_terms = false` restores
 //!   the paper's form.
 
-use crate::dynamics::attitude::{body_rates_for_flow_rates, flow_angle_drift};
+use crate::dynamics::attitude::{body_rates_for_angle_rates, body_rates_for_flow_rates};
 use crate::guidance::AttitudeCommand;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -111,15 +111,11 @@ impl SlidingModeController {
             let s0 = att[i] - cmd.angles_rad[i];
             *r = cmd.angle_rates_rad_s[i] - g.k01_per_s * s0 - g.k02_rad_s * sat(s0, phi0);
         }
-        if g.flow_terms {
-            let (l, _) = vehicle.lift_drag(pm[0], pm[3], att[0], eta);
-            let grav = vehicle.earth.gravity(pm[0]);
-            let f = flow_angle_drift(vehicle, att[0], att[1], att[2], pm[4], pm[3], grav, l);
-            for i in 0..3 {
-                rates[i] -= f[i];
-            }
-        }
-        let w_c = body_rates_for_flow_rates(att[0], att[1], rates);
+        let w_c = if g.flow_terms {
+            body_rates_for_angle_rates(vehicle, eta, pm, [att[0], att[1], att[2]], rates)
+        } else {
+            body_rates_for_flow_rates(att[0], att[1], rates)
+        };
         // Layer 2: desired body accelerations (eq. 32), then Euler's equations (eq. 33).
         let [ixx, iyy, izz] = vehicle.inertia_kg_m2();
         let w = [att[3], att[4], att[5]];

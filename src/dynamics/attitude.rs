@@ -79,3 +79,20 @@ pub fn flow_angle_drift(
     let f = attitude_rhs(vehicle, &still, gamma_rad, v_mps, g_mps2, lift_n, &[0.0; 3]);
     [f[0], f[1], f[2]]
 }
+
+/// Body rates that give the flow-angle rates `rates` = (α̇, β̇, σ̇) at `angles` = (α, β, σ) along
+/// the point-mass state `pm` with factors `eta`: the whole of eq. 2's flow-angle rows inverted
+/// (the velocity-related terms subtracted, then eq. 27 inverted).
+pub fn body_rates_for_angle_rates(
+    vehicle: &Vehicle,
+    eta: &crate::vehicle::CoeffFactors,
+    pm: &[f64; 6],
+    angles: [f64; 3],
+    rates: [f64; 3],
+) -> [f64; 3] {
+    let [alpha, beta, sigma] = angles;
+    let (l, _) = vehicle.lift_drag(pm[0], pm[3], alpha, eta);
+    let g = vehicle.earth.gravity(pm[0]);
+    let f = flow_angle_drift(vehicle, alpha, beta, sigma, pm[4], pm[3], g, l);
+    body_rates_for_flow_rates(alpha, beta, std::array::from_fn(|i| rates[i] - f[i]))
+}

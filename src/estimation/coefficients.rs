@@ -66,12 +66,7 @@ impl EstimatorSettings {
         ] {
             require_positive(name, v)?;
         }
-        if !(self.factor_walk_per_sqrt_s.is_finite() && self.factor_walk_per_sqrt_s >= 0.0) {
-            return Err(Invalid::new(
-                "factor_walk_per_sqrt_s",
-                "must be finite and ≥ 0",
-            ));
-        }
+        crate::config::require_nonnegative("factor_walk_per_sqrt_s", self.factor_walk_per_sqrt_s)?;
         if self.sigma_alpha > 1.0 {
             return Err(Invalid::new("sigma_alpha", "must lie in (0, 1]"));
         }

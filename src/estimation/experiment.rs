@@ -127,14 +127,7 @@ impl Experiment {
     pub fn paper_case(seed: u64) -> Self {
         Self {
             vehicle: Vehicle::default(),
-            truth_eta: CoeffFactors {
-                d0: 1.1,
-                d1: 1.1,
-                d2: 1.1,
-                l0: 0.8,
-                l1: 1.0,
-                l2: 1.0,
-            },
+            truth_eta: CoeffFactors::PAPER_ERRORS,
             initial: EntryState::default(),
             schedule: Schedule::default(),
             estimator: EstimatorSettings::default(),

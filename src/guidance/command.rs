@@ -15,7 +15,7 @@
 //! from it; when the tracking error exceeds a leash the command model is re-seeded from the
 //! measured attitude, and the event is counted.
 
-use crate::dynamics::attitude::{attitude_rhs, body_rates_for_flow_rates, flow_angle_drift};
+use crate::dynamics::attitude::{attitude_rhs, body_rates_for_angle_rates};
 use crate::vehicle::{CoeffFactors, Vehicle};
 
 /// Flow-angle and body-rate commands for the attitude controller at one instant.
@@ -130,10 +130,7 @@ impl CommandModel {
             }
         }
         let s = self.state;
-        let (l, _) = vehicle.lift_drag(pm[0], pm[3], s[0], eta);
-        let g = vehicle.earth.gravity(pm[0]);
-        let f = flow_angle_drift(vehicle, s[0], s[1], s[2], pm[4], pm[3], g, l);
-        let w = body_rates_for_flow_rates(s[0], s[1], std::array::from_fn(|i| rates[i] - f[i]));
+        let w = body_rates_for_angle_rates(vehicle, eta, pm, [s[0], s[1], s[2]], rates);
         self.state[3..6].copy_from_slice(&w);
         true
     }

@@ -73,6 +73,37 @@ impl LqrWeights {
         ]
     }
 
+    /// The linearization (eqs. 21–22) at (x, u, η) in Bryson-scaled variables
+    /// x̃ = ΔX / ΔX_max, ũ = ΔU / ΔU_max, where Q = R = I.
+    pub fn scaled_system(
+        &self,
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        x: &[f64; 12],
+        u: &[f64; 3],
+    ) -> (SMatrix<f64, 12, 12>, SMatrix<f64, 12, 3>) {
+        let (_, a, b) = six_dof_jacobian(vehicle, x, u, eta);
+        let dx = self.state_max(vehicle.earth.radius_m);
+        let du = self.moment_n_m;
+        (
+            SMatrix::from_fn(|i, j| a[(i, j)] * dx[j] / dx[i]),
+            SMatrix::from_fn(|i, j| b[(i, j)] * du[j] / dx[i]),
+        )
+    }
+
+    /// The SI gain K = D_u K̃ D_x⁻¹ of the scaled gain K̃ = B̃ᵀP̃ (eq. 25 with R̃ = I).
+    pub fn gain_to_si(
+        &self,
+        r0_m: f64,
+        b_s: &SMatrix<f64, 12, 3>,
+        p_s: &SMatrix<f64, 12, 12>,
+    ) -> SMatrix<f64, 3, 12> {
+        let dx = self.state_max(r0_m);
+        let du = self.moment_n_m;
+        let k_s = b_s.transpose() * p_s;
+        SMatrix::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j])
+    }
+
     /// Check the weights; the error names the field.
     pub fn validate(&self) -> Result<(), crate::config::Invalid> {
         use crate::config::require_positive;
@@ -111,12 +142,9 @@ pub fn lqr_gain(
     u: &[f64; 3],
     weights: &LqrWeights,
 ) -> Result<(SMatrix<f64, 3, 12>, GainKind), RiccatiError> {
-    let (_, a, b) = six_dof_jacobian(vehicle, x, u, eta);
-    let dx = weights.state_max(vehicle.earth.radius_m);
-    let du = weights.moment_n_m;
-    // Scaled system: x̃ = x / ΔX_max, ũ = u / ΔU_max.
-    let a_s = DMatrix::from_fn(12, 12, |i, j| a[(i, j)] * dx[j] / dx[i]);
-    let b_s = DMatrix::from_fn(12, 3, |i, j| b[(i, j)] * du[j] / dx[i]);
+    let (a, b) = weights.scaled_system(vehicle, eta, x, u);
+    let a_s = DMatrix::from_column_slice(12, 12, a.as_slice());
+    let b_s = DMatrix::from_column_slice(12, 3, b.as_slice());
     let q = DMatrix::<f64>::identity(12, 12);
     let r = DMatrix::<f64>::identity(3, 3);
     let (p, kind) = match solve_care(&a_s, &b_s, &q, &r) {
@@ -127,12 +155,8 @@ pub fn lqr_gain(
         }
         Err(e) => return Err(e),
     };
-    // K̃ = R̃⁻¹ B̃ᵀ P̃ = B̃ᵀ P̃; back to SI: K = D_u K̃ D_x⁻¹.
-    let k_s = b_s.transpose() * p;
-    Ok((
-        SMatrix::<f64, 3, 12>::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j]),
-        kind,
-    ))
+    let p = SMatrix::<f64, 12, 12>::from_column_slice(p.as_slice());
+    Ok((weights.gain_to_si(vehicle.earth.radius_m, &b, &p), kind))
 }
 
 /// Decay rate given to unreachable modes by the shifted CARE, 1/s: slower than any mode that
@@ -271,23 +295,17 @@ impl GainTable {
         terminal: &LqrWeights,
         step_s: f64,
     ) -> Result<Self, RiccatiError> {
-        use nalgebra::SMatrix as M;
         let (t0, tf) = (reference.t0_s, reference.tf_s);
         let n = ((tf - t0) / step_s).ceil().max(1.0) as usize;
         let h = (tf - t0) / n as f64;
         let dx = weights.state_max(vehicle.earth.radius_m);
-        let du = weights.moment_n_m;
         let dxf = terminal.state_max(vehicle.earth.radius_m);
-        let scaled = |t: f64| -> (M<f64, 12, 12>, M<f64, 12, 3>) {
-            let (_, a, b) = six_dof_jacobian(
+        let scaled = |t: f64| {
+            weights.scaled_system(
                 vehicle,
+                eta,
                 &reference.state_at(t),
                 &reference.control_at(t),
-                eta,
-            );
-            (
-                M::<f64, 12, 12>::from_fn(|i, j| a[(i, j)] * dx[j] / dx[i]),
-                M::<f64, 12, 3>::from_fn(|i, j| b[(i, j)] * du[j] / dx[i]),
             )
         };
         let p_final = SMatrix::<f64, 12, 12>::from_fn(|i, j| {
@@ -297,9 +315,9 @@ impl GainTable {
                 0.0
             }
         });
+        let r0 = vehicle.earth.radius_m;
         let gains = riccati_backward(scaled, p_final, t0, tf, n, |p, b| {
-            let k_s = b.transpose() * p;
-            M::<f64, 3, 12>::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j])
+            weights.gain_to_si(r0, b, p)
         })?;
         Ok(Self {
             t0_s: t0,

@@ -110,11 +110,6 @@ impl Table {
         })
     }
 
-    /// Column names in order.
-    pub fn names(&self) -> Vec<&str> {
-        self.columns.iter().map(|c| c.0.as_str()).collect()
-    }
-
     /// Number of rows (of the first column).
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, |c| c.1.len())

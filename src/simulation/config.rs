@@ -2,7 +2,7 @@
 //! optional actuator failure and the replanning policy. Every field has a default; the
 //! defaults are the paper's normal case.
 
-use crate::config::{Invalid, require_finite, require_positive};
+use crate::config::{Invalid, require_finite, require_nonnegative, require_positive};
 use crate::control::SmcGains;
 use crate::estimation::EstimatorSettings;
 use crate::guidance::LqrWeights;
@@ -370,12 +370,7 @@ impl FlightConfig {
             ("angle_sigma_deg", s.angle_sigma_deg),
             ("rate_sigma_deg_s", s.rate_sigma_deg_s),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Invalid::new(
-                    format!("attitude_sensor.{name}"),
-                    "must be finite and ≥ 0",
-                ));
-            }
+            require_nonnegative(name, v).map_err(|e| e.within("attitude_sensor"))?;
         }
         let g = &self.guidance;
         g.weights
@@ -387,12 +382,8 @@ impl FlightConfig {
         require_positive("knot_spacing_s", g.knot_spacing_s).map_err(|e| e.within("guidance"))?;
         require_positive("moment_margin", g.moment_margin).map_err(|e| e.within("guidance"))?;
         require_positive("leash_deg", g.leash_deg).map_err(|e| e.within("guidance"))?;
-        if !(g.limit_margin_deg.is_finite() && g.limit_margin_deg >= 0.0) {
-            return Err(Invalid::new(
-                "guidance.limit_margin_deg",
-                "must be finite and ≥ 0",
-            ));
-        }
+        require_nonnegative("limit_margin_deg", g.limit_margin_deg)
+            .map_err(|e| e.within("guidance"))?;
         self.control.validate().map_err(|e| e.within("control"))?;
         if let Some(f) = &self.failure {
             if f.axis > 2 {
@@ -432,12 +423,8 @@ impl FlightConfig {
                 require_finite(name, v).map_err(|e| e.within("replan.event"))?;
             }
         }
-        if !(self.replan.limit_margin_deg.is_finite() && self.replan.limit_margin_deg >= 0.0) {
-            return Err(Invalid::new(
-                "replan.limit_margin_deg",
-                "must be finite and ≥ 0",
-            ));
-        }
+        require_nonnegative("limit_margin_deg", self.replan.limit_margin_deg)
+            .map_err(|e| e.within("replan"))?;
         let t = &self.replan.target;
         for (name, v) in [
             ("altitude_m", t.altitude_m),
@@ -446,9 +433,7 @@ impl FlightConfig {
         ] {
             require_finite(name, v).map_err(|e| e.within("replan.target"))?;
         }
-        if !(self.history_hz.is_finite() && self.history_hz >= 0.0) {
-            return Err(Invalid::new("history_hz", "must be finite and ≥ 0"));
-        }
+        require_nonnegative("history_hz", self.history_hz)?;
         Ok(())
     }
 }
@@ -506,14 +491,7 @@ impl PaperScenario {
 
     /// The paper's coefficient errors: C_D +10 % (all drag factors 1.1), C_L0 −20 %.
     pub fn paper_errors() -> CoeffFactors {
-        CoeffFactors {
-            d0: 1.1,
-            d1: 1.1,
-            d2: 1.1,
-            l0: 0.8,
-            l1: 1.0,
-            l2: 1.0,
-        }
+        CoeffFactors::PAPER_ERRORS
     }
 
     /// The flight configuration.

@@ -359,7 +359,6 @@ impl<'a> Loop<'a> {
         let mut err_sigma = RunningStats::default();
         let mut filter_rejected = 0usize;
         let mut m_g = [0.0; 3];
-        let mut m_c = [0.0; 3];
         let mut record_100 = false;
 
         let mut k: usize = 0;
@@ -483,7 +482,7 @@ impl<'a> Loop<'a> {
             }
             let cmd = cmd_model.command(&v, &eta_g, &nav);
             let q_hat = self.dynamic_pressure(nav[0], nav[3]);
-            m_c = self.smc.moments(
+            let m_c = self.smc.moments(
                 &v,
                 &eta_g,
                 &nav,
@@ -561,7 +560,7 @@ impl<'a> Loop<'a> {
         out.status = status;
         out.end_time_s = t;
         out.final_state = xs;
-        out.terminal = TerminalErrors::between(&v, &xs, &active.reference.final_state());
+        out.terminal = TerminalErrors::between(&xs, &active.reference.final_state());
         out.target_miss_m = if cfg.replan.enabled() {
             target_miss_m(&v, &xs, &cfg.replan)
         } else {
@@ -584,8 +583,6 @@ impl<'a> Loop<'a> {
         (out.gain_knots, out.gain_knots_shifted) = active.gains.counts();
         out.replans = replans;
         out.reference_final_time_s = active.reference.tf_s;
-        out.last_guidance_moment_n_m = m_g;
-        out.last_control_moment_n_m = m_c;
         out.history = (self.history_every > 0).then_some(hist);
         out.wall_s = wall.elapsed().as_secs_f64();
         out

@@ -70,7 +70,7 @@ pub struct TerminalErrors {
 
 impl TerminalErrors {
     /// Errors of `x` against `x_ref`.
-    pub fn between(_v: &Vehicle, x: &[f64; 12], x_ref: &[f64; 12]) -> Self {
+    pub fn between(x: &[f64; 12], x_ref: &[f64; 12]) -> Self {
         Self {
             altitude_m: x[0] - x_ref[0],
             position_m: x_ref[0] * central_angle(x[1], x[2], x_ref[1], x_ref[2]),
@@ -108,11 +108,6 @@ impl RunningStats {
         } else {
             (self.m2 / self.n as f64).sqrt()
         }
-    }
-
-    /// Mean.
-    pub fn mean(&self) -> f64 {
-        self.mean
     }
 }
 
@@ -255,10 +250,6 @@ pub struct FlightOutcome {
     pub gain_knots_shifted: usize,
     /// Replans.
     pub replans: Vec<ReplanRecord>,
-    /// Last guidance moment, N·m.
-    pub last_guidance_moment_n_m: [f64; 3],
-    /// Last control moment command, N·m.
-    pub last_control_moment_n_m: [f64; 3],
     /// Wall time of the run, s (replans included).
     pub wall_s: f64,
     /// Time history, when asked for.
@@ -290,8 +281,6 @@ impl FlightOutcome {
             gain_knots: 0,
             gain_knots_shifted: 0,
             replans: Vec::new(),
-            last_guidance_moment_n_m: [0.0; 3],
-            last_control_moment_n_m: [0.0; 3],
             wall_s: 0.0,
             history: None,
             truth_eta: cfg.truth_eta,
@@ -453,7 +442,7 @@ impl History {
     ) {
         let r0 = v.earth.radius_m;
         let deg = f64::to_degrees;
-        let te = TerminalErrors::between(v, x, x_ref);
+        let te = TerminalErrors::between(x, x_ref);
         let pq = v.path_quantities(x[0], x[3], x[6], truth_eta);
         let eta = ukf.factors().to_array();
         let (cl, cd) = ukf.coefficients(x[6]);

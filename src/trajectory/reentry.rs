@@ -282,19 +282,13 @@ pub fn body_rates_for(
     sigma_dot: f64,
     eta: &CoeffFactors,
 ) -> [f64; 3] {
-    let [r, _, _, v, gamma, _] = *pm;
-    let (l, _) = vehicle.lift_drag(r, v, alpha, eta);
-    let g = vehicle.earth.gravity(r);
-    let m = vehicle.mass_kg;
-    let wy = alpha_dot + (l - m * g * gamma.cos() * sigma.cos()) / (m * v);
-    let a = g * gamma.cos() * sigma.sin() / v;
-    let b = l * gamma.tan() * sigma.sin() / (m * v);
-    let (sa, ca) = alpha.sin_cos();
-    [
-        -a * sa + (sigma_dot - b) * ca,
-        wy,
-        a * ca + (sigma_dot - b) * sa,
-    ]
+    crate::dynamics::attitude::body_rates_for_angle_rates(
+        vehicle,
+        eta,
+        pm,
+        [alpha, 0.0, sigma],
+        [alpha_dot, 0.0, sigma_dot],
+    )
 }
 
 /// An initial guess that does not need the answer: the point-mass model flown open loop at

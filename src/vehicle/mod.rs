@@ -45,6 +45,17 @@ impl CoeffFactors {
         l2: 1.0,
     };
 
+    /// The paper's coefficient-error case (sections 4.3–4.4): C_D +10 % (every drag factor
+    /// 1.1) and C_L0 −20 %.
+    pub const PAPER_ERRORS: Self = Self {
+        d0: 1.1,
+        d1: 1.1,
+        d2: 1.1,
+        l0: 0.8,
+        l1: 1.0,
+        l2: 1.0,
+    };
+
     /// From the UKF ordering `[η_D0, η_D1, η_D2, η_L0, η_L1, η_L2]` (eq. 11).
     pub fn from_array(a: [f64; 6]) -> Self {
         Self {
