@@ -1,5 +1,5 @@
 """Open a campaign's results directory with Python polars and pyarrow and check the schema
-documented in docs/results.md (schema version 1). Exit status 1 on any mismatch.
+documented in docs/results.md (schema version 2). Exit status 1 on any mismatch.
 
 Usage: python3 analysis/check_results.py RESULTS_DIR [--runs N]
 """
@@ -23,6 +23,8 @@ REQUIRED = {
     "final_time_s": pl.Float64,
     "final_altitude_error_m": pl.Float64,
     "final_position_error_m": pl.Float64,
+    "final_east_error_m": pl.Float64,
+    "final_north_error_m": pl.Float64,
     "final_speed_error_mps": pl.Float64,
     "final_gamma_error_deg": pl.Float64,
     "final_heading_error_deg": pl.Float64,
@@ -85,7 +87,7 @@ def main():
     for key in [b"campaign", b"campaign_hash", b"schema_version", b"reentry_version", b"master_seed"]:
         if key not in meta:
             fail(f"metadata key {key.decode()} missing")
-    if meta[b"schema_version"] != b"1":
+    if meta[b"schema_version"] != b"2":
         fail(f"schema version {meta[b'schema_version']!r}")
     manifests = glob.glob(os.path.join(root, "manifest-*.json"))
     if not manifests:

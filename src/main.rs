@@ -98,6 +98,38 @@ enum Command {
         #[arg(long, default_value_t = 0.95)]
         confidence: f64,
     },
+    /// Draw a campaign's figures with plotters, each as PNG and SVG: terminal footprint with
+    /// its 1σ/3σ ellipses, histograms and empirical CDFs of the terminal errors, replan wall
+    /// time, success rate against the most influential dispersed quantity (docs/analysis.md).
+    Plot {
+        /// Results directory.
+        dir: PathBuf,
+        /// Output directory for the figures (default DIR/plots).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Confidence of the success-rate intervals.
+        #[arg(long, default_value_t = 0.95)]
+        confidence: f64,
+    },
+    /// Re-fly one run of a campaign from the campaign text stored in the dataset and the run's
+    /// recorded inputs and seed; writes its full time history and figures and checks that its
+    /// row equals the stored one (wall times aside); exits non-zero on a mismatch.
+    Replay {
+        /// Results directory.
+        dir: PathBuf,
+        /// Run id.
+        #[arg(long)]
+        run: u64,
+        /// Output directory (default DIR/replay-run-ID).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Time-history sample rate, Hz.
+        #[arg(long, default_value_t = 10.0)]
+        history_hz: f64,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
     /// Fly one closed-loop flight (truth 6-DOF, UKF, LQR guidance, sliding-mode attitude
     /// control, online replanning) along the mission's offline reference; writes
     /// OUT/summary.parquet, OUT/history.parquet, OUT/replans.parquet, OUT/reference.parquet
@@ -287,6 +319,18 @@ fn run(cli: Cli) -> Result<(), String> {
             min_success,
             confidence,
         } => check_cmd(&dir, min_success, confidence),
+        Command::Plot {
+            dir,
+            out,
+            confidence,
+        } => plot_cmd(&dir, out, confidence),
+        Command::Replay {
+            dir,
+            run,
+            out,
+            history_hz,
+            no_plots,
+        } => replay_cmd(&dir, run, out, history_hz, no_plots),
         Command::Run {
             campaign,
             out,
@@ -694,6 +738,168 @@ fn check_cmd(dir: &std::path::Path, min_success: f64, confidence: f64) -> Result
         100.0 * confidence,
         s.success_interval.0,
         s.runs
+    );
+    Ok(())
+}
+
+fn plot_cmd(dir: &std::path::Path, out: Option<PathBuf>, confidence: f64) -> Result<(), String> {
+    use reentry_analysis::{Results, plot::campaign_figures, summarize};
+    confidence_ok(confidence)?;
+    let r = Results::load(dir).map_err(|e| e.to_string())?;
+    let s = summarize(&r, confidence).map_err(|e| e.to_string())?;
+    let out = out.unwrap_or_else(|| dir.join("plots"));
+    let files = campaign_figures(&r, &s, &out).map_err(|e| e.to_string())?;
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+/// The wall-time columns: no replay reproduces them.
+const WALL_TIME_COLUMNS: [&str; 2] = ["run_wall_s", "replan_wall_s"];
+
+fn cells(t: &reentry::results::Table) -> Vec<(String, reentry_analysis::Cell)> {
+    use reentry::results::Column;
+    use reentry_analysis::Cell;
+    t.columns()
+        .iter()
+        .filter_map(|(name, c)| {
+            let cell = match c {
+                Column::F64(v) => Cell::F64(*v.first()?),
+                Column::U64(v) => Cell::U64(*v.first()?),
+                Column::Bool(v) => Cell::Bool(*v.first()?),
+                Column::Str(v) => Cell::Str(Some(v.first()?.clone())),
+                Column::OptStr(v) => Cell::Str(v.first()?.clone()),
+            };
+            Some((name.clone(), cell))
+        })
+        .collect()
+}
+
+fn replay_cmd(
+    dir: &std::path::Path,
+    run_id: u64,
+    out: Option<PathBuf>,
+    history_hz: f64,
+    no_plots: bool,
+) -> Result<(), String> {
+    use reentry::campaign::Campaign;
+    use reentry::campaign::runner::{replay_run, rows_table};
+    use reentry_analysis::{Results, compare_rows};
+    if !(history_hz.is_finite() && history_hz > 0.0) {
+        return Err(format!(
+            "--history-hz must be a positive number, got {history_hz}"
+        ));
+    }
+    let r = Results::load(dir).map_err(|e| e.to_string())?;
+    let stored = r.row(run_id).map_err(|e| e.to_string())?.ok_or_else(|| {
+        format!(
+            "{}: no part file holds run {run_id} ({} runs stored)",
+            dir.display(),
+            r.frame.height()
+        )
+    })?;
+    let (part, meta) = reentry::results::dataset::part_with_run(dir, run_id)
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| format!("{}: no part file holds run {run_id}", dir.display()))?;
+    let get = |k: &str| meta.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str());
+    let part_name = part.display().to_string();
+    let text = get("campaign")
+        .ok_or_else(|| format!("{part_name}: its metadata holds no campaign text"))?;
+    let campaign = Campaign::from_toml(&format!("{part_name} (stored campaign)"), text)
+        .map_err(|e| e.to_string())?;
+    let written_by = get("reentry_version").unwrap_or("?");
+    if written_by != env!("CARGO_PKG_VERSION") {
+        eprintln!(
+            "warning: {part_name} was written by reentry {written_by}, this is {}; a mismatch may come from the version",
+            env!("CARGO_PKG_VERSION")
+        );
+    }
+    let out = out.unwrap_or_else(|| dir.join(format!("replay-run-{run_id}")));
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+
+    let plan = campaign
+        .mission
+        .plan()
+        .map_err(|e| format!("offline reference: {e}"))?;
+    if plan.reference.status != reentry::trajectory::Status::Converged {
+        return Err(format!(
+            "offline reference: the planner did not converge ({})",
+            plan.reference.message
+        ));
+    }
+    let row = replay_run(
+        &campaign,
+        &plan.reference,
+        &campaign.mission.eta,
+        run_id,
+        history_hz,
+    );
+    let table = rows_table(&campaign.quantities(), std::slice::from_ref(&row));
+    let meta = [
+        ("reentry_version", env!("CARGO_PKG_VERSION").to_string()),
+        ("campaign", text.to_string()),
+        ("run_id", run_id.to_string()),
+    ];
+    let mut written = Vec::new();
+    let mut write = |t: &reentry::results::Table, file: &str| -> Result<(), String> {
+        let p = out.join(file);
+        t.write_parquet(&p, &meta).map_err(|e| e.to_string())?;
+        written.push(p);
+        Ok(())
+    };
+    write(&table, "run.parquet")?;
+    if let Some(o) = row.outcome() {
+        write(&o.replan_table(), "replans.parquet")?;
+        if let Some(h) = &o.history {
+            let history = h.table();
+            write(&history, "history.parquet")?;
+            if !no_plots {
+                let title = format!("{} run {run_id}", campaign.name);
+                let figs = reentry::results::plot::flight_figures(&history, &out, &title)
+                    .map_err(|e| e.to_string())?;
+                written.extend(figs);
+            }
+        }
+    }
+    for p in &written {
+        println!("wrote {}", p.display());
+    }
+    let replayed = cells(&table);
+    let mismatches = compare_rows(&stored, &replayed, &WALL_TIME_COLUMNS);
+    let show = |c: &Option<reentry_analysis::Cell>| {
+        c.as_ref()
+            .map_or_else(|| "(absent)".to_string(), |c| c.to_string())
+    };
+    for m in &mismatches {
+        println!(
+            "  {:<32} stored {:<24} replayed {}",
+            m.column,
+            show(&m.stored),
+            show(&m.replayed)
+        );
+    }
+    if !mismatches.is_empty() {
+        let cols: Vec<&str> = mismatches.iter().map(|m| m.column.as_str()).collect();
+        return Err(format!(
+            "replay of run {run_id} differs from the stored row of {} in {} column(s): {}",
+            dir.display(),
+            cols.len(),
+            cols.join(", ")
+        ));
+    }
+    let compared = replayed.len() - WALL_TIME_COLUMNS.len();
+    println!(
+        "run {run_id} ({}, {}): all {compared} stored values reproduced exactly (wall times aside)",
+        row.status(),
+        if matches!(
+            stored.iter().find(|(n, _)| n == "success"),
+            Some((_, reentry_analysis::Cell::Bool(true)))
+        ) {
+            "success"
+        } else {
+            "not a success"
+        }
     );
     Ok(())
 }

@@ -44,6 +44,19 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
     t.f64("final_time_s", f(&|_| 2400.0));
     t.f64("final_altitude_error_m", f(&|r| -0.5 * r.position_m));
     t.f64("final_position_error_m", f(&|r| r.position_m));
+    // A footprint at bearing 30° east of north for the even drivers, 210° for the odd.
+    let sign = |r: &Row| {
+        if (r.noise as u64).is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        }
+    };
+    t.f64("final_east_error_m", f(&|r| sign(r) * 0.5 * r.position_m));
+    t.f64(
+        "final_north_error_m",
+        f(&|r| sign(r) * 0.75f64.sqrt() * r.position_m),
+    );
     for c in [
         "final_speed_error_mps",
         "final_gamma_error_deg",
@@ -249,6 +262,70 @@ fn check_is_the_ci_gate() {
     // Not a results directory at all.
     let o = reentry(&["check", "--min-success", "0.1"], &tmp("nothing"));
     assert!(!o.status.success());
+}
+
+/// Width and height from a PNG's IHDR chunk.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+    (be(&bytes[16..20]), be(&bytes[20..24]))
+}
+
+#[test]
+fn plot_writes_every_figure_as_png_and_svg() {
+    let dir = tmp("plot");
+    write(&dir, &twenty(), 20, 6);
+    let out = dir.join("figures");
+    let o = Command::new(env!("CARGO_BIN_EXE_reentry"))
+        .arg("plot")
+        .arg(&dir)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (stem, size) in [
+        ("footprint", (900, 900)),
+        ("terminal_histograms", (1500, 900)),
+        ("terminal_ecdf", (1500, 900)),
+        ("replan_wall_time", (900, 560)),
+        ("success_vs_driver", (900, 560)),
+    ] {
+        let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(png_size(&png), size, "{stem}");
+        // A blank white bitmap of that size compresses to a few kB; drawn ones do not.
+        assert!(png.len() > 20_000, "{stem}.png is {} bytes", png.len());
+        let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg"), "{stem}.svg");
+        assert!(svg.len() > 5_000, "{stem}.svg is {} bytes", svg.len());
+    }
+    let svg = |stem: &str| std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
+    // The footprint: one circle per success that completed (15) plus the legend's, one
+    // triangle per completed miss (runs 16, 18, 19, 20; 17 left the envelope) plus the legend's.
+    let fp = svg("footprint");
+    assert_eq!(fp.matches("<circle").count(), 15 + 1);
+    assert!(
+        fp.contains("19 completed runs (15 successes)"),
+        "footprint title"
+    );
+    assert!(fp.contains("1 that did not complete not shown"));
+    assert!(fp.contains("east error (m)") && fp.contains("north error (m)"));
+    assert!(fp.contains("3σ ellipse"));
+    // Histograms count the 19 completed runs in each panel.
+    let h = svg("terminal_histograms");
+    assert_eq!(h.matches("(19 runs)").count(), 6, "six panels of 19 runs");
+    assert!(h.contains("truth − reference (m/s)"));
+    // Replan wall time: every synthetic run "replanned" (replan_count = position/1000 > 0).
+    assert!(svg("replan_wall_time").contains("20 of 20 runs replanned"));
+    // The driver: eta_d0 = 1 + position/100 ranks exactly with the position error, and the
+    // failures are the largest errors, so it has the largest |ρ| with failure.
+    let d = svg("success_vs_driver");
+    assert!(d.contains("success rate against eta_d0"), "driver figure");
+    assert!(
+        d.contains("2 bins"),
+        "20 continuous values make 2 bins of 10"
+    );
 }
 
 /// `cargo test --release --test analysis_cli -- --ignored --nocapture`: summarize 100 000 rows

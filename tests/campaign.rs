@@ -405,3 +405,87 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
         assert!(err.contains(&format!("req{k}.toml")), "{err}");
     }
 }
+
+#[test]
+fn replay_reproduces_a_dispersed_run_exactly_and_reports_a_mismatch() {
+    let dir = tmp("replay");
+    let c = small_campaign(&dir, 4, "latin_hypercube");
+    let out = dir.join("out");
+    run(&c, &out, &[]);
+    let stored = rows(&out);
+    // A run with an actuator failure drawn, if any, else run 1: either way every quantity is
+    // dispersed, so nothing about the run is the campaign's nominal.
+    let get = |id: u64, col: &str| {
+        stored[&id]
+            .iter()
+            .find(|(n, _)| n == col)
+            .map(|x| x.1.clone())
+            .unwrap()
+    };
+    let id = (0..4)
+        .find(|id| get(*id, "failure_applied") == "true")
+        .unwrap_or(1);
+    let replay = dir.join("replay");
+    let o = reentry()
+        .args(["replay"])
+        .arg(&out)
+        .args(["--run", &id.to_string(), "--out"])
+        .arg(&replay)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("reproduced exactly"), "{stdout}");
+    // Independently of the binary's own comparison: the replayed row, read back with arrow,
+    // equals the stored one bit for bit (wall times aside).
+    let only = dir.join("replayed-row");
+    std::fs::create_dir_all(&only).unwrap();
+    std::fs::copy(replay.join("run.parquet"), only.join("run.parquet")).unwrap();
+    let replayed = rows(&only);
+    assert_eq!(replayed.len(), 1);
+    assert_eq!(replayed[&id], stored[&id]);
+    // The full history: 10 Hz over the whole flight.
+    let h = ParquetRecordBatchReaderBuilder::try_new(
+        std::fs::File::open(replay.join("history.parquet")).unwrap(),
+    )
+    .unwrap();
+    let n = h.metadata().file_metadata().num_rows() as f64;
+    let final_time: f64 =
+        f64::from_bits(u64::from_str_radix(&get(id, "final_time_s"), 16).unwrap());
+    assert!(
+        (n - 10.0 * final_time).abs() < 3.0,
+        "{n} history rows for {final_time} s"
+    );
+    for f in ["errors.png", "attitude.png", "replans.parquet"] {
+        assert!(replay.join(f).is_file(), "{f}");
+    }
+    // A replay that does not reproduce (a fault injected into the re-flown run) is reported
+    // with the columns that differ, and exits non-zero.
+    let o = reentry()
+        .args(["replay"])
+        .arg(&out)
+        .args(["--run", &id.to_string(), "--no-plots", "--out"])
+        .arg(dir.join("bad"))
+        .env("REENTRY_FAULT_INJECT", format!("panic:{id}"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("replay of run {id} differs")) && err.contains("status"),
+        "{err}"
+    );
+    // A run the dataset does not hold.
+    let o = reentry()
+        .args(["replay"])
+        .arg(&out)
+        .args(["--run", "9"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no part file holds run 9"));
+}

@@ -5,6 +5,7 @@
 //! The simulation library does not depend on polars; the `reentry` binary brings the two
 //! together. Columns are those of docs/results.md.
 
+pub mod plot;
 pub mod stats;
 
 use polars::prelude::*;
@@ -234,6 +235,31 @@ impl Results {
         Ok(df.height())
     }
 
+    /// The stored row of run `run_id`, every column by name (None if no part holds it).
+    pub fn row(&self, run_id: u64) -> Result<Option<Vec<(String, Cell)>>, AnalysisError> {
+        if self.frame.height() == 0 {
+            return Ok(None);
+        }
+        let Some(i) = self.run_ids()?.iter().position(|id| *id == run_id) else {
+            return Ok(None);
+        };
+        let mut row = Vec::new();
+        for c in self.frame.columns() {
+            let v = c.get(i).map_err(|e| self.pol(e))?;
+            let cell = match v {
+                AnyValue::Float64(x) => Cell::F64(x),
+                AnyValue::UInt64(x) => Cell::U64(x),
+                AnyValue::Boolean(x) => Cell::Bool(x),
+                AnyValue::String(x) => Cell::Str(Some(x.to_string())),
+                AnyValue::StringOwned(x) => Cell::Str(Some(x.to_string())),
+                AnyValue::Null => Cell::Str(None),
+                other => Cell::Str(Some(other.to_string())),
+            };
+            row.push((c.name().to_string(), cell));
+        }
+        Ok(Some(row))
+    }
+
     /// Run ids the manifests expect but no part holds.
     pub fn missing_runs(&self) -> Result<Vec<u64>, AnalysisError> {
         let have: BTreeSet<u64> = self.run_ids()?.into_iter().collect();
@@ -242,6 +268,86 @@ impl Results {
             None => Vec::new(),
         })
     }
+}
+
+/// One stored value of the run table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// A float.
+    F64(f64),
+    /// An unsigned integer.
+    U64(u64),
+    /// A boolean.
+    Bool(bool),
+    /// A string (None for null).
+    Str(Option<String>),
+}
+
+impl Cell {
+    /// Equal as stored: floats bit for bit, with any NaN equal to any NaN.
+    pub fn same(&self, other: &Cell) -> bool {
+        match (self, other) {
+            (Cell::F64(a), Cell::F64(b)) => {
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+            }
+            _ => self == other,
+        }
+    }
+}
+
+impl std::fmt::Display for Cell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            // Shortest representation that round-trips, so a one-ulp difference shows.
+            Cell::F64(v) => write!(f, "{v:?}"),
+            Cell::U64(v) => write!(f, "{v}"),
+            Cell::Bool(v) => write!(f, "{v}"),
+            Cell::Str(Some(v)) => write!(f, "{v}"),
+            Cell::Str(None) => write!(f, "null"),
+        }
+    }
+}
+
+/// A column whose replayed value differs from the stored one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mismatch {
+    /// Column.
+    pub column: String,
+    /// Stored value (None: the dataset has no such column).
+    pub stored: Option<Cell>,
+    /// Replayed value (None: the replay has no such column).
+    pub replayed: Option<Cell>,
+}
+
+/// Compare a replayed row with the stored one, column by column, skipping `ignore` (the
+/// wall-time columns, which no replay reproduces).
+pub fn compare_rows(
+    stored: &[(String, Cell)],
+    replayed: &[(String, Cell)],
+    ignore: &[&str],
+) -> Vec<Mismatch> {
+    let find = |row: &[(String, Cell)], name: &str| {
+        row.iter().find(|(n, _)| n == name).map(|(_, c)| c.clone())
+    };
+    let mut names: Vec<&str> = stored.iter().map(|(n, _)| n.as_str()).collect();
+    for (n, _) in replayed {
+        if !names.contains(&n.as_str()) {
+            names.push(n);
+        }
+    }
+    names
+        .into_iter()
+        .filter(|n| !ignore.contains(n))
+        .filter_map(|n| {
+            let (s, r) = (find(stored, n), find(replayed, n));
+            let same = matches!((&s, &r), (Some(a), Some(b)) if a.same(b));
+            (!same).then(|| Mismatch {
+                column: n.to_string(),
+                stored: s,
+                replayed: r,
+            })
+        })
+        .collect()
 }
 
 /// Percentiles of one quantity.

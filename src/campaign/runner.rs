@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
 /// Schema version of the run table (docs/results.md).
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// A shard K/N: the runs with id ≡ K (mod N).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,6 +108,33 @@ pub struct RunRow {
     success: bool,
     reason: Option<String>,
     outcome: Option<FlightOutcome>,
+}
+
+impl RunRow {
+    /// The flight's outcome (None when the run panicked or its inputs were invalid).
+    pub fn outcome(&self) -> Option<&FlightOutcome> {
+        self.outcome.as_ref()
+    }
+
+    /// `ok`, `failed` or `error` (docs/results.md).
+    pub fn status(&self) -> &'static str {
+        self.status
+    }
+}
+
+/// Re-fly run `run_id` of `campaign` exactly as the campaign flew it (same inputs, seed and
+/// reference), recording its time history at `history_hz` (recording only reads the state,
+/// so the flight is the same).
+pub fn replay_run(
+    campaign: &Campaign,
+    reference: &Solution<12, 3>,
+    reference_eta: &CoeffFactors,
+    run_id: u64,
+    history_hz: f64,
+) -> RunRow {
+    let mut inputs = campaign.inputs(run_id, campaign.strata().as_ref());
+    inputs.flight.history_hz = history_hz;
+    fly_run(campaign, reference, reference_eta, inputs)
 }
 
 /// Test hook: `REENTRY_FAULT_INJECT="panic:3,nonfinite:5"` makes run 3 panic and run 5's
@@ -255,6 +282,8 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
     t.f64("final_time_s", f(&|o| o.end_time_s));
     t.f64("final_altitude_error_m", f(&|o| o.terminal.altitude_m));
     t.f64("final_position_error_m", f(&|o| o.terminal.position_m));
+    t.f64("final_east_error_m", f(&|o| o.terminal.east_m));
+    t.f64("final_north_error_m", f(&|o| o.terminal.north_m));
     t.f64("final_speed_error_mps", f(&|o| o.terminal.speed_mps));
     t.f64("final_gamma_error_deg", f(&|o| o.terminal.flight_path_deg));
     t.f64("final_heading_error_deg", f(&|o| o.terminal.heading_deg));

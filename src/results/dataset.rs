@@ -209,22 +209,9 @@ impl Dataset {
 
     /// Run ids in the complete part files of this shard.
     pub fn completed_run_ids(&self) -> Result<BTreeSet<u64>, DatasetError> {
-        use arrow::array::UInt64Array;
-        use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
         let mut ids = BTreeSet::new();
         for p in self.part_files()? {
-            let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
-            let reader = ParquetRecordBatchReaderBuilder::try_new(f)
-                .and_then(|b| b.build())
-                .map_err(|e| io(&p, e))?;
-            for batch in reader {
-                let batch = batch.map_err(|e| io(&p, e))?;
-                let col = batch
-                    .column_by_name("run_id")
-                    .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
-                    .ok_or_else(|| io(&p, "no run_id column"))?;
-                ids.extend(col.values().iter().copied());
-            }
+            ids.extend(part_run_ids(&p)?);
         }
         Ok(ids)
     }
@@ -255,6 +242,69 @@ impl Dataset {
         std::fs::write(&tmp, text + "\n").map_err(|e| io(&tmp, e))?;
         std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))
     }
+}
+
+/// Run ids of one part file.
+fn part_run_ids(p: &Path) -> Result<BTreeSet<u64>, DatasetError> {
+    use arrow::array::UInt64Array;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let f = std::fs::File::open(p).map_err(|e| io(p, e))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+        .and_then(|b| b.build())
+        .map_err(|e| io(p, e))?;
+    let mut ids = BTreeSet::new();
+    for batch in reader {
+        let batch = batch.map_err(|e| io(p, e))?;
+        let col = batch
+            .column_by_name("run_id")
+            .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+            .ok_or_else(|| io(p, "no run_id column"))?;
+        ids.extend(col.values().iter().copied());
+    }
+    Ok(ids)
+}
+
+/// A part file's key-value metadata, (key, value) in file order.
+pub type PartMetadata = Vec<(String, String)>;
+
+/// The part file of `dir` holding run `run_id` and its key-value metadata (the campaign text
+/// under `campaign`, docs/results.md); None when no part holds it.
+pub fn part_with_run(
+    dir: &Path,
+    run_id: u64,
+) -> Result<Option<(PathBuf, PartMetadata)>, DatasetError> {
+    let mut parts = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
+        let p = e.map_err(|e| io(dir, e))?.path();
+        let name = p.file_name().map(|n| n.to_string_lossy().to_string());
+        if name
+            .as_deref()
+            .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        {
+            parts.push(p);
+        }
+    }
+    parts.sort();
+    for p in parts {
+        if !part_run_ids(&p)?.contains(&run_id) {
+            continue;
+        }
+        let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
+        let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+            .map_err(|e| io(&p, e))?;
+        let meta = b
+            .metadata()
+            .file_metadata()
+            .key_value_metadata()
+            .map(|kv| {
+                kv.iter()
+                    .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                    .collect()
+            })
+            .unwrap_or_default();
+        return Ok(Some((p, meta)));
+    }
+    Ok(None)
 }
 
 /// Rows of a complete part file (from its footer).

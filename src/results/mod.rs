@@ -110,6 +110,11 @@ impl Table {
         })
     }
 
+    /// The columns in order, with their names.
+    pub fn columns(&self) -> &[(String, Column)] {
+        &self.columns
+    }
+
     /// Number of rows (of the first column).
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, |c| c.1.len())

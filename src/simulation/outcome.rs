@@ -53,6 +53,14 @@ pub fn central_angle(lon1: f64, lat1: f64, lon2: f64, lat2: f64) -> f64 {
     2.0 * a.sqrt().min(1.0).asin()
 }
 
+/// Initial bearing (azimuth, clockwise from north) of the great circle from point 1 to point 2,
+/// given by (longitude, latitude), rad.
+pub fn bearing(lon1: f64, lat1: f64, lon2: f64, lat2: f64) -> f64 {
+    let d_lon = lon2 - lon1;
+    (d_lon.sin() * lat2.cos())
+        .atan2(lat1.cos() * lat2.sin() - lat1.sin() * lat2.cos() * d_lon.cos())
+}
+
 /// Terminal errors of the truth against the reference's final point.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TerminalErrors {
@@ -60,6 +68,11 @@ pub struct TerminalErrors {
     pub altitude_m: f64,
     /// Horizontal position error, great-circle distance at the reference's final radius, m.
     pub position_m: f64,
+    /// East component of the horizontal error at the reference's final point, m: the
+    /// great-circle distance times the sine of its bearing, so east² + north² = position².
+    pub east_m: f64,
+    /// North component of the horizontal error, m (distance times the cosine of the bearing).
+    pub north_m: f64,
     /// Speed error, m/s.
     pub speed_mps: f64,
     /// Flight-path-angle error, deg.
@@ -71,9 +84,13 @@ pub struct TerminalErrors {
 impl TerminalErrors {
     /// Errors of `x` against `x_ref`.
     pub fn between(x: &[f64; 12], x_ref: &[f64; 12]) -> Self {
+        let position_m = x_ref[0] * central_angle(x[1], x[2], x_ref[1], x_ref[2]);
+        let azimuth = bearing(x_ref[1], x_ref[2], x[1], x[2]);
         Self {
             altitude_m: x[0] - x_ref[0],
-            position_m: x_ref[0] * central_angle(x[1], x[2], x_ref[1], x_ref[2]),
+            position_m,
+            east_m: position_m * azimuth.sin(),
+            north_m: position_m * azimuth.cos(),
             speed_mps: x[3] - x_ref[3],
             flight_path_deg: (x[4] - x_ref[4]).to_degrees(),
             heading_deg: crate::guidance::wrap_pi(x[5] - x_ref[5]).to_degrees(),
@@ -515,5 +532,45 @@ impl History {
             t.f64(name, c.clone());
         }
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(r_m: f64, lon_deg: f64, lat_deg: f64) -> [f64; 12] {
+        let mut x = [0.0; 12];
+        x[0] = r_m;
+        x[1] = lon_deg.to_radians();
+        x[2] = lat_deg.to_radians();
+        x
+    }
+
+    #[test]
+    fn east_and_north_components_add_up_to_the_great_circle_distance() {
+        let r = 6_400_000.0;
+        let reference = state(r, 50.0, 25.0);
+        // Due east along the parallel the bearing is slightly north of 90° (great circle), due
+        // north along the meridian it is exactly 0°.
+        let north = TerminalErrors::between(&state(r, 50.0, 25.01), &reference);
+        assert!((north.north_m - r * 0.01f64.to_radians()).abs() < 1e-6);
+        assert!(north.east_m.abs() < 1e-9);
+        let west = TerminalErrors::between(&state(r, 49.99, 25.0), &reference);
+        assert!(west.east_m < 0.0 && west.east_m.abs() > 0.999 * west.position_m);
+        for (lon, lat) in [(50.02, 24.97), (49.9, 25.1), (50.3, 25.3)] {
+            let e = TerminalErrors::between(&state(r, lon, lat), &reference);
+            let h = e.east_m.hypot(e.north_m);
+            assert!((h - e.position_m).abs() < 1e-9 * e.position_m);
+            // Small offsets: the local flat-earth components agree to second order.
+            let east_flat = r * 25f64.to_radians().cos() * (lon - 50.0f64).to_radians();
+            let north_flat = r * (lat - 25.0f64).to_radians();
+            let tol = 0.01 * e.position_m;
+            assert!((e.east_m - east_flat).abs() < tol, "{e:?} vs {east_flat}");
+            assert!(
+                (e.north_m - north_flat).abs() < tol,
+                "{e:?} vs {north_flat}"
+            );
+        }
     }
 }
