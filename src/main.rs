@@ -671,6 +671,16 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
         s.success_interval.0,
         s.success_interval.1
     );
+    for gap in &s.missing_shards {
+        println!("incomplete: {gap}");
+    }
+    if !s.duplicate_runs.is_empty() {
+        println!(
+            "{} run ids are stored more than once (first: run {})",
+            s.duplicate_runs.len(),
+            s.duplicate_runs[0]
+        );
+    }
     let st: Vec<String> = s
         .status_counts
         .iter()

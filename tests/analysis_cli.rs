@@ -92,18 +92,24 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
 /// Write `rows` (run ids 0…) into `dir` as parts of `per_part` rows, with the manifest of a
 /// campaign of `runs` runs.
 fn write(dir: &Path, rows: &[Row], runs: u64, per_part: usize) {
+    write_shard(dir, rows, runs, per_part, (0, 1));
+}
+
+/// Write the rows of shard K/N (run ids ≡ K mod N, taken from `rows` by id) into `dir`.
+fn write_shard(dir: &Path, rows: &[Row], runs: u64, per_part: usize, (k, n): (u64, u64)) {
     let m = Manifest {
         campaign: "synthetic".into(),
         campaign_hash: "0123456789abcdef".into(),
-        schema_version: 1,
+        schema_version: 2,
         crate_version: "test".into(),
         master_seed: 1,
         runs,
-        shard: "0/1".into(),
+        shard: format!("{k}/{n}"),
     };
     let mut ds = Dataset::open(dir, &m, "name = \"synthetic\"", false).unwrap();
-    let ids: Vec<u64> = (0..rows.len() as u64).collect();
-    for (chunk_ids, chunk) in ids.chunks(per_part).zip(rows.chunks(per_part)) {
+    let ids: Vec<u64> = (0..rows.len() as u64).filter(|i| i % n == k).collect();
+    let mine: Vec<Row> = ids.iter().map(|i| rows[*i as usize].clone()).collect();
+    for (chunk_ids, chunk) in ids.chunks(per_part).zip(mine.chunks(per_part)) {
         ds.write_part(&table(chunk_ids, chunk)).unwrap();
     }
 }
@@ -259,6 +265,38 @@ fn check_is_the_ci_gate() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("incomplete") && err.contains("6 of"), "{err}");
+    // Sharded: shards 0/3 and 2/3 written, 1/3 never started; then 1/3 started but cut short.
+    let sharded = tmp("sharded");
+    write_shard(&sharded, &twenty(), 20, 6, (0, 3));
+    write_shard(&sharded, &twenty(), 20, 6, (2, 3));
+    let o = reentry(&["check", "--min-success", "0.1"], &sharded);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("7 of its campaign's 20 runs are missing")
+            && err.contains("shard 1/3 never started"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("shard 0/3") && !err.contains("shard 2/3"),
+        "{err}"
+    );
+    let short: Vec<Row> = twenty();
+    write_shard(&sharded, &short, 20, 3, (1, 3));
+    std::fs::remove_file(sharded.join("part-1-of-3-00002.parquet")).unwrap();
+    let o = reentry(&["check", "--min-success", "0.1"], &sharded);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("shard 1/3 is missing 1 of its 7 runs"),
+        "{err}"
+    );
+    let o = reentry(&["summarize", "--json"], &sharded);
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["missing_runs"], 1);
+    assert_eq!(
+        s["missing_shards"][0],
+        "shard 1/3 is missing 1 of its 7 runs"
+    );
     // Not a results directory at all.
     let o = reentry(&["check", "--min-success", "0.1"], &tmp("nothing"));
     assert!(!o.status.success());

@@ -489,3 +489,47 @@ fn replay_reproduces_a_dispersed_run_exactly_and_reports_a_mismatch() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no part file holds run 9"));
 }
+
+#[test]
+fn one_directory_holds_one_shard_count_and_one_writer_per_shard() {
+    let dir = tmp("shardlock");
+    let c = small_campaign(&dir, 3, "random");
+    let out = dir.join("out");
+    run(&c, &out, &["--shard", "0/3"]);
+    // Another shard count into the same directory would overlap the run sets.
+    let o = reentry()
+        .arg("run")
+        .arg(&c)
+        .arg("--out")
+        .arg(&out)
+        .args(["--shard", "0/1"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("same count N") && err.contains("0/3"), "{err}");
+    // A shard whose lock another process holds (a retried task whose first attempt still
+    // runs) is refused, and nothing of it is written.
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(out.join(".lock-1-of-3"))
+        .unwrap();
+    lock.lock().unwrap();
+    let o = reentry()
+        .arg("run")
+        .arg(&c)
+        .arg("--out")
+        .arg(&out)
+        .args(["--shard", "1/3", "--resume"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("being written by another process"), "{err}");
+    assert!(!out.join("manifest-1-of-3.json").exists());
+    drop(lock);
+    run(&c, &out, &["--shard", "1/3", "--resume"]);
+    assert!(out.join("manifest-1-of-3.json").exists());
+}

@@ -48,12 +48,43 @@ pub struct Expected {
     pub campaign: String,
     /// Runs in the whole campaign.
     pub runs: u64,
-    /// Shards "K/N" present.
+    /// Shards "K/N" whose manifest is present.
     pub shards: Vec<String>,
-    /// Run ids the present shards should hold.
-    pub run_ids: BTreeSet<u64>,
+    /// The shard counts N seen in the manifests: every K of each N belongs to the campaign,
+    /// started or not.
+    pub shard_counts: BTreeSet<u64>,
 }
 
+/// A shard of the campaign that is not complete.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShardGap {
+    /// "K/N".
+    pub shard: String,
+    /// Whether its manifest is present (false: the shard never started here).
+    pub started: bool,
+    /// Runs of the shard that no part holds.
+    pub missing_runs: u64,
+    /// Runs the shard should hold.
+    pub runs: u64,
+}
+
+impl std::fmt::Display for ShardGap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.started {
+            write!(
+                f,
+                "shard {} is missing {} of its {} runs",
+                self.shard, self.missing_runs, self.runs
+            )
+        } else {
+            write!(
+                f,
+                "shard {} never started (no manifest; {} runs)",
+                self.shard, self.runs
+            )
+        }
+    }
+}
 /// A loaded results directory.
 pub struct Results {
     /// All rows of all part files, sorted by run id.
@@ -105,14 +136,29 @@ fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
             .split_once('/')
             .and_then(|(k, n)| Some((k.parse::<u64>().ok()?, n.parse::<u64>().ok()?)))
             .ok_or_else(|| io(&p, format!("bad shard {shard}")))?;
+        if k >= n {
+            return Err(io(&p, format!("bad shard {shard}")));
+        }
         let e = exp.get_or_insert_with(|| Expected {
             campaign: campaign.clone(),
             runs,
             shards: Vec::new(),
-            run_ids: BTreeSet::new(),
+            shard_counts: BTreeSet::new(),
         });
+        if e.runs != runs || e.campaign != campaign {
+            return Err(io(
+                &p,
+                format!(
+                    "belongs to campaign {campaign} of {runs} runs, another manifest to {} of {} runs",
+                    e.campaign, e.runs
+                ),
+            ));
+        }
         e.shards.push(shard);
-        e.run_ids.extend((0..runs).filter(|id| id % n == k));
+        e.shard_counts.insert(n);
+    }
+    if let Some(e) = exp.as_mut() {
+        e.shards.sort();
     }
     Ok(exp)
 }
@@ -260,13 +306,63 @@ impl Results {
         Ok(Some(row))
     }
 
-    /// Run ids the manifests expect but no part holds.
+    fn present(&self) -> Result<BTreeSet<u64>, AnalysisError> {
+        Ok(if self.frame.height() == 0 {
+            BTreeSet::new()
+        } else {
+            self.run_ids()?.into_iter().collect()
+        })
+    }
+
+    /// Runs of the campaign (all its shards, started or not) that no part holds.
     pub fn missing_runs(&self) -> Result<Vec<u64>, AnalysisError> {
-        let have: BTreeSet<u64> = self.run_ids()?.into_iter().collect();
+        let have = self.present()?;
         Ok(match &self.expected {
-            Some(e) => e.run_ids.difference(&have).copied().collect(),
+            Some(e) => (0..e.runs).filter(|id| !have.contains(id)).collect(),
             None => Vec::new(),
         })
+    }
+
+    /// The shards K/N (every K of every N the manifests name) with runs that no part holds.
+    pub fn missing_shards(&self) -> Result<Vec<ShardGap>, AnalysisError> {
+        let have = self.present()?;
+        let Some(e) = &self.expected else {
+            return Ok(Vec::new());
+        };
+        let mut gaps = Vec::new();
+        for &n in &e.shard_counts {
+            for k in 0..n {
+                let shard = format!("{k}/{n}");
+                let runs = (0..e.runs).filter(|id| id % n == k);
+                let total = runs.clone().count() as u64;
+                let missing = runs.filter(|id| !have.contains(id)).count() as u64;
+                if missing > 0 {
+                    gaps.push(ShardGap {
+                        started: e.shards.contains(&shard),
+                        shard,
+                        missing_runs: missing,
+                        runs: total,
+                    });
+                }
+            }
+        }
+        Ok(gaps)
+    }
+
+    /// Run ids that appear in more than one row.
+    pub fn duplicate_runs(&self) -> Result<Vec<u64>, AnalysisError> {
+        if self.frame.height() == 0 {
+            return Ok(Vec::new());
+        }
+        // Rows are sorted by run id, so duplicates are neighbours.
+        let ids = self.run_ids()?;
+        let mut d: Vec<u64> = ids
+            .windows(2)
+            .filter(|w| w[0] == w[1])
+            .map(|w| w[0])
+            .collect();
+        d.dedup();
+        Ok(d)
     }
 }
 
@@ -398,8 +494,12 @@ pub struct Summary {
     pub campaign: String,
     /// Rows.
     pub runs: usize,
-    /// Runs the manifests expect but no part holds.
+    /// Runs of the campaign (every shard, started or not) that no part holds.
     pub missing_runs: usize,
+    /// The incomplete shards, e.g. "shard 1/3 never started (no manifest; 3 runs)".
+    pub missing_shards: Vec<String>,
+    /// Run ids stored more than once.
+    pub duplicate_runs: Vec<u64>,
     /// Successes.
     pub successes: usize,
     /// Success rate.
@@ -522,6 +622,12 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
             .unwrap_or_default(),
         runs: n,
         missing_runs: r.missing_runs()?.len(),
+        missing_shards: r
+            .missing_shards()?
+            .iter()
+            .map(ToString::to_string)
+            .collect(),
+        duplicate_runs: r.duplicate_runs()?,
         successes: k,
         success_rate: if n == 0 {
             f64::NAN
@@ -556,10 +662,29 @@ pub fn check(
     }
     let missing = r.missing_runs()?;
     if !missing.is_empty() {
+        let gaps: Vec<String> = r
+            .missing_shards()?
+            .iter()
+            .map(ToString::to_string)
+            .collect();
         return Ok(Some(format!(
-            "{dir} is incomplete: {} of its campaign's runs are missing (first: run {})",
+            "{dir} is incomplete: {} of its campaign's {} runs are missing (first: run {}){}",
             missing.len(),
-            missing[0]
+            r.expected.as_ref().map_or(0, |e| e.runs),
+            missing[0],
+            if gaps.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", gaps.join(", "))
+            }
+        )));
+    }
+    let dup = r.duplicate_runs()?;
+    if !dup.is_empty() {
+        return Ok(Some(format!(
+            "{dir} holds {} run(s) more than once (first: run {}): shards of different runs were mixed into one directory",
+            dup.len(),
+            dup[0]
         )));
     }
     let errors = r.count_status("error")?;

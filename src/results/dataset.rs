@@ -63,6 +63,30 @@ pub enum DatasetError {
         /// Hash of the campaign given.
         expected: String,
     },
+    /// The directory holds shards of another shard count (their run sets would overlap).
+    #[error(
+        "{dir} holds shard {found} of this campaign; every shard in one directory must have the same count N (run with --shard K/{n_found} or another --out)"
+    )]
+    ShardCount {
+        /// The directory.
+        dir: String,
+        /// A shard found, "K/N".
+        found: String,
+        /// Its N.
+        n_found: String,
+    },
+    /// Another process is writing this shard into the directory.
+    #[error(
+        "{dir}: shard {shard} is being written by another process (lock {lock} held); wait for it or cancel it before resuming"
+    )]
+    Locked {
+        /// The directory.
+        dir: String,
+        /// "K/N".
+        shard: String,
+        /// The lock file.
+        lock: String,
+    },
     /// Writing or reading failed.
     #[error(transparent)]
     Results(#[from] ResultsError),
@@ -86,6 +110,8 @@ fn io(path: &Path, e: impl std::fmt::Display) -> DatasetError {
 /// An open results directory for one shard.
 #[derive(Debug)]
 pub struct Dataset {
+    /// Held (locked) for as long as the shard is being written.
+    _lock: std::fs::File,
     dir: PathBuf,
     prefix: String,
     file: ManifestFile,
@@ -124,6 +150,14 @@ impl Dataset {
                             expected: manifest.campaign_hash.clone(),
                         });
                     }
+                    let count = |s: &str| s.split_once('/').map(|(_, n)| n.to_string());
+                    if count(&m.manifest.shard) != count(&manifest.shard) {
+                        return Err(DatasetError::ShardCount {
+                            dir: dir.display().to_string(),
+                            n_found: count(&m.manifest.shard).unwrap_or_default(),
+                            found: m.manifest.shard,
+                        });
+                    }
                 }
             }
         }
@@ -131,6 +165,27 @@ impl Dataset {
             return Err(DatasetError::Exists(dir.display().to_string()));
         }
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        // One writer per shard: a scheduler that retries a task while the first attempt still
+        // runs (or a user starting the same shard twice) must not interleave parts. The lock
+        // is advisory (flock) and dies with the process, so a killed task leaves none behind.
+        let lock_path = dir.join(format!(".lock-{}", manifest.shard.replace('/', "-of-")));
+        let lock = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .map_err(|e| io(&lock_path, e))?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(DatasetError::Locked {
+                    dir: dir.display().to_string(),
+                    shard: manifest.shard.clone(),
+                    lock: lock_path.display().to_string(),
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(&lock_path, e)),
+        }
         // Leftovers of an interrupted write are not data.
         for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
             let p = e.map_err(|e| io(dir, e))?.path();
@@ -143,6 +198,7 @@ impl Dataset {
             }
         }
         let mut ds = Self {
+            _lock: lock,
             dir: dir.to_path_buf(),
             prefix,
             file: ManifestFile {
