@@ -65,6 +65,11 @@ pub struct ScpSettings {
     pub qp_tolerance: f64,
     /// Smallest trust-region weight the adaptation goes down to.
     pub min_trust_weight: f64,
+    /// The trust region widens (its weight halves) after a step whose ratio of actual to
+    /// predicted merit reduction exceeds this; between 0.25 and this it stays. 0.75 is the
+    /// textbook value (Nocedal & Wright, Alg. 4.1); at 0.5 the 12-state re-entry solves
+    /// alternate accepted and rejected steps (measured in docs/trajectory.md).
+    pub expand_ratio: f64,
     /// Try a second-order correction when a step's ratio is below 0.5 (one more QP solve).
     pub second_order_correction: bool,
     /// Add the Hessian of the Lagrangian (projected on the PSD cone, node by node) to the
@@ -89,6 +94,7 @@ impl Default for ScpSettings {
             qp_max_iterations: 200,
             qp_tolerance: 1e-8,
             min_trust_weight: 1e-6,
+            expand_ratio: 0.75,
             exact_hessian: true,
             second_order_correction: true,
         }
@@ -732,7 +738,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     let (_, vsum) = self.path_violation(problem, &nodes);
                     merit = self.merit(&z, &nodes, &bnd, dpen, vsum);
                 }
-                if ratio > 0.5 {
+                if ratio > tol.expand_ratio {
                     self.trust_weight = (self.trust_weight * 0.5).max(tol.min_trust_weight);
                 } else if ratio < 0.25 {
                     self.trust_weight *= 2.0;

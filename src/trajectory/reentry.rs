@@ -503,6 +503,11 @@ pub struct PlannerSettings {
     /// Initial trust-region weight of the 12-state solve (it starts from the 3-DOF optimum,
     /// which is close).
     pub trust_weight_12: f64,
+    /// Ratio above which the trust region widens, 3-DOF stage ([`ScpSettings::expand_ratio`]:
+    /// the 3-DOF solves converge in fewer iterations at 0.5, the 12-state ones at 0.75).
+    pub expand_ratio_3dof: f64,
+    /// The same for the 12-state stage.
+    pub expand_ratio_12: f64,
     /// SQP iteration limit of each stage.
     pub max_iterations: usize,
     /// Converged once the merit improves by less than this (relative) over 5 iterations; the
@@ -529,6 +534,8 @@ impl PlannerSettings {
             nodes: 186,
             moment_weight: 1e-3,
             trust_weight_12: 1e-3,
+            expand_ratio_3dof: 0.5,
+            expand_ratio_12: 0.75,
             max_iterations: 100,
             cost_tolerance: 1e-5,
             defect_tolerance: 1e-5,
@@ -538,11 +545,15 @@ impl PlannerSettings {
         }
     }
 
-    /// The online problem: 9 segments, 89 nodes (the paper's count).
+    /// The online problem: 9 segments, 89 nodes (the paper's count). The 12-state stage keeps
+    /// the trust region's widening ratio at 0.5: at 0.75 it converges in 28 rather than 34
+    /// iterations, but the closed-loop online-replan flight then ends 89 m/69 m off instead of
+    /// 39 m/61 m (measured, docs/trajectory.md).
     pub fn online() -> Self {
         Self {
             segments: 9,
             nodes: 89,
+            expand_ratio_12: 0.5,
             ..Self::offline()
         }
     }
@@ -598,6 +609,7 @@ pub fn plan(
         cost_tolerance: settings.cost_tolerance,
         defect_tolerance: settings.defect_tolerance,
         second_order_correction: settings.second_order_correction,
+        expand_ratio: settings.expand_ratio_3dof,
         ..ScpSettings::default()
     };
     let point_mass = Gpm::new(&spec3, &mesh, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
@@ -609,6 +621,7 @@ pub fn plan(
         &mesh,
         ScpSettings {
             trust_weight: settings.trust_weight_12,
+            expand_ratio: settings.expand_ratio_12,
             ..scp
         },
     )?
