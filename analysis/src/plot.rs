@@ -473,6 +473,8 @@ impl Figure for ReplanTimes {
 struct SuccessVsDriver {
     quantity: String,
     rho_failure: f64,
+    /// Runs where the quantity was drawn.
+    runs: usize,
     x: Vec<f64>,
     success: Vec<bool>,
     confidence: f64,
@@ -512,8 +514,8 @@ impl Figure for SuccessVsDriver {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Draw {
         root.fill(&WHITE).map_err(e)?;
         let title = format!(
-            "success rate against {} (Spearman ρ with failure {:.3})",
-            self.quantity, self.rho_failure
+            "success rate against {} (Spearman ρ with failure {:.3}, {} runs)",
+            self.quantity, self.rho_failure, self.runs
         );
         let bins = rate_bins(&self.x, &self.success);
         if bins.is_empty() {
@@ -565,7 +567,7 @@ impl Figure for SuccessVsDriver {
             .map_err(e)?;
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 13))
@@ -675,29 +677,41 @@ pub fn campaign_figures(
     )?);
 
     // The most influential quantity for the success rate: largest |ρ| with failure, else (all
-    // runs alike) the top driver of the position error.
-    let driver = summary
-        .drivers
+    // runs alike) the top driver of the position error; among the quantities drawn in at
+    // least half the runs (a failure time exists only where a failure was drawn, and a
+    // correlation over a tenth of the runs should not outrank one over all of them).
+    let mut columns = Vec::new();
+    for d in &summary.drivers {
+        let x = r.f64s(&d.quantity)?;
+        let finite = x.iter().filter(|v| v.is_finite()).count();
+        columns.push((d, x, finite));
+    }
+    let broad = |c: &&(&crate::Driver, Vec<f64>, usize)| 2 * c.2 >= n;
+    let chosen = columns
         .iter()
-        .filter(|d| d.rank_corr_failure.is_finite())
+        .filter(broad)
+        .filter(|c| c.0.rank_corr_failure.is_finite())
         .max_by(|a, b| {
-            a.rank_corr_failure
+            a.0.rank_corr_failure
                 .abs()
-                .total_cmp(&b.rank_corr_failure.abs())
-                .then(b.quantity.cmp(&a.quantity))
+                .total_cmp(&b.0.rank_corr_failure.abs())
+                .then(b.0.quantity.cmp(&a.0.quantity))
         })
-        .or(summary.drivers.first());
-    let fig = match driver {
-        Some(d) => SuccessVsDriver {
+        .or_else(|| columns.iter().find(broad))
+        .or(columns.first());
+    let fig = match chosen {
+        Some((d, x, finite)) => SuccessVsDriver {
             quantity: d.quantity.clone(),
             rho_failure: d.rank_corr_failure,
-            x: r.f64s(&d.quantity)?,
+            runs: *finite,
+            x: x.clone(),
             success,
             confidence: summary.confidence,
         },
         None => SuccessVsDriver {
             quantity: "(no dispersed quantity)".into(),
             rho_failure: f64::NAN,
+            runs: 0,
             x: Vec::new(),
             success,
             confidence: summary.confidence,
