@@ -594,6 +594,16 @@ pub fn campaign_figures(
             message: "no runs to plot".into(),
         });
     }
+    for c in ["final_east_error_m", "final_north_error_m"] {
+        if r.frame.column(c).is_err() {
+            return Err(AnalysisError::Io {
+                path: r.dir.display().to_string(),
+                message: format!(
+                    "no column {c}: the dataset predates schema version 2 (docs/results.md); run the campaign again to plot its footprint"
+                ),
+            });
+        }
+    }
     let status = r.strs("status")?;
     let success = r.bools("success")?;
     let east = r.f64s("final_east_error_m")?;
