@@ -4,7 +4,7 @@
 use super::definition::{Campaign, LimitMode, RunInputs};
 use crate::results::Table;
 use crate::results::dataset::{Dataset, DatasetError, Manifest};
-use crate::simulation::{FlightOutcome, FlightStatus, fly};
+use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;
 use crate::vehicle::CoeffFactors;
 use rayon::prelude::*;
@@ -124,7 +124,8 @@ impl RunRow {
 
 /// Re-fly run `run_id` of `campaign` exactly as the campaign flew it (same inputs, seed and
 /// reference), recording its time history at `history_hz` (recording only reads the state,
-/// so the flight is the same).
+/// so the flight is the same). The gain table is computed afresh, so a replay also checks the
+/// campaign's shared table.
 pub fn replay_run(
     campaign: &Campaign,
     reference: &Solution<12, 3>,
@@ -134,7 +135,7 @@ pub fn replay_run(
 ) -> RunRow {
     let mut inputs = campaign.inputs(run_id, campaign.strata().as_ref());
     inputs.flight.history_hz = history_hz;
-    fly_run(campaign, reference, reference_eta, inputs)
+    fly_run(campaign, reference, reference_eta, None, inputs)
 }
 
 /// Test hook: `REENTRY_FAULT_INJECT="panic:3,nonfinite:5"` makes run 3 panic and run 5's
@@ -154,11 +155,13 @@ fn injected_fault(run_id: u64) -> Option<&'static str> {
     None
 }
 
-/// Fly one run; never panics (a panic inside becomes the row's `error`).
+/// Fly one run; never panics (a panic inside becomes the row's `error`). `shared` is the
+/// reference's gain table computed once for the campaign (None: the run computes its own).
 pub fn fly_run(
     campaign: &Campaign,
     reference: &Solution<12, 3>,
     reference_eta: &CoeffFactors,
+    shared: Option<&SharedGains>,
     inputs: RunInputs,
 ) -> RunRow {
     let fault = injected_fault(inputs.run_id);
@@ -171,7 +174,7 @@ pub fn fly_run(
         if fault == Some("panic") {
             panic!("injected fault (REENTRY_FAULT_INJECT)");
         }
-        fly(&flight, reference, reference_eta)
+        fly_shared(&flight, reference, reference_eta, shared)
     }));
     let (status, success, reason, outcome) = match result {
         Err(p) => {
@@ -387,6 +390,11 @@ pub fn run_campaign(
 
     let strata = campaign.strata();
     let quantities = campaign.quantities();
+    // The gain table of the undispersed flight; runs whose dispersions change the vehicle
+    // model or the guidance compute their own. A failure here is each run's to report.
+    let shared = SharedGains::new(&campaign.flight, &reference)
+        .ok()
+        .flatten();
 
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
@@ -414,7 +422,7 @@ pub fn run_campaign(
             pool.install(|| {
                 todo.par_iter().for_each_with(tx, |tx, &id| {
                     let inputs = campaign.inputs(id, strata.as_ref());
-                    let row = fly_run(campaign, &reference, &eta, inputs);
+                    let row = fly_run(campaign, &reference, &eta, shared.as_ref(), inputs);
                     // The receiver outlives the producers unless writing failed, in which
                     // case the campaign is stopping anyway.
                     let _ = tx.send(row);

@@ -67,6 +67,64 @@ impl Gains {
     }
 }
 
+/// The finite-horizon gain table of an offline reference (eq. 26 integrated backward with the
+/// nominal factors), computed once and shared by every run of a campaign that flies that
+/// reference with the same vehicle model and guidance settings: it depends on nothing else,
+/// and it is about a tenth of a flight's cost. Frozen-gain guidance has nothing to share (its
+/// schedule fills lazily with each run's estimates).
+#[derive(Debug, Clone)]
+pub struct SharedGains {
+    table: GainTable,
+    vehicle: Vehicle,
+    guidance: super::config::GuidanceSettings,
+    reference: [u64; 4],
+}
+
+/// A cheap identity of a reference: final time, node count and final state bits (a guard
+/// against sharing a table across references, not a proof).
+fn fingerprint(r: &Solution<12, 3>) -> [u64; 4] {
+    let xf = r.final_state();
+    [
+        r.tf_s.to_bits(),
+        r.node_times_s.len() as u64,
+        xf[0].to_bits(),
+        xf[2].to_bits(),
+    ]
+}
+
+impl SharedGains {
+    /// The table for flights of `config` along `reference`; None for frozen-gain guidance.
+    pub fn new(
+        config: &FlightConfig,
+        reference: &Solution<12, 3>,
+    ) -> Result<Option<Self>, RiccatiError> {
+        let g = config.guidance;
+        if g.gain_mode != GainMode::FiniteHorizon {
+            return Ok(None);
+        }
+        Ok(Some(Self {
+            table: GainTable::finite_horizon(
+                &config.vehicle,
+                &CoeffFactors::NOMINAL,
+                reference,
+                &g.weights,
+                &g.terminal_weights,
+                g.knot_spacing_s,
+            )?,
+            vehicle: config.vehicle,
+            guidance: g,
+            reference: fingerprint(reference),
+        }))
+    }
+
+    /// Whether this table is the one a flight of `config` along `reference` would compute.
+    fn fits(&self, config: &FlightConfig, reference: &Solution<12, 3>) -> bool {
+        self.vehicle == config.vehicle
+            && self.guidance == config.guidance
+            && self.reference == fingerprint(reference)
+    }
+}
+
 /// A solved replan waiting for its switch time.
 struct Pending {
     reference: Solution<12, 3>,
@@ -90,8 +148,19 @@ pub fn fly(
     reference: &Solution<12, 3>,
     reference_eta: &CoeffFactors,
 ) -> Result<FlightOutcome, crate::config::Invalid> {
+    fly_shared(config, reference, reference_eta, None)
+}
+
+/// [`fly`] with the offline reference's gain table computed beforehand (a campaign computes it
+/// once for all its runs); a table that does not fit the flight is not used.
+pub fn fly_shared(
+    config: &FlightConfig,
+    reference: &Solution<12, 3>,
+    reference_eta: &CoeffFactors,
+    shared: Option<&SharedGains>,
+) -> Result<FlightOutcome, crate::config::Invalid> {
     config.validate()?;
-    Ok(Loop::new(config).run(reference, reference_eta))
+    Ok(Loop::new(config).run(reference, reference_eta, shared))
 }
 
 struct Loop<'a> {
@@ -272,7 +341,12 @@ impl<'a> Loop<'a> {
         out
     }
 
-    fn run(mut self, reference: &Solution<12, 3>, reference_eta: &CoeffFactors) -> FlightOutcome {
+    fn run(
+        mut self,
+        reference: &Solution<12, 3>,
+        reference_eta: &CoeffFactors,
+        shared: Option<&SharedGains>,
+    ) -> FlightOutcome {
         let wall = Instant::now();
         let cfg = self.cfg;
         let v = self.v;
@@ -307,7 +381,11 @@ impl<'a> Loop<'a> {
             })
         };
         let mut out = FlightOutcome::new(cfg);
-        let gains0 = match new_gains(reference, &CoeffFactors::NOMINAL) {
+        let gains0 = match shared.filter(|s| s.fits(cfg, reference)) {
+            Some(s) => Ok(Gains::FiniteHorizon(s.table.clone())),
+            None => new_gains(reference, &CoeffFactors::NOMINAL),
+        };
+        let gains0 = match gains0 {
             Ok(g) => g,
             Err(e) => {
                 out.status = FlightStatus::GuidanceFailure(e.to_string());

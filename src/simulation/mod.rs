@@ -10,5 +10,5 @@ pub use config::{
     ActuatorFailure, AttitudeSensor, EventReplan, FlightConfig, GainMode, GuidanceSettings,
     InitialOffset, LoopRates, PaperScenario, ReplanSettings, ScheduledReplan, Target,
 };
-pub use flight::fly;
+pub use flight::{SharedGains, fly, fly_shared};
 pub use outcome::{FlightOutcome, FlightStatus, History, ReplanRecord, TerminalErrors};
