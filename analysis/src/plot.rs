@@ -303,7 +303,7 @@ pub fn histogram(values: &[f64]) -> (Vec<f64>, Vec<usize>) {
     (edges, counts)
 }
 
-/// Bar chart of a histogram on `area`.
+/// Bar chart of a histogram on `area`, captioned `title`.
 fn bars<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -316,9 +316,8 @@ fn bars<DB: DrawingBackend>(
         return no_data(area, title, "no finite values");
     }
     let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.08;
-    let n: usize = counts.iter().sum();
     let mut chart = ChartBuilder::on(area)
-        .caption(format!("{title} ({n} runs)"), ("sans-serif", 15))
+        .caption(title, ("sans-serif", 15))
         .margin(10)
         .x_label_area_size(36)
         .y_label_area_size(56)
@@ -358,7 +357,14 @@ impl Figure for Histograms {
             .iter()
             .zip(root.split_evenly((rows, self.cols)).iter())
         {
-            bars(area, q.title, q.axis, &q.values, BLUE)?;
+            let n = q.values.iter().filter(|v| v.is_finite()).count();
+            bars(
+                area,
+                &format!("{} ({n} runs)", q.title),
+                q.axis,
+                &q.values,
+                BLUE,
+            )?;
         }
         Ok(())
     }
