@@ -902,10 +902,7 @@ fn replay_cmd(
     println!(
         "run {run_id} ({}, {}): all {compared} stored values reproduced exactly (wall times aside)",
         row.status(),
-        if matches!(
-            stored.iter().find(|(n, _)| n == "success"),
-            Some((_, reentry_analysis::Cell::Bool(true)))
-        ) {
+        if row.success() {
             "success"
         } else {
             "not a success"

@@ -332,11 +332,29 @@ fn plot_writes_every_figure_as_png_and_svg() {
     ] {
         let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
         assert_eq!(png_size(&png), size, "{stem}");
-        // A blank white bitmap of that size compresses to a few kB; drawn ones do not.
-        assert!(png.len() > 20_000, "{stem}.png is {} bytes", png.len());
+        // Drawn, not blank: the decoded bitmap has non-white pixels, and it does not compress
+        // as well as a white bitmap of the same size.
+        let img = image::load_from_memory(&png).unwrap().to_rgb8();
+        let inked = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        assert!(inked > 0, "{stem}.png is blank");
+        let mut blank = Vec::new();
+        image::RgbImage::from_pixel(size.0, size.1, image::Rgb([255, 255, 255]))
+            .write_to(
+                &mut std::io::Cursor::new(&mut blank),
+                image::ImageOutputFormat::Png,
+            )
+            .unwrap();
+        assert!(
+            png.len() > blank.len(),
+            "{stem}.png is no larger than a blank one"
+        );
         let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
         assert!(svg.starts_with("<svg"), "{stem}.svg");
-        assert!(svg.len() > 5_000, "{stem}.svg is {} bytes", svg.len());
+        // A blank figure is one background rectangle; a drawn one has text and axis lines.
+        assert!(
+            svg.contains("<text") && svg.contains("<line"),
+            "{stem}.svg is blank"
+        );
     }
     let svg = |stem: &str| std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
     // The footprint: one circle per success that completed (15) plus the legend's, one
@@ -354,6 +372,8 @@ fn plot_writes_every_figure_as_png_and_svg() {
     let h = svg("terminal_histograms");
     assert_eq!(h.matches("(19 runs)").count(), 6, "six panels of 19 runs");
     assert!(h.contains("truth − reference (m/s)"));
+    // At least 5 bars per panel (the bin count is clamped to 5…60), plus the background.
+    assert!(h.matches("<rect").count() > 6 * 5, "histogram bars");
     // Replan wall time: every synthetic run "replanned" (replan_count = position/1000 > 0).
     assert!(svg("replan_wall_time").contains("20 of 20 runs replanned"));
     // The driver: eta_d0 = 1 + position/100 ranks exactly with the position error, and the

@@ -97,14 +97,14 @@ pub struct Results {
     pub dir: PathBuf,
 }
 
-fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted.
+fn files_named(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<PathBuf>, AnalysisError> {
     let mut v = Vec::new();
     for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
         let p = e.map_err(|e| io(dir, e))?.path();
-        let name = p.file_name().map(|n| n.to_string_lossy().to_string());
-        if name
-            .as_deref()
-            .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        if p.file_name()
+            .map(|n| n.to_string_lossy())
+            .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
         {
             v.push(p);
         }
@@ -115,15 +115,7 @@ fn part_files(dir: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
 
 fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
     let mut exp: Option<Expected> = None;
-    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
-        let p = e.map_err(|e| io(dir, e))?.path();
-        let name = p.file_name().map(|n| n.to_string_lossy().to_string());
-        if !name
-            .as_deref()
-            .is_some_and(|n| n.starts_with("manifest-") && n.ends_with(".json"))
-        {
-            continue;
-        }
+    for p in files_named(dir, "manifest-", ".json")? {
         let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
         let runs = v["runs"].as_u64().ok_or_else(|| io(&p, "no runs"))?;
@@ -174,7 +166,7 @@ impl Results {
             return Err(io(dir, "no such results directory"));
         }
         let mut frame: Option<DataFrame> = None;
-        for p in part_files(dir)? {
+        for p in files_named(dir, "part-", ".parquet")? {
             let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
             let df = ParquetReader::new(f)
                 .finish()
@@ -224,9 +216,8 @@ impl Results {
 
     /// A float column as values (NaN for nulls).
     pub fn f64s(&self, name: &str) -> Result<Vec<f64>, AnalysisError> {
-        let c = self.frame.column(name).map_err(|e| self.pol(e))?;
-        let s = c
-            .as_materialized_series()
+        let s = self
+            .series(name)?
             .cast(&DataType::Float64)
             .map_err(|e| self.pol(e))?;
         let ca = s.f64().map_err(|e| self.pol(e))?;
@@ -235,35 +226,31 @@ impl Results {
 
     /// A string column (None for nulls).
     pub fn strs(&self, name: &str) -> Result<Vec<Option<String>>, AnalysisError> {
-        let c = self.frame.column(name).map_err(|e| self.pol(e))?;
-        let ca = c
-            .as_materialized_series()
-            .str()
-            .map_err(|e| self.pol(e))?
-            .clone();
+        let ca = self.series(name)?.str().map_err(|e| self.pol(e))?;
         Ok(ca.iter().map(|v| v.map(str::to_string)).collect())
     }
 
     /// A boolean column.
     pub fn bools(&self, name: &str) -> Result<Vec<bool>, AnalysisError> {
-        let c = self.frame.column(name).map_err(|e| self.pol(e))?;
-        let ca = c
-            .as_materialized_series()
-            .bool()
-            .map_err(|e| self.pol(e))?
-            .clone();
+        let ca = self.series(name)?.bool().map_err(|e| self.pol(e))?;
         Ok(ca.iter().map(|v| v.unwrap_or(false)).collect())
     }
 
-    /// Run ids.
+    /// Run ids, in row order (none for a dataset without rows, which has no columns).
     pub fn run_ids(&self) -> Result<Vec<u64>, AnalysisError> {
-        let c = self.frame.column("run_id").map_err(|e| self.pol(e))?;
-        let ca = c
-            .as_materialized_series()
-            .u64()
-            .map_err(|e| self.pol(e))?
-            .clone();
+        if self.frame.height() == 0 {
+            return Ok(Vec::new());
+        }
+        let ca = self.series("run_id")?.u64().map_err(|e| self.pol(e))?;
         Ok(ca.iter().map(|v| v.unwrap_or(u64::MAX)).collect())
+    }
+
+    fn series(&self, name: &str) -> Result<&Series, AnalysisError> {
+        Ok(self
+            .frame
+            .column(name)
+            .map_err(|e| self.pol(e))?
+            .as_materialized_series())
     }
 
     /// Rows whose `status` is `status` (a polars filter).
@@ -283,9 +270,6 @@ impl Results {
 
     /// The stored row of run `run_id`, every column by name (None if no part holds it).
     pub fn row(&self, run_id: u64) -> Result<Option<Vec<(String, Cell)>>, AnalysisError> {
-        if self.frame.height() == 0 {
-            return Ok(None);
-        }
         let Some(i) = self.run_ids()?.iter().position(|id| *id == run_id) else {
             return Ok(None);
         };
@@ -307,11 +291,7 @@ impl Results {
     }
 
     fn present(&self) -> Result<BTreeSet<u64>, AnalysisError> {
-        Ok(if self.frame.height() == 0 {
-            BTreeSet::new()
-        } else {
-            self.run_ids()?.into_iter().collect()
-        })
+        Ok(self.run_ids()?.into_iter().collect())
     }
 
     /// Runs of the campaign (all its shards, started or not) that no part holds.
@@ -351,9 +331,6 @@ impl Results {
 
     /// Run ids that appear in more than one row.
     pub fn duplicate_runs(&self) -> Result<Vec<u64>, AnalysisError> {
-        if self.frame.height() == 0 {
-            return Ok(Vec::new());
-        }
         // Rows are sorted by run id, so duplicates are neighbours.
         let ids = self.run_ids()?;
         let mut d: Vec<u64> = ids

@@ -72,6 +72,20 @@ fn write_both(
     Ok(vec![png, svg])
 }
 
+/// The series legend, in the upper right corner.
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Draw {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(e)
+}
+
 /// A centred message where a figure has no data (the file still says why it is empty).
 fn no_data<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, why: &str) -> Draw {
     let (w, h) = area.dim_in_pixel();
@@ -231,18 +245,12 @@ impl Figure for Footprint {
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(e)
+        legend(&mut chart)
     }
 }
 
 /// One terminal error: title, axis label with unit, values.
+#[derive(Clone)]
 struct Quantity {
     title: &'static str,
     axis: &'static str,
@@ -571,14 +579,7 @@ impl Figure for SuccessVsDriver {
                 BLUE.mix(0.5).stroke_width(1),
             ))
             .map_err(e)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(e)
+        legend(&mut chart)
     }
 }
 
@@ -655,15 +656,10 @@ pub fn campaign_figures(
             values,
         });
     }
-    let copy = |q: &Quantity| Quantity {
-        title: q.title,
-        axis: q.axis,
-        values: q.values.clone(),
-    };
     files.extend(write_both(
         &Histograms {
             title: "terminal errors of the runs that completed".into(),
-            panels: terminal.iter().map(copy).collect(),
+            panels: terminal.clone(),
             cols: 3,
         },
         out,

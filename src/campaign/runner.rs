@@ -120,6 +120,11 @@ impl RunRow {
     pub fn status(&self) -> &'static str {
         self.status
     }
+
+    /// `ok` and every success criterion of the campaign met.
+    pub fn success(&self) -> bool {
+        self.success
+    }
 }
 
 /// Re-fly run `run_id` of `campaign` exactly as the campaign flew it (same inputs, seed and

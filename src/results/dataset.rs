@@ -107,6 +107,22 @@ fn io(path: &Path, e: impl std::fmt::Display) -> DatasetError {
     }
 }
 
+/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted.
+fn files_named(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<PathBuf>, DatasetError> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
+        let p = e.map_err(|e| io(dir, e))?.path();
+        if p.file_name()
+            .map(|n| n.to_string_lossy())
+            .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
+        {
+            v.push(p);
+        }
+    }
+    v.sort();
+    Ok(v)
+}
+
 /// An open results directory for one shard.
 #[derive(Debug)]
 pub struct Dataset {
@@ -127,37 +143,28 @@ impl Dataset {
         campaign_text: &str,
         resume: bool,
     ) -> Result<Self, DatasetError> {
-        let prefix = format!("part-{}", manifest.shard.replace('/', "-of-"));
-        let mpath = dir.join(format!(
-            "manifest-{}.json",
-            manifest.shard.replace('/', "-of-")
-        ));
+        let tag = manifest.shard.replace('/', "-of-");
+        let prefix = format!("part-{tag}");
+        let mpath = dir.join(format!("manifest-{tag}.json"));
         // Any manifest in the directory must be of the same campaign text.
         if dir.is_dir() {
-            for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
-                let p = e.map_err(|e| io(dir, e))?.path();
-                let name = p.file_name().map(|n| n.to_string_lossy().to_string());
-                if name
-                    .as_deref()
-                    .is_some_and(|n| n.starts_with("manifest-") && n.ends_with(".json"))
-                {
-                    let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
-                    let m: ManifestFile = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
-                    if m.manifest.campaign_hash != manifest.campaign_hash {
-                        return Err(DatasetError::Changed {
-                            dir: dir.display().to_string(),
-                            found: m.manifest.campaign_hash,
-                            expected: manifest.campaign_hash.clone(),
-                        });
-                    }
-                    let count = |s: &str| s.split_once('/').map(|(_, n)| n.to_string());
-                    if count(&m.manifest.shard) != count(&manifest.shard) {
-                        return Err(DatasetError::ShardCount {
-                            dir: dir.display().to_string(),
-                            n_found: count(&m.manifest.shard).unwrap_or_default(),
-                            found: m.manifest.shard,
-                        });
-                    }
+            for p in files_named(dir, "manifest-", ".json")? {
+                let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
+                let m: ManifestFile = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
+                if m.manifest.campaign_hash != manifest.campaign_hash {
+                    return Err(DatasetError::Changed {
+                        dir: dir.display().to_string(),
+                        found: m.manifest.campaign_hash,
+                        expected: manifest.campaign_hash.clone(),
+                    });
+                }
+                let count = |s: &str| s.split_once('/').map(|(_, n)| n.to_string());
+                if count(&m.manifest.shard) != count(&manifest.shard) {
+                    return Err(DatasetError::ShardCount {
+                        dir: dir.display().to_string(),
+                        n_found: count(&m.manifest.shard).unwrap_or_default(),
+                        found: m.manifest.shard,
+                    });
                 }
             }
         }
@@ -168,7 +175,7 @@ impl Dataset {
         // One writer per shard: a scheduler that retries a task while the first attempt still
         // runs (or a user starting the same shard twice) must not interleave parts. The lock
         // is advisory (flock) and dies with the process, so a killed task leaves none behind.
-        let lock_path = dir.join(format!(".lock-{}", manifest.shard.replace('/', "-of-")));
+        let lock_path = dir.join(format!(".lock-{tag}"));
         let lock = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -187,15 +194,8 @@ impl Dataset {
             Err(std::fs::TryLockError::Error(e)) => return Err(io(&lock_path, e)),
         }
         // Leftovers of an interrupted write are not data.
-        for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
-            let p = e.map_err(|e| io(dir, e))?.path();
-            let name = p.file_name().map(|n| n.to_string_lossy().to_string());
-            if name
-                .as_deref()
-                .is_some_and(|n| n.starts_with(&prefix) && n.ends_with(".tmp"))
-            {
-                std::fs::remove_file(&p).map_err(|e| io(&p, e))?;
-            }
+        for p in files_named(dir, &prefix, ".tmp")? {
+            std::fs::remove_file(&p).map_err(|e| io(&p, e))?;
         }
         let mut ds = Self {
             _lock: lock,
@@ -248,19 +248,7 @@ impl Dataset {
     }
 
     fn part_files(&self) -> Result<Vec<PathBuf>, DatasetError> {
-        let mut v = Vec::new();
-        for e in std::fs::read_dir(&self.dir).map_err(|e| io(&self.dir, e))? {
-            let p = e.map_err(|e| io(&self.dir, e))?.path();
-            let name = p.file_name().map(|n| n.to_string_lossy().to_string());
-            if name
-                .as_deref()
-                .is_some_and(|n| n.starts_with(&self.prefix) && n.ends_with(".parquet"))
-            {
-                v.push(p);
-            }
-        }
-        v.sort();
-        Ok(v)
+        files_named(&self.dir, &self.prefix, ".parquet")
     }
 
     /// Run ids in the complete part files of this shard.
@@ -329,18 +317,7 @@ pub fn part_with_run(
     dir: &Path,
     run_id: u64,
 ) -> Result<Option<(PathBuf, PartMetadata)>, DatasetError> {
-    let mut parts = Vec::new();
-    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
-        let p = e.map_err(|e| io(dir, e))?.path();
-        let name = p.file_name().map(|n| n.to_string_lossy().to_string());
-        if name
-            .as_deref()
-            .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-        {
-            parts.push(p);
-        }
-    }
-    parts.sort();
+    let parts = files_named(dir, "part-", ".parquet")?;
     for p in parts {
         if !part_run_ids(&p)?.contains(&run_id) {
             continue;

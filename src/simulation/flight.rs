@@ -80,6 +80,28 @@ pub struct SharedGains {
     reference: [u64; 4],
 }
 
+/// The guidance gains of `reference` for flights of `cfg`, linearized with the factors `eta`.
+fn gains_for(
+    cfg: &FlightConfig,
+    reference: &Solution<12, 3>,
+    eta: &CoeffFactors,
+) -> Result<Gains, RiccatiError> {
+    let g = cfg.guidance;
+    Ok(match g.gain_mode {
+        GainMode::Frozen => {
+            Gains::Frozen(GainSchedule::new(reference, &g.weights, g.knot_spacing_s))
+        }
+        GainMode::FiniteHorizon => Gains::FiniteHorizon(GainTable::finite_horizon(
+            &cfg.vehicle,
+            eta,
+            reference,
+            &g.weights,
+            &g.terminal_weights,
+            g.knot_spacing_s,
+        )?),
+    })
+}
+
 /// A cheap identity of a reference: final time, node count and final state bits (a guard
 /// against sharing a table across references, not a proof).
 fn fingerprint(r: &Solution<12, 3>) -> [u64; 4] {
@@ -98,23 +120,17 @@ impl SharedGains {
         config: &FlightConfig,
         reference: &Solution<12, 3>,
     ) -> Result<Option<Self>, RiccatiError> {
-        let g = config.guidance;
-        if g.gain_mode != GainMode::FiniteHorizon {
-            return Ok(None);
-        }
-        Ok(Some(Self {
-            table: GainTable::finite_horizon(
-                &config.vehicle,
-                &CoeffFactors::NOMINAL,
-                reference,
-                &g.weights,
-                &g.terminal_weights,
-                g.knot_spacing_s,
-            )?,
-            vehicle: config.vehicle,
-            guidance: g,
-            reference: fingerprint(reference),
-        }))
+        Ok(
+            match gains_for(config, reference, &CoeffFactors::NOMINAL)? {
+                Gains::FiniteHorizon(table) => Some(Self {
+                    table,
+                    vehicle: config.vehicle,
+                    guidance: config.guidance,
+                    reference: fingerprint(reference),
+                }),
+                Gains::Frozen(_) => None,
+            },
+        )
     }
 
     /// Whether this table is the one a flight of `config` along `reference` would compute.
@@ -364,22 +380,7 @@ impl<'a> Loop<'a> {
         let cm = cfg.guidance.limit_margin_deg.to_radians();
         let cmd_lo = [alpha_lo + cm, -beta_max + cm, -bank_max + cm];
         let cmd_hi = [alpha_hi - cm, beta_max - cm, bank_max - cm];
-        let g = cfg.guidance;
-        let new_gains = |r: &Solution<12, 3>, eta: &CoeffFactors| -> Result<Gains, RiccatiError> {
-            Ok(match g.gain_mode {
-                GainMode::Frozen => {
-                    Gains::Frozen(GainSchedule::new(r, &g.weights, g.knot_spacing_s))
-                }
-                GainMode::FiniteHorizon => Gains::FiniteHorizon(GainTable::finite_horizon(
-                    &v,
-                    eta,
-                    r,
-                    &g.weights,
-                    &g.terminal_weights,
-                    g.knot_spacing_s,
-                )?),
-            })
-        };
+        let new_gains = |r: &Solution<12, 3>, eta: &CoeffFactors| gains_for(cfg, r, eta);
         let mut out = FlightOutcome::new(cfg);
         let gains0 = match shared.filter(|s| s.fits(cfg, reference)) {
             Some(s) => Ok(Gains::FiniteHorizon(s.table.clone())),
