@@ -173,7 +173,7 @@ impl Default for GuidanceSettings {
             use_estimates: true,
             moment_margin: 1.5,
             leash_deg: 2.0,
-            limit_margin_deg: 0.1,
+            limit_margin_deg: 1.0,
         }
     }
 }

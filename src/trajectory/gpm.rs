@@ -59,6 +59,11 @@ pub struct ScpSettings {
     pub cost_tolerance: f64,
     /// Accepted iterations over which `cost_tolerance` is measured.
     pub stall_window: usize,
+    /// Treat the Lagrange residuals as a regularization that selects among optimal solutions:
+    /// the stall test then watches the rest of the cost (Mayer terms and the Lagrange
+    /// integrand), so a solve whose objective proper is flat does not iterate on for the
+    /// regularization's last digits.
+    pub regularization_residuals: bool,
     /// Iteration limit of each Clarabel solve.
     pub qp_max_iterations: u32,
     /// Clarabel's gap and feasibility tolerances (its default is 1e-8).
@@ -91,6 +96,7 @@ impl Default for ScpSettings {
             path_tolerance: 1e-6,
             cost_tolerance: 1e-6,
             stall_window: 5,
+            regularization_residuals: false,
             qp_max_iterations: 200,
             qp_tolerance: 1e-8,
             min_trust_weight: 1e-6,
@@ -147,6 +153,8 @@ pub struct IterationLog {
     pub trust_weight: f64,
     /// Actual over predicted merit reduction.
     pub ratio: f64,
+    /// Merit reduction the subproblem predicted (scaled cost units).
+    pub predicted: f64,
     /// Whether the step was taken.
     pub accepted: bool,
 }
@@ -684,6 +692,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let step = (0..self.n_core)
                 .map(|i| (z_new[i] - z[i]).abs())
                 .fold(0.0, f64::max);
+
             // The first step is always taken: it is the one that brings the guess onto the
             // linear constraints (boundary conditions, segment end points), a move the trust
             // region cannot shorten and the merit may well dislike.
@@ -699,6 +708,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 qp_wall_s: qp_wall,
                 trust_weight: self.trust_weight,
                 ratio,
+                predicted,
                 accepted: accept,
             });
             if accept {
@@ -753,11 +763,16 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 continue;
             }
             let feasible = defect <= tol.defect_tolerance && path_viol <= tol.path_tolerance;
-            accepted_merits.push(merit);
+            let watched = if tol.regularization_residuals {
+                self.primary_cost(&z, &nodes, &bnd) / self.spec.cost_scale
+            } else {
+                merit
+            };
+            accepted_merits.push(watched);
             let n_acc = accepted_merits.len();
             let stalled = n_acc > tol.stall_window
-                && accepted_merits[n_acc - 1 - tol.stall_window] - merit
-                    <= tol.cost_tolerance * (1.0 + merit.abs());
+                && (accepted_merits[n_acc - 1 - tol.stall_window] - watched).abs()
+                    <= tol.cost_tolerance * (1.0 + watched.abs());
             if feasible && stalled {
                 status = Status::Converged;
                 message.clear();
@@ -1170,6 +1185,18 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         } else {
             (f64::INFINITY, f64::INFINITY)
         }
+    }
+
+    /// The cost without its Lagrange residuals (see `ScpSettings::regularization_residuals`).
+    fn primary_cost(&self, z: &[f64], nodes: &[NodeEval<NX, NU>], b: &BoundaryEval<NX>) -> f64 {
+        let span = self.tf_of(z) - self.spec.t0_s;
+        let mut j = b.phi + 0.5 * b.r.iter().map(|r| r * r).sum::<f64>();
+        for seg in &self.segs {
+            for jj in 0..seg.tau.len() {
+                j += seg.half * span * seg.w[jj] * nodes[seg.first + jj].l;
+            }
+        }
+        j
     }
 
     fn cost(&self, z: &[f64], nodes: &[NodeEval<NX, NU>], b: &BoundaryEval<NX>) -> f64 {

@@ -510,8 +510,16 @@ pub struct PlannerSettings {
     pub expand_ratio_12: f64,
     /// SQP iteration limit of each stage.
     pub max_iterations: usize,
-    /// Converged once the merit improves by less than this (relative) over 5 iterations; the
-    /// tail beyond it only polishes the moment regularization.
+    /// Legendre–Gauss points of the 3-DOF stage's mesh (same segments); 0: as many as the
+    /// 12-state stage.
+    pub nodes_3dof: usize,
+    /// Accepted iterations over which the stall test watches the cost ([`ScpSettings::stall_window`]).
+    pub stall_window: usize,
+    /// Stop on the objective proper, the moment regularization aside, in the 12-state stage
+    /// ([`ScpSettings::regularization_residuals`]).
+    pub regularization_stop: bool,
+    /// Converged once the merit improves by less than this (relative) over `stall_window`
+    /// accepted iterations; the tail beyond it only polishes the moment regularization.
     pub cost_tolerance: f64,
     /// Largest scaled collocation defect of a converged solution (1e-5 of a state's range:
     /// 0.4 m of altitude, 0.04 m/s, 2e-4° of α).
@@ -537,6 +545,9 @@ impl PlannerSettings {
             expand_ratio_3dof: 0.5,
             expand_ratio_12: 0.75,
             max_iterations: 100,
+            regularization_stop: false,
+            stall_window: 5,
+            nodes_3dof: 0,
             cost_tolerance: 1e-5,
             defect_tolerance: 1e-5,
             second_order_correction: false,
@@ -545,15 +556,22 @@ impl PlannerSettings {
         }
     }
 
-    /// The online problem: 9 segments, 89 nodes (the paper's count). The 12-state stage keeps
-    /// the trust region's widening ratio at 0.5: at 0.75 it converges in 28 rather than 34
-    /// iterations, but the closed-loop online-replan flight then ends 89 m/69 m off instead of
-    /// 39 m/61 m (measured, docs/trajectory.md).
+    /// The online problem: 89 nodes (the paper's count) on 15 segments, the 3-DOF stage on 45.
+    /// J_GPM2 is flat once the target is reached (every trajectory through it is optimal) and
+    /// the moment regularization only picks one of them, so the 12-state stage starts with a
+    /// wide trust region (weight 1, which keeps it near the 3-DOF optimum) and stops when it
+    /// is feasible and the miss has not moved over 3 accepted iterations. Shorter segments
+    /// make each subproblem cheaper (its factorization grows with the cube of the points per
+    /// segment). Measured in docs/trajectory.md: 12 iterations and ≈ 0.55 s instead of 34 and
+    /// 4.6 s, the online-replan flight ending closer to its target.
     pub fn online() -> Self {
         Self {
-            segments: 9,
+            segments: 15,
             nodes: 89,
-            expand_ratio_12: 0.5,
+            nodes_3dof: 45,
+            stall_window: 3,
+            trust_weight_12: 1.0,
+            regularization_stop: true,
             ..Self::offline()
         }
     }
@@ -610,9 +628,15 @@ pub fn plan(
         defect_tolerance: settings.defect_tolerance,
         second_order_correction: settings.second_order_correction,
         expand_ratio: settings.expand_ratio_3dof,
+        stall_window: settings.stall_window,
         ..ScpSettings::default()
     };
-    let point_mass = Gpm::new(&spec3, &mesh, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
+    let mesh3 = if settings.nodes_3dof > 0 {
+        Mesh::uniform_total(settings.segments, settings.nodes_3dof)
+    } else {
+        mesh.clone()
+    };
+    let point_mass = Gpm::new(&spec3, &mesh3, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
     let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
     let mut problem = problem.clone();
     problem.moment_weight = settings.moment_weight;
@@ -622,6 +646,7 @@ pub fn plan(
         ScpSettings {
             trust_weight: settings.trust_weight_12,
             expand_ratio: settings.expand_ratio_12,
+            regularization_residuals: settings.regularization_stop,
             ..scp
         },
     )?
