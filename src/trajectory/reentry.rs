@@ -545,8 +545,8 @@ impl PlannerSettings {
             expand_ratio_3dof: 0.5,
             expand_ratio_12: 0.75,
             max_iterations: 100,
-            regularization_stop: false,
-            stall_window: 5,
+            regularization_stop: true,
+            stall_window: 3,
             nodes_3dof: 0,
             cost_tolerance: 1e-5,
             defect_tolerance: 1e-5,
@@ -569,9 +569,7 @@ impl PlannerSettings {
             segments: 15,
             nodes: 89,
             nodes_3dof: 45,
-            stall_window: 3,
             trust_weight_12: 1.0,
-            regularization_stop: true,
             ..Self::offline()
         }
     }
