@@ -570,6 +570,7 @@ impl PlannerSettings {
             nodes: 89,
             nodes_3dof: 45,
             trust_weight_12: 1.0,
+            stall_window: 2,
             ..Self::offline()
         }
     }
