@@ -74,6 +74,11 @@ pub struct Ukf<const N: usize, const M: usize> {
     wc: [f64; 2],
     /// Sigma-point storage reused across periods (no allocation in the loop).
     pts: Vec<SVector<f64, N>>,
+    /// Measurement sigma points, reused likewise.
+    zs: Vec<SVector<f64, M>>,
+    /// The scaled factor √(n+λ)·chol(P) of the last update's positive-definiteness check,
+    /// with the P it belongs to: the next prediction draws its points from the same P.
+    factor: Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)>,
 }
 
 impl<const N: usize, const M: usize> Ukf<N, M> {
@@ -100,6 +105,8 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
             wm: [w0, wi],
             wc: [w0 + 1.0 - params.alpha * params.alpha + params.beta, wi],
             pts: Vec::with_capacity(2 * N + 1),
+            zs: Vec::with_capacity(2 * N + 1),
+            factor: None,
         }
     }
 
@@ -116,6 +123,11 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     /// Lower Cholesky factor of (n + λ)P, repairing a slightly indefinite P by symmetrizing
     /// and adding growing jitter.
     fn sqrt_scaled(&self) -> Result<SMatrix<f64, N, N>, UkfError> {
+        if let Some((p, l)) = &self.factor
+            && *p == self.p
+        {
+            return Ok(*l);
+        }
         let mut p = (self.p + self.p.transpose()) * 0.5;
         let scale = p
             .diagonal()
@@ -156,12 +168,24 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     where
         F: FnMut(&SVector<f64, N>) -> SVector<f64, N>,
     {
-        let mut pts = std::mem::take(&mut self.pts);
-        let drawn = self.sigma_points(&mut pts);
-        let out = drawn.and_then(|()| {
+        self.predict_batch(|pts| {
             for p in pts.iter_mut() {
                 *p = f(p);
             }
+        })
+    }
+
+    /// Time update with a transition that maps all sigma points at once, in place (the mean
+    /// first, then x + column i and x − column i of the lower factor of (n + λ)P), for
+    /// transitions that share work between points.
+    pub fn predict_batch<F>(&mut self, f: F) -> Result<(), UkfError>
+    where
+        F: FnOnce(&mut [SVector<f64, N>]),
+    {
+        let mut pts = std::mem::take(&mut self.pts);
+        let drawn = self.sigma_points(&mut pts);
+        let out = drawn.and_then(|()| {
+            f(&mut pts);
             self.predict_from(&pts)
         });
         self.pts = pts;
@@ -194,29 +218,33 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         H: FnMut(&SVector<f64, N>) -> SVector<f64, M>,
     {
         let mut pts = std::mem::take(&mut self.pts);
+        let mut zs = std::mem::take(&mut self.zs);
         let drawn = self.sigma_points(&mut pts);
-        let out = drawn.and_then(|()| self.update_from(&pts, z, &mut h));
+        let out = drawn.and_then(|()| self.update_from(&pts, &mut zs, z, &mut h));
         self.pts = pts;
+        self.zs = zs;
         out
     }
 
     fn update_from<H>(
         &mut self,
         pts: &[SVector<f64, N>],
+        zs: &mut Vec<SVector<f64, M>>,
         z: &SVector<f64, M>,
         h: &mut H,
     ) -> Result<UpdateInfo, UkfError>
     where
         H: FnMut(&SVector<f64, N>) -> SVector<f64, M>,
     {
-        let zs: Vec<SVector<f64, M>> = pts.iter().map(h).collect();
+        zs.clear();
+        zs.extend(pts.iter().map(h));
         let mut zm = SVector::<f64, M>::zeros();
         for (k, zk) in zs.iter().enumerate() {
             zm += zk * self.weight(k, &self.wm);
         }
         let mut s = self.r;
         let mut pxz = SMatrix::<f64, N, M>::zeros();
-        for (k, (xk, zk)) in pts.iter().zip(&zs).enumerate() {
+        for (k, (xk, zk)) in pts.iter().zip(zs.iter()).enumerate() {
             let dz = zk - zm;
             let dx = xk - self.x;
             let wc = self.weight(k, &self.wc);
@@ -246,9 +274,10 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         if !x.iter().chain(p.iter()).all(|v| v.is_finite()) {
             return Err(UkfError::NonFinite("update"));
         }
-        if p.cholesky().is_none() {
+        let Some(chol_p) = p.cholesky() else {
             return Err(UkfError::NotPositiveDefinite("updated covariance"));
-        }
+        };
+        self.factor = Some((p, chol_p.l() * (N as f64 + self.lambda).sqrt()));
         self.x = x;
         self.p = p;
         Ok(UpdateInfo { nis })
