@@ -18,7 +18,7 @@ pub fn point_mass_rhs<T: Real>(
     eta: &CoeffFactors,
 ) -> [T; 6] {
     let (l, d) = vehicle.lift_drag(x[0], x[3], alpha_rad, eta);
-    point_mass_rhs_with_forces(vehicle, x, l, d, sigma_rad)
+    point_mass_rhs_with_forces(vehicle, x, l, d, sigma_rad.sin_cos())
 }
 
 /// The same equations with the lift `l_n` and drag `d_n` (N) already computed, so that the
@@ -29,7 +29,7 @@ pub fn point_mass_rhs_with_forces<T: Real>(
     x: &[T; 6],
     l_n: T,
     d_n: T,
-    sigma_rad: T,
+    (ss, cs): (T, T),
 ) -> [T; 6] {
     let [r, _theta, phi, v, gamma, psi] = *x;
     let w = vehicle.earth.omega_rad_s;
@@ -38,7 +38,6 @@ pub fn point_mass_rhs_with_forces<T: Real>(
     let (sg, cg) = gamma.sin_cos();
     let (sp, cp) = psi.sin_cos();
     let (sf, cf) = phi.sin_cos();
-    let (ss, cs) = sigma_rad.sin_cos();
     let inv_r = r.recip();
     let inv_v = v.recip();
     let w2r = r * (w * w);

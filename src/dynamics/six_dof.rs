@@ -20,7 +20,7 @@ pub fn six_dof_rhs<T: Real>(
     let pm = [x[0], x[1], x[2], x[3], x[4], x[5]];
     let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
     let (l, d) = vehicle.lift_drag(x[0], x[3], x[6], eta);
-    let p = point_mass_rhs_with_forces(vehicle, &pm, l, d, x[8]);
+    let p = point_mass_rhs_with_forces(vehicle, &pm, l, d, x[8].sin_cos());
     let g = vehicle.earth.gravity(x[0]);
     let a = attitude_rhs(vehicle, &att, x[4], x[3], g, l, u);
     [

@@ -3,7 +3,7 @@
 //! navigation measurements (r, θ, φ, V) (eqs. 16–18), discretized by RK4 at the filter rate.
 
 use super::ukf::{NIS_GATE_4DOF, SigmaParams, Ukf, UkfError};
-use crate::dynamics::point_mass_rhs;
+use crate::dynamics::point_mass::point_mass_rhs_with_forces;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -210,14 +210,17 @@ impl CoefficientEstimator {
     ) -> Result<StepOutcome, UkfError> {
         let dt = self.settings.dt_s();
         let v = self.vehicle;
+        let sc = sigma_rad.sin_cos();
         self.ukf
-            .predict(|x| transition(&v, x, alpha_rad, sigma_rad, dt))?;
+            .predict(|x| transition_held(&v, x, alpha_rad, sc, dt))?;
         self.t_s += dt;
         let Some(z) = z else {
             return Ok(StepOutcome::Predicted);
         };
         let zv = SVector::from(*z);
-        match self.ukf.update(&zv, |x| x.fixed_rows::<4>(0).into_owned()) {
+        // Eq. 16 measures the first four states: H = [I₄ 0].
+        let hm = SMatrix::<f64, 4, 12>::from_fn(|i, j| if i == j { 1.0 } else { 0.0 });
+        match self.ukf.update_linear(&zv, &hm) {
             Ok(info) => Ok(StepOutcome::Updated { nis: info.nis }),
             Err(e) => {
                 self.rejected += 1;
@@ -288,10 +291,29 @@ pub fn transition(
     sigma: f64,
     dt: f64,
 ) -> SVector<f64, 12> {
+    transition_held(vehicle, x, alpha, sigma.sin_cos(), dt)
+}
+
+/// [`transition`] with sin σ and cos σ given: σ is held over the period and shared by all
+/// sigma points, so the filter takes its sine and cosine once.
+fn transition_held(
+    vehicle: &Vehicle,
+    x: &SVector<f64, 12>,
+    alpha: f64,
+    sin_cos_sigma: (f64, f64),
+    dt: f64,
+) -> SVector<f64, 12> {
     let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[6 + i]));
     let s0 = SVector::<f64, 6>::from_fn(|i, _| x[i]);
     let f = |_t: f64, s: &SVector<f64, 6>| {
-        SVector::from(point_mass_rhs(vehicle, &(*s).into(), alpha, sigma, &eta))
+        let (l, d) = vehicle.lift_drag(s[0], s[3], alpha, &eta);
+        SVector::from(point_mass_rhs_with_forces(
+            vehicle,
+            &(*s).into(),
+            l,
+            d,
+            sin_cos_sigma,
+        ))
     };
     let k1 = f(0.0, &s0);
     let k2 = f(dt, &(s0 + k1 * dt));

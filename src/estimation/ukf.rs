@@ -168,24 +168,12 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     where
         F: FnMut(&SVector<f64, N>) -> SVector<f64, N>,
     {
-        self.predict_batch(|pts| {
-            for p in pts.iter_mut() {
-                *p = f(p);
-            }
-        })
-    }
-
-    /// Time update with a transition that maps all sigma points at once, in place (the mean
-    /// first, then x + column i and x − column i of the lower factor of (n + λ)P), for
-    /// transitions that share work between points.
-    pub fn predict_batch<F>(&mut self, f: F) -> Result<(), UkfError>
-    where
-        F: FnOnce(&mut [SVector<f64, N>]),
-    {
         let mut pts = std::mem::take(&mut self.pts);
         let drawn = self.sigma_points(&mut pts);
         let out = drawn.and_then(|()| {
-            f(&mut pts);
+            for p in pts.iter_mut() {
+                *p = f(p);
+            }
             self.predict_from(&pts)
         });
         self.pts = pts;
@@ -251,6 +239,34 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
             s.ger(wc, &dz, &dz, 1.0);
             pxz.ger(wc, &dx, &dz, 1.0);
         }
+        self.finish_update(z, &zm, &pxz, s)
+    }
+
+    /// Measurement update with a linear measurement z = H x + v (eq. 16's navigation
+    /// measurement is one). The unscented transform of a linear map is exact (the weighted
+    /// sigma-point spread reproduces P), so this is the update the sigma points would give,
+    /// S = H P Hᵀ + R and P_xz = P Hᵀ, without drawing and mapping them.
+    pub fn update_linear(
+        &mut self,
+        z: &SVector<f64, M>,
+        hm: &SMatrix<f64, M, N>,
+    ) -> Result<UpdateInfo, UkfError> {
+        let pxz = self.p * hm.transpose();
+        let s = hm * pxz + self.r;
+        let zm = hm * self.x;
+        self.finish_update(z, &zm, &pxz, s)
+    }
+
+    /// The Kalman gain and the state and covariance update from the predicted measurement
+    /// `zm`, the cross covariance `pxz` and the innovation covariance `s`, with the gate and
+    /// the positive-definiteness checks.
+    fn finish_update(
+        &mut self,
+        z: &SVector<f64, M>,
+        zm: &SVector<f64, M>,
+        pxz: &SMatrix<f64, N, M>,
+        s: SMatrix<f64, M, M>,
+    ) -> Result<UpdateInfo, UkfError> {
         let s = (s + s.transpose()) * 0.5;
         let chol = s
             .cholesky()
@@ -327,7 +343,11 @@ mod tests {
                 ukf.predict(|x| a * x).unwrap();
                 x = a * x;
                 p = a * p * a.transpose() + q;
+                let mut linear = ukf.clone();
                 ukf.update(&z, |x| hm * x).unwrap();
+                linear.update_linear(&z, &hm).unwrap();
+                assert!((linear.x - ukf.x).norm() < 1e-12, "step {k}");
+                assert!((linear.p - ukf.p).norm() < 1e-12, "step {k}");
                 let s = hm * p * hm.transpose() + r;
                 let kg = p * hm.transpose() * s.try_inverse().unwrap();
                 x += kg * (z - hm * x);
