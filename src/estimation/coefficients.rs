@@ -326,7 +326,7 @@ fn transition_held(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::{EntryState, rk4_step};
+    use crate::dynamics::{EntryState, point_mass_rhs, rk4_step};
 
     #[test]
     fn heun_transition_matches_rk4_over_a_filter_period() {
