@@ -562,8 +562,12 @@ impl PlannerSettings {
     /// wide trust region (weight 1, which keeps it near the 3-DOF optimum) and stops when it
     /// is feasible and the miss has not moved over 3 accepted iterations. Shorter segments
     /// make each subproblem cheaper (its factorization grows with the cube of the points per
-    /// segment). Measured in docs/trajectory.md: 12 iterations and ≈ 0.55 s instead of 34 and
-    /// 4.6 s, the online-replan flight ending closer to its target.
+    /// segment). At most 40 SQP iterations a stage: the converged replans of 24 runs of
+    /// campaigns/dispersion.toml took 7–14 in both stages together, and one that has not
+    /// converged by then is abandoned (the flight keeps its reference) rather than run on to
+    /// 100. Measured in docs/trajectory.md:
+    /// 10 iterations and 0.36 s instead of 34 and 4.6 s, the online-replan flight ending closer
+    /// to its target.
     pub fn online() -> Self {
         Self {
             segments: 15,
@@ -571,6 +575,7 @@ impl PlannerSettings {
             nodes_3dof: 45,
             trust_weight_12: 1.0,
             stall_window: 2,
+            max_iterations: 40,
             ..Self::offline()
         }
     }
