@@ -97,11 +97,13 @@ pub struct Results {
     pub dir: PathBuf,
 }
 
-/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted.
-fn files_named(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<PathBuf>, AnalysisError> {
+/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted: the part
+/// files, manifests and leftovers of a results directory (the writer, `reentry`'s
+/// `results::dataset`, lists them with this too).
+pub fn files_named(dir: &Path, prefix: &str, suffix: &str) -> std::io::Result<Vec<PathBuf>> {
     let mut v = Vec::new();
-    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
-        let p = e.map_err(|e| io(dir, e))?.path();
+    for e in std::fs::read_dir(dir)? {
+        let p = e?.path();
         if p.file_name()
             .map(|n| n.to_string_lossy())
             .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
@@ -115,7 +117,7 @@ fn files_named(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<PathBuf>, A
 
 fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
     let mut exp: Option<Expected> = None;
-    for p in files_named(dir, "manifest-", ".json")? {
+    for p in files_named(dir, "manifest-", ".json").map_err(|e| io(dir, e))? {
         let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
         let runs = v["runs"].as_u64().ok_or_else(|| io(&p, "no runs"))?;
@@ -166,7 +168,7 @@ impl Results {
             return Err(io(dir, "no such results directory"));
         }
         let mut frame: Option<DataFrame> = None;
-        for p in files_named(dir, "part-", ".parquet")? {
+        for p in files_named(dir, "part-", ".parquet").map_err(|e| io(dir, e))? {
             let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
             let df = ParquetReader::new(f)
                 .finish()

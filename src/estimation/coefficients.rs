@@ -110,6 +110,17 @@ pub enum StepOutcome {
     Rejected(UkfError),
 }
 
+/// Eq. 16's measurement matrix: the first four states (r, θ, φ, V), H = [I₄ 0].
+const MEASURED: SMatrix<f64, 4, 12> = {
+    let mut h = [[0.0; 4]; 12];
+    let mut i = 0;
+    while i < 4 {
+        h[i][i] = 1.0;
+        i += 1;
+    }
+    SMatrix::from_array_storage(nalgebra::ArrayStorage(h))
+};
+
 /// The coefficient estimator.
 #[derive(Debug, Clone)]
 pub struct CoefficientEstimator {
@@ -218,9 +229,7 @@ impl CoefficientEstimator {
             return Ok(StepOutcome::Predicted);
         };
         let zv = SVector::from(*z);
-        // Eq. 16 measures the first four states: H = [I₄ 0].
-        let hm = SMatrix::<f64, 4, 12>::from_fn(|i, j| if i == j { 1.0 } else { 0.0 });
-        match self.ukf.update_linear(&zv, &hm) {
+        match self.ukf.update_linear(&zv, &MEASURED) {
             Ok(info) => Ok(StepOutcome::Updated { nis: info.nis }),
             Err(e) => {
                 self.rejected += 1;

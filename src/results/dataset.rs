@@ -107,20 +107,10 @@ fn io(path: &Path, e: impl std::fmt::Display) -> DatasetError {
     }
 }
 
-/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted.
+/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted (the
+/// listing the analysis side reads the directory with).
 fn files_named(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<PathBuf>, DatasetError> {
-    let mut v = Vec::new();
-    for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))? {
-        let p = e.map_err(|e| io(dir, e))?.path();
-        if p.file_name()
-            .map(|n| n.to_string_lossy())
-            .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
-        {
-            v.push(p);
-        }
-    }
-    v.sort();
-    Ok(v)
+    reentry_analysis::files_named(dir, prefix, suffix).map_err(|e| io(dir, e))
 }
 
 /// An open results directory for one shard.

@@ -692,7 +692,6 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let step = (0..self.n_core)
                 .map(|i| (z_new[i] - z[i]).abs())
                 .fold(0.0, f64::max);
-
             // The first step is always taken: it is the one that brings the guess onto the
             // linear constraints (boundary conditions, segment end points), a move the trust
             // region cannot shorten and the merit may well dislike.
@@ -1187,29 +1186,34 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         }
     }
 
-    /// The cost without its Lagrange residuals (see `ScpSettings::regularization_residuals`).
-    fn primary_cost(&self, z: &[f64], nodes: &[NodeEval<NX, NU>], b: &BoundaryEval<NX>) -> f64 {
+    /// The Mayer cost plus the Gauss quadrature of `integrand` over the nodes.
+    fn with_quadrature(
+        &self,
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        b: &BoundaryEval<NX>,
+        integrand: impl Fn(&NodeEval<NX, NU>) -> f64,
+    ) -> f64 {
         let span = self.tf_of(z) - self.spec.t0_s;
         let mut j = b.phi + 0.5 * b.r.iter().map(|r| r * r).sum::<f64>();
         for seg in &self.segs {
             for jj in 0..seg.tau.len() {
-                j += seg.half * span * seg.w[jj] * nodes[seg.first + jj].l;
+                let w = seg.half * span * seg.w[jj];
+                j += w * integrand(&nodes[seg.first + jj]);
             }
         }
         j
     }
 
+    /// The cost without its Lagrange residuals (see `ScpSettings::regularization_residuals`).
+    fn primary_cost(&self, z: &[f64], nodes: &[NodeEval<NX, NU>], b: &BoundaryEval<NX>) -> f64 {
+        self.with_quadrature(z, nodes, b, |n| n.l)
+    }
+
     fn cost(&self, z: &[f64], nodes: &[NodeEval<NX, NU>], b: &BoundaryEval<NX>) -> f64 {
-        let span = self.tf_of(z) - self.spec.t0_s;
-        let mut j = b.phi + 0.5 * b.r.iter().map(|r| r * r).sum::<f64>();
-        for seg in &self.segs {
-            for jj in 0..seg.tau.len() {
-                let n = &nodes[seg.first + jj];
-                let w = seg.half * span * seg.w[jj];
-                j += w * (n.l + 0.5 * n.r.iter().map(|r| r * r).sum::<f64>());
-            }
-        }
-        j
+        self.with_quadrature(z, nodes, b, |n| {
+            n.l + 0.5 * n.r.iter().map(|r| r * r).sum::<f64>()
+        })
     }
 
     /// Assemble A and b (and count rows) at iterate z̄ into `sink`.
