@@ -24,14 +24,79 @@ pub fn attitude_rhs<T: Real>(
     lift_n: T,
     moments_n_m: &[T; 3],
 ) -> [T; 6] {
-    let [alpha, beta, sigma, wx, wy, wz] = *att;
+    attitude_rhs_with_trig(
+        vehicle,
+        att,
+        &FlowAngleTrig::new(att[0], att[1], att[2]),
+        gamma_rad.sin_cos(),
+        v_mps,
+        g_mps2,
+        lift_n,
+        moments_n_m,
+    )
+}
+
+/// The sines and cosines of the flow angles (α, β, σ), computed once for eq. 2 and eq. 1
+/// (which needs σ's) and carried to nearby states by [`FlowAngleTrig::shifted`].
+#[derive(Debug, Clone, Copy)]
+pub struct FlowAngleTrig<T> {
+    /// (sin α, cos α).
+    pub alpha: (T, T),
+    /// (sin β, cos β).
+    pub beta: (T, T),
+    /// (sin σ, cos σ).
+    pub sigma: (T, T),
+}
+
+impl<T: Real> FlowAngleTrig<T> {
+    /// The sines and cosines of α, β, σ (rad).
+    #[inline]
+    pub fn new(alpha: T, beta: T, sigma: T) -> Self {
+        Self {
+            alpha: alpha.sin_cos(),
+            beta: beta.sin_cos(),
+            sigma: sigma.sin_cos(),
+        }
+    }
+}
+
+impl FlowAngleTrig<f64> {
+    /// The values after the flow angles moved by `d` = (Δα, Δβ, Δσ), by the angle-addition
+    /// theorem; `None` when a change is too large for its series.
+    #[inline]
+    pub fn shifted(&self, d: [f64; 3]) -> Option<Self> {
+        use crate::scalar::{SERIES_MAX, rotate_small};
+        if !d.iter().all(|x| x.abs() <= SERIES_MAX) {
+            return None;
+        }
+        Some(Self {
+            alpha: rotate_small(self.alpha, d[0]),
+            beta: rotate_small(self.beta, d[1]),
+            sigma: rotate_small(self.sigma, d[2]),
+        })
+    }
+}
+
+/// [`attitude_rhs`] with the flow angles' and γ's sines and cosines given.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn attitude_rhs_with_trig<T: Real>(
+    vehicle: &Vehicle,
+    att: &[T; 6],
+    trig: &FlowAngleTrig<T>,
+    (sg, cg): (T, T),
+    v_mps: T,
+    g_mps2: T,
+    lift_n: T,
+    moments_n_m: &[T; 3],
+) -> [T; 6] {
+    let [_alpha, _beta, _sigma, wx, wy, wz] = *att;
     let m = vehicle.mass_kg;
-    let (sa, ca) = alpha.sin_cos();
-    let (sb, cb) = beta.sin_cos();
-    let (ss, cs) = sigma.sin_cos();
+    let (sa, ca) = trig.alpha;
+    let (sb, cb) = trig.beta;
+    let (ss, cs) = trig.sigma;
     let tb = sb / cb;
-    let tg = gamma_rad.tan();
-    let cg = gamma_rad.cos();
+    let tg = sg / cg;
     let inv_mv = (v_mps * m).recip();
     let mg_cg = g_mps2 * cg * m;
     let stab_roll = wx * ca + wz * sa;

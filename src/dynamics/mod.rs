@@ -14,7 +14,7 @@ pub mod state;
 pub use actuator::SecondOrderActuator;
 pub use integrate::{EventCrossing, Propagation, propagate, rk4_step};
 pub use point_mass::point_mass_rhs;
-pub use six_dof::{six_dof_jacobian, six_dof_rhs};
+pub use six_dof::{SixDofTerms, six_dof_jacobian, six_dof_rhs};
 pub use state::EntryState;
 
 /// Indices of the 12-state vector X_GPM of eq. 9: (r, θ, φ, V, γ, ψ, α, β, σ, ω_x, ω_y, ω_z).

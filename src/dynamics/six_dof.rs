@@ -1,10 +1,10 @@
 //! The 12-state 6-DOF model with the three moments as inputs: the right-hand side F of
 //! eqs. 21–22, shared by the truth simulation, the GPM transcription and the LQR linearization.
 
-use super::attitude::attitude_rhs;
-use super::point_mass::point_mass_rhs_with_forces;
+use super::attitude::{FlowAngleTrig, attitude_rhs_with_trig};
+use super::point_mass::PointMassTerms;
 use crate::scalar::Real;
-use crate::vehicle::{CoeffFactors, Vehicle};
+use crate::vehicle::{AeroTerms, CoeffFactors, Vehicle};
 use nalgebra::{SMatrix, SVector};
 use num_dual::{DualSVec64, jacobian};
 
@@ -17,15 +17,74 @@ pub fn six_dof_rhs<T: Real>(
     u: &[T; 3],
     eta: &CoeffFactors,
 ) -> [T; 12] {
-    let pm = [x[0], x[1], x[2], x[3], x[4], x[5]];
-    let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
-    let (l, d) = vehicle.lift_drag(x[0], x[3], x[6], eta);
-    let p = point_mass_rhs_with_forces(vehicle, &pm, l, d, x[8].sin_cos());
-    let g = vehicle.earth.gravity(x[0]);
-    let a = attitude_rhs(vehicle, &att, x[4], x[3], g, l, u);
-    [
-        p[0], p[1], p[2], p[3], p[4], p[5], a[0], a[1], a[2], a[3], a[4], a[5],
-    ]
+    SixDofTerms::new(vehicle, x).rhs(vehicle, x, u, eta)
+}
+
+/// What F of eq. 22 needs of the state besides the moments and factors: the sines and
+/// cosines of the six angles, the density and eq. 12's speed exponentials. Computing them
+/// once serves both eq. 1 and eq. 2, the dynamic pressure for the control moments, and (by
+/// [`SixDofTerms::shifted`]) an integrator's later stages.
+#[derive(Debug, Clone, Copy)]
+pub struct SixDofTerms<T> {
+    point_mass: PointMassTerms<T>,
+    aero: AeroTerms<T>,
+    flow: FlowAngleTrig<T>,
+}
+
+impl<T: Real> SixDofTerms<T> {
+    /// The terms at the 12-state `x`.
+    #[inline]
+    pub fn new(vehicle: &Vehicle, x: &[T; 12]) -> Self {
+        Self {
+            point_mass: PointMassTerms::new(vehicle, &[x[0], x[1], x[2], x[3], x[4], x[5]]),
+            aero: AeroTerms::new(vehicle, x[0], x[3]),
+            flow: FlowAngleTrig::new(x[6], x[7], x[8]),
+        }
+    }
+
+    /// Dynamic pressure ½ρV², Pa.
+    #[inline]
+    pub fn dynamic_pressure_pa(&self) -> T {
+        self.aero.dynamic_pressure_pa()
+    }
+
+    /// F(X, U) at the state `x` these terms belong to.
+    #[inline]
+    pub fn rhs(&self, vehicle: &Vehicle, x: &[T; 12], u: &[T; 3], eta: &CoeffFactors) -> [T; 12] {
+        let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
+        let (l, d) = self.aero.lift_drag(vehicle, x[6], eta);
+        let pm = &self.point_mass;
+        let p = pm.rhs(vehicle, l, d, self.flow.sigma);
+        let a = attitude_rhs_with_trig(
+            vehicle,
+            &att,
+            &self.flow,
+            pm.sin_cos_gamma,
+            x[3],
+            pm.gravity_mps2(),
+            l,
+            u,
+        );
+        [
+            p[0], p[1], p[2], p[3], p[4], p[5], a[0], a[1], a[2], a[3], a[4], a[5],
+        ]
+    }
+}
+
+impl SixDofTerms<f64> {
+    /// The terms at `to`, a small step from `from` whose terms these are, by addition
+    /// theorems instead of library calls; `None` when the step is too large for the series.
+    #[inline]
+    pub fn shifted(&self, vehicle: &Vehicle, from: &[f64; 12], to: &[f64; 12]) -> Option<Self> {
+        let pm = |x: &[f64; 12]| [x[0], x[1], x[2], x[3], x[4], x[5]];
+        Some(Self {
+            point_mass: self.point_mass.shifted(vehicle, &pm(from), &pm(to))?,
+            aero: self.aero.shifted(vehicle, to[0] - from[0], to[3])?,
+            flow: self
+                .flow
+                .shifted([to[6] - from[6], to[7] - from[7], to[8] - from[8]])?,
+        })
+    }
 }
 
 /// Exact Jacobians A = ∂F/∂X (12×12) and B = ∂F/∂U (12×3) of eq. 22, by forward-mode dual
@@ -118,5 +177,43 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Terms carried by the addition theorems give the right-hand side of terms computed
+    /// afresh, to rounding; a step too large for the series is refused.
+    #[test]
+    fn shifted_terms_equal_fresh_ones() {
+        let v = Vehicle::default();
+        let eta = CoeffFactors::PAPER_ERRORS;
+        let (x, u) = sample_state();
+        let base = SixDofTerms::new(&v, &x);
+        let step = [
+            -30.0, 1e-5, 2e-5, -1.5, 3e-4, -2e-4, 4e-3, -1e-3, 1.5e-2, 0.0, 0.0, 0.0,
+        ];
+        let to: [f64; 12] = std::array::from_fn(|i| x[i] + step[i]);
+        let shifted = base.shifted(&v, &x, &to).expect("a small step");
+        let (fs, ff) = (
+            shifted.rhs(&v, &to, &u, &eta),
+            SixDofTerms::new(&v, &to).rhs(&v, &to, &u, &eta),
+        );
+        for i in 0..12 {
+            assert!(
+                (fs[i] - ff[i]).abs() <= 4e-15 * ff[i].abs().max(1e-6),
+                "component {i}: {} vs {}",
+                fs[i],
+                ff[i]
+            );
+        }
+        assert!(
+            (shifted.dynamic_pressure_pa() / SixDofTerms::new(&v, &to).dynamic_pressure_pa() - 1.0)
+                .abs()
+                < 1e-15
+        );
+        let mut far = to;
+        far[8] += 0.1;
+        assert!(base.shifted(&v, &x, &far).is_none());
+        far = to;
+        far[0] -= 500.0;
+        assert!(base.shifted(&v, &x, &far).is_none());
     }
 }

@@ -3,8 +3,8 @@
 //! navigation measurements (r, θ, φ, V) (eqs. 16–18), discretized by RK4 at the filter rate.
 
 use super::ukf::{NIS_GATE_4DOF, SigmaParams, Ukf, UkfError};
-use crate::dynamics::point_mass::point_mass_rhs_with_forces;
-use crate::vehicle::{CoeffFactors, Vehicle};
+use crate::dynamics::point_mass::{PointMassTerms, point_mass_rhs_with_forces};
+use crate::vehicle::{AeroTerms, CoeffFactors, Vehicle};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -223,7 +223,7 @@ impl CoefficientEstimator {
         let v = self.vehicle;
         let sc = sigma_rad.sin_cos();
         self.ukf
-            .predict(|x| transition_held(&v, x, alpha_rad, sc, dt))?;
+            .predict_batch(|pts| transition_sigma_points(&v, pts, alpha_rad, sc, dt))?;
         self.t_s += dt;
         let Some(z) = z else {
             return Ok(StepOutcome::Predicted);
@@ -332,6 +332,82 @@ fn transition_held(
     out
 }
 
+/// What one evaluation of eq. 1 with eq. 12's forces needs of the point-mass state, whatever
+/// the factors.
+#[derive(Debug, Clone, Copy)]
+struct StageTerms {
+    kin: PointMassTerms<f64>,
+    aero: AeroTerms<f64>,
+}
+
+impl StageTerms {
+    fn new(vehicle: &Vehicle, s: &[f64; 6]) -> Self {
+        Self {
+            kin: PointMassTerms::new(vehicle, s),
+            aero: AeroTerms::new(vehicle, s[0], s[3]),
+        }
+    }
+
+    /// The terms at `s`, a small step from `from` whose terms these are, by addition
+    /// theorems instead of library calls (most of a sigma point's cost); `None` when the
+    /// step is too large for the series.
+    fn shifted(&self, vehicle: &Vehicle, from: &[f64; 6], s: &[f64; 6]) -> Option<Self> {
+        Some(Self {
+            kin: self.kin.shifted(vehicle, from, s)?,
+            aero: self.aero.shifted(vehicle, s[0] - from[0], s[3])?,
+        })
+    }
+
+    /// Eq. 1 with eq. 12's lift and drag for the factors `eta`.
+    fn rhs(
+        &self,
+        vehicle: &Vehicle,
+        alpha: f64,
+        eta: &CoeffFactors,
+        sin_cos_sigma: (f64, f64),
+    ) -> SVector<f64, 6> {
+        let (l, d) = self.aero.lift_drag(vehicle, alpha, eta);
+        SVector::from(self.kin.rhs(vehicle, l, d, sin_cos_sigma))
+    }
+}
+
+/// [`transition`] applied to a whole sigma-point set in place, sharing what the points have
+/// in common: the first Heun stage's state-dependent terms are computed once for every point
+/// whose point-mass part equals the mean's (the 12 points that move a factor only: the
+/// Cholesky factor is lower triangular), and the second stage's by addition theorems from the
+/// first's. Equal to [`transition`] point by point to rounding (test below).
+fn transition_sigma_points(
+    vehicle: &Vehicle,
+    pts: &mut [SVector<f64, 12>],
+    alpha: f64,
+    sin_cos_sigma: (f64, f64),
+    dt: f64,
+) {
+    let Some(first) = pts.first() else {
+        return;
+    };
+    let s_mean: [f64; 6] = std::array::from_fn(|i| first[i]);
+    let terms_mean = StageTerms::new(vehicle, &s_mean);
+    for x in pts.iter_mut() {
+        let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[6 + i]));
+        let s0: [f64; 6] = std::array::from_fn(|i| x[i]);
+        let t1 = if s0 == s_mean {
+            terms_mean
+        } else {
+            StageTerms::new(vehicle, &s0)
+        };
+        let k1 = t1.rhs(vehicle, alpha, &eta, sin_cos_sigma);
+        let s_mid: [f64; 6] = std::array::from_fn(|i| s0[i] + k1[i] * dt);
+        let t2 = t1
+            .shifted(vehicle, &s0, &s_mid)
+            .unwrap_or_else(|| StageTerms::new(vehicle, &s_mid));
+        let k2 = t2.rhs(vehicle, alpha, &eta, sin_cos_sigma);
+        for i in 0..6 {
+            x[i] = s0[i] + (k1[i] + k2[i]) * (0.5 * dt);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,5 +441,48 @@ mod tests {
         eprintln!(
             "Heun vs RK4 over 0.1 s: radius {dr:.1e} m, position {dpos:.1e} m, speed {dv:.1e} m/s"
         );
+    }
+
+    /// The batch transition (shared first stage, second stage by addition theorems) against
+    /// the plain per-point Heun step, on the sigma points of the filter's initial covariance
+    /// widened a hundredfold, at the filter period and at a 20 s step whose increments are too
+    /// large for the series (the fallback path).
+    #[test]
+    fn sigma_point_batch_equals_the_pointwise_transition() {
+        let v = Vehicle::default();
+        let pm = EntryState::default().to_point_mass(&v);
+        let z0 = [pm[0], pm[1], pm[2], pm[3]];
+        let est =
+            CoefficientEstimator::new(&v, &EstimatorSettings::default(), 0.0, &z0, pm[4], pm[5]);
+        let mut x = est.filter().x;
+        for (i, e) in [1.1, 0.9, 1.2, 0.8, 1.05, 0.95].iter().enumerate() {
+            x[6 + i] = *e;
+        }
+        let p = est.filter().p * 100.0;
+        let l = (p * 12.0).cholesky().expect("positive definite").l();
+        let mut pts = vec![x];
+        for sign in [1.0, -1.0] {
+            for i in 0..12 {
+                pts.push(x + l.column(i) * sign);
+            }
+        }
+        let (alpha, sigma) = (0.3, -0.6f64);
+        for dt in [0.1, 20.0] {
+            let mut batch = pts.clone();
+            transition_sigma_points(&v, &mut batch, alpha, sigma.sin_cos(), dt);
+            for (k, (b, p0)) in batch.iter().zip(&pts).enumerate() {
+                let one = transition(&v, p0, alpha, sigma, dt);
+                let scale = [one[0], 1.0, 1.0, one[3], 1.0, 1.0];
+                for i in 0..12 {
+                    let tol = if i < 6 { 4e-15 * scale[i] } else { 0.0 };
+                    assert!(
+                        (b[i] - one[i]).abs() <= tol,
+                        "dt {dt}, point {k}, state {i}: {} vs {}",
+                        b[i],
+                        one[i]
+                    );
+                }
+            }
+        }
     }
 }

@@ -124,7 +124,7 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     /// and adding growing jitter.
     fn sqrt_scaled(&self) -> Result<SMatrix<f64, N, N>, UkfError> {
         if let Some((p, l)) = &self.factor
-            && *p == self.p
+            && p.as_slice() == self.p.as_slice()
         {
             return Ok(*l);
         }
@@ -168,12 +168,24 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
     where
         F: FnMut(&SVector<f64, N>) -> SVector<f64, N>,
     {
-        let mut pts = std::mem::take(&mut self.pts);
-        let drawn = self.sigma_points(&mut pts);
-        let out = drawn.and_then(|()| {
+        self.predict_batch(|pts| {
             for p in pts.iter_mut() {
                 *p = f(p);
             }
+        })
+    }
+
+    /// [`Ukf::predict`] with the transition applied to all sigma points at once, in place:
+    /// the mean's point first, then x + √((n+λ)P) eᵢ, then x − √((n+λ)P) eᵢ. A transition
+    /// that can share work between points (points equal in some components) does it here.
+    pub fn predict_batch<F>(&mut self, f: F) -> Result<(), UkfError>
+    where
+        F: FnOnce(&mut [SVector<f64, N>]),
+    {
+        let mut pts = std::mem::take(&mut self.pts);
+        let drawn = self.sigma_points(&mut pts);
+        let out = drawn.and_then(|()| {
+            f(&mut pts);
             self.predict_from(&pts)
         });
         self.pts = pts;
@@ -185,14 +197,29 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         for (k, p) in pts.iter().enumerate() {
             x += p * self.weight(k, &self.wm);
         }
-        let mut cov = self.q;
+        // The weighted outer products are most of a period's arithmetic: accumulate the lower
+        // triangle only (plain arrays: nalgebra's views cost more than the sums here) and
+        // mirror it, which also makes the result exactly symmetric.
+        let mut acc = [[0.0f64; N]; N];
         for (k, p) in pts.iter().enumerate() {
-            let d = p - x;
-            // In-place rank-one update: the outer product is most of a period's arithmetic.
-            cov.ger(self.weight(k, &self.wc), &d, &d, 1.0);
+            let d: [f64; N] = std::array::from_fn(|i| p[i] - x[i]);
+            let w = self.weight(k, &self.wc);
+            for (j, col) in acc.iter_mut().enumerate() {
+                let wd = w * d[j];
+                for i in j..N {
+                    col[i] += wd * d[i];
+                }
+            }
         }
-        let cov = (cov + cov.transpose()) * 0.5;
-        if !x.iter().chain(cov.iter()).all(|v| v.is_finite()) {
+        let mut cov = SMatrix::<f64, N, N>::zeros();
+        for j in 0..N {
+            for i in j..N {
+                let c = acc[j][i] + 0.5 * (self.q[(i, j)] + self.q[(j, i)]);
+                cov[(i, j)] = c;
+                cov[(j, i)] = c;
+            }
+        }
+        if !all_finite(x.as_slice()) || !all_finite(cov.as_slice()) {
             return Err(UkfError::NonFinite("prediction"));
         }
         self.x = x;
@@ -285,9 +312,17 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         // K = Pxz S⁻¹, via the factor: Kᵀ = S⁻¹ Pxzᵀ.
         let k = chol.solve(&pxz.transpose()).transpose();
         let x = self.x + k * innov;
-        let p = self.p - k * s * k.transpose();
-        let p = (p + p.transpose()) * 0.5;
-        if !x.iter().chain(p.iter()).all(|v| v.is_finite()) {
+        // P − K S Kᵀ = P − K P_xzᵀ (K S = P_xz): one product fewer.
+        let kp = k * pxz.transpose();
+        let mut p = self.p;
+        for j in 0..N {
+            for i in j..N {
+                let c = p[(i, j)] - 0.5 * (kp[(i, j)] + kp[(j, i)]);
+                p[(i, j)] = c;
+                p[(j, i)] = c;
+            }
+        }
+        if !all_finite(x.as_slice()) || !all_finite(p.as_slice()) {
             return Err(UkfError::NonFinite("update"));
         }
         let Some(chol_p) = p.cholesky() else {
@@ -298,6 +333,10 @@ impl<const N: usize, const M: usize> Ukf<N, M> {
         self.p = p;
         Ok(UpdateInfo { nis })
     }
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|c| c.is_finite())
 }
 
 /// χ² quantile used as the default innovation gate for 4 measurements: P(χ²₄ > 30) ≈ 4.7e-6.

@@ -14,7 +14,7 @@ use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanRecord, RunningStats, TerminalErrors,
 };
 use crate::control::{SlidingModeController, deflection_commands};
-use crate::dynamics::{SecondOrderActuator, rk4_step, six_dof_rhs};
+use crate::dynamics::{SecondOrderActuator, SixDofTerms, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::StepOutcome;
 use crate::estimation::coefficients::navigation_measurement;
@@ -241,11 +241,23 @@ impl<'a> Loop<'a> {
         let v = &self.truth;
         let eta = &self.cfg.truth_eta;
         let act = &self.act;
+        // The first stage's transcendental terms carry to the other three (a step moves the
+        // angles by milliradians) by addition theorems: most of a step's cost otherwise.
+        let mut first: Option<([f64; 12], SixDofTerms<f64>)> = None;
         let mut f = |_t: f64, s: &Truth| -> Truth {
             let xs: [f64; 12] = std::array::from_fn(|i| s[i]);
-            let q = 0.5 * v.atmosphere.density(xs[0] - v.earth.radius_m) * xs[3] * xs[3];
-            let m = v.control_moments(q, [s[12], s[14], s[16]], eff);
-            let d = six_dof_rhs(v, &xs, &m, eta);
+            let terms = match &first {
+                Some((x0, t0)) => t0
+                    .shifted(v, x0, &xs)
+                    .unwrap_or_else(|| SixDofTerms::new(v, &xs)),
+                None => {
+                    let t0 = SixDofTerms::new(v, &xs);
+                    first = Some((xs, t0));
+                    t0
+                }
+            };
+            let m = v.control_moments(terms.dynamic_pressure_pa(), [s[12], s[14], s[16]], eff);
+            let d = terms.rhs(v, &xs, &m, eta);
             let mut out = Truth::zeros();
             for i in 0..12 {
                 out[i] = d[i];

@@ -124,16 +124,28 @@ impl AeroModel {
     /// Lift coefficient with factors, eq. 12: C_L = η_L0·C_L0 + η_L1·C_L1·α + η_L2·C_L2·e^(C_L3·V).
     #[inline]
     pub fn cl<T: Real>(&self, alpha_rad: T, v_mps: T, eta: &CoeffFactors) -> T {
+        self.cl_with(alpha_rad, (v_mps * self.cl3_s_per_m).exp(), eta)
+    }
+
+    /// Eq. 12's C_L with its speed exponential e^(C_L3·V) given.
+    #[inline]
+    pub fn cl_with<T: Real>(&self, alpha_rad: T, exp_cl3_v: T, eta: &CoeffFactors) -> T {
         alpha_rad * (self.cl1_per_rad * eta.l1)
-            + (v_mps * self.cl3_s_per_m).exp() * (self.cl2 * eta.l2)
+            + exp_cl3_v * (self.cl2 * eta.l2)
             + self.cl0 * eta.l0
     }
 
     /// Drag coefficient with factors, eq. 12: C_D = η_D0·C_D0 + η_D1·C_D1·α² + η_D2·C_D2·e^(C_D3·V).
     #[inline]
     pub fn cd<T: Real>(&self, alpha_rad: T, v_mps: T, eta: &CoeffFactors) -> T {
+        self.cd_with(alpha_rad, (v_mps * self.cd3_s_per_m).exp(), eta)
+    }
+
+    /// Eq. 12's C_D with its speed exponential e^(C_D3·V) given.
+    #[inline]
+    pub fn cd_with<T: Real>(&self, alpha_rad: T, exp_cd3_v: T, eta: &CoeffFactors) -> T {
         alpha_rad * alpha_rad * (self.cd1_per_rad2 * eta.d1)
-            + (v_mps * self.cd3_s_per_m).exp() * (self.cd2 * eta.d2)
+            + exp_cd3_v * (self.cd2 * eta.d2)
             + self.cd0 * eta.d0
     }
 
@@ -334,6 +346,77 @@ pub struct PathQuantities<T> {
     pub load_factor: T,
 }
 
+/// What eq. 3's forces need of the state besides α and the factors: the density and the
+/// speed exponentials of eq. 12 (three library calls, most of a force evaluation's cost).
+#[derive(Debug, Clone, Copy)]
+pub struct AeroTerms<T> {
+    /// Speed V, m/s.
+    pub v_mps: T,
+    /// Density ρ, kg/m³.
+    pub rho_kg_m3: T,
+    /// e^(C_L3·V).
+    pub exp_cl3_v: T,
+    /// e^(C_D3·V).
+    pub exp_cd3_v: T,
+}
+
+impl<T: Real> AeroTerms<T> {
+    /// The terms at radius `r_m` and speed `v_mps`.
+    #[inline]
+    pub fn new(vehicle: &Vehicle, r_m: T, v_mps: T) -> Self {
+        let a = &vehicle.aero;
+        Self {
+            v_mps,
+            rho_kg_m3: vehicle.atmosphere.density(r_m - vehicle.earth.radius_m),
+            exp_cl3_v: (v_mps * a.cl3_s_per_m).exp(),
+            exp_cd3_v: (v_mps * a.cd3_s_per_m).exp(),
+        }
+    }
+
+    /// Dynamic pressure q = ½ρV², Pa.
+    #[inline]
+    pub fn dynamic_pressure_pa(&self) -> T {
+        self.rho_kg_m3 * self.v_mps * self.v_mps * 0.5
+    }
+
+    /// Lift and drag L, D in N at AOA `alpha_rad` with factors `eta` (eqs. 3 and 12).
+    #[inline]
+    pub fn lift_drag(&self, vehicle: &Vehicle, alpha_rad: T, eta: &CoeffFactors) -> (T, T) {
+        let v = self.v_mps;
+        let qs = self.rho_kg_m3 * v * v * (0.5 * vehicle.s_ref_m2);
+        (
+            qs * vehicle.aero.cl_with(alpha_rad, self.exp_cl3_v, eta),
+            qs * vehicle.aero.cd_with(alpha_rad, self.exp_cd3_v, eta),
+        )
+    }
+}
+
+impl AeroTerms<f64> {
+    /// The terms after a step of `dr_m` in radius to speed `v_mps`, by the exponentials'
+    /// addition theorem with series for the increments (see [`crate::scalar::exp_small`]);
+    /// `None` when the step is too large for the series.
+    #[inline]
+    pub fn shifted(&self, vehicle: &Vehicle, dr_m: f64, v_mps: f64) -> Option<Self> {
+        use crate::scalar::{SERIES_MAX, exp_small};
+        let a = &vehicle.aero;
+        let dv = v_mps - self.v_mps;
+        let args = [
+            -dr_m / vehicle.atmosphere.scale_height_m,
+            dv * a.cl3_s_per_m,
+            dv * a.cd3_s_per_m,
+        ];
+        if !args.iter().all(|x| x.abs() <= SERIES_MAX) {
+            return None;
+        }
+        Some(Self {
+            v_mps,
+            rho_kg_m3: self.rho_kg_m3 * exp_small(args[0]),
+            exp_cl3_v: self.exp_cl3_v * exp_small(args[1]),
+            exp_cd3_v: self.exp_cd3_v * exp_small(args[2]),
+        })
+    }
+}
+
 /// Heating-rate constant K_Q of Q = K_Q·√ρ·V^3.15 (SI, Q in W/m²).
 pub const HEATING_K_Q: f64 = 9.4369e-5;
 
@@ -350,12 +433,7 @@ impl Vehicle {
     /// Lift and drag forces L, D in N at radius `r_m`, speed `v_mps`, AOA `alpha_rad` (eq. 3).
     #[inline]
     pub fn lift_drag<T: Real>(&self, r_m: T, v_mps: T, alpha_rad: T, eta: &CoeffFactors) -> (T, T) {
-        let rho = self.atmosphere.density(r_m - self.earth.radius_m);
-        let qs = rho * v_mps * v_mps * (0.5 * self.s_ref_m2);
-        (
-            qs * self.aero.cl(alpha_rad, v_mps, eta),
-            qs * self.aero.cd(alpha_rad, v_mps, eta),
-        )
+        AeroTerms::new(self, r_m, v_mps).lift_drag(self, alpha_rad, eta)
     }
 
     /// Path quantities of eq. 5 (load factor in units of g0 = μ/R0²).
