@@ -25,19 +25,44 @@ pub const SERIES_MAX: f64 = 0.02;
 /// fraction of a library call's cost.
 #[inline]
 pub fn exp_small(x: f64) -> f64 {
-    let mut e = 1.0;
-    for k in (1..=8).rev() {
-        e = 1.0 + x * e / k as f64;
+    // Horner with the reciprocal factorials as constants: no division in the chain.
+    const C: [f64; 8] = [
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+        1.0 / 40320.0,
+    ];
+    let mut e = C[7];
+    for c in C[..7].iter().rev() {
+        e = e * x + c;
     }
-    e
+    e * x + 1.0
 }
 
 /// (sin x, cos x) for |x| ≤ [`SERIES_MAX`], Taylor to x⁹ and x⁸ (remainders below 3e-24).
 #[inline]
 pub fn sin_cos_small(x: f64) -> (f64, f64) {
+    const S: [f64; 5] = [
+        1.0,
+        -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5040.0,
+        1.0 / 362_880.0,
+    ];
+    const C: [f64; 5] = [
+        1.0,
+        -1.0 / 2.0,
+        1.0 / 24.0,
+        -1.0 / 720.0,
+        1.0 / 40320.0,
+    ];
     let x2 = x * x;
-    let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
-    let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+    let s = x * ((((S[4] * x2 + S[3]) * x2 + S[2]) * x2 + S[1]) * x2 + S[0]);
+    let c = (((C[4] * x2 + C[3]) * x2 + C[2]) * x2 + C[1]) * x2 + C[0];
     (s, c)
 }
 
