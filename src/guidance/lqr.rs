@@ -354,16 +354,19 @@ where
     G: Fn(&SMatrix<f64, N, N>, &SMatrix<f64, N, M>) -> K,
 {
     let h = (tf - t0) / n as f64;
-    // dP/dτ with τ = t_f − t.
+    // dP/dτ with τ = t_f − t. P stays symmetric (it starts so, and every stage's increment
+    // is exactly symmetric), so AᵀP = (PA)ᵀ: one N×N×N product instead of two, the bulk of
+    // a gain table's cost.
     let rhs = |p: &SMatrix<f64, N, N>, a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, M>| {
         let pb = p * b;
-        let mut d = a.transpose() * p + p * a - pb * pb.transpose();
+        let pa = p * a;
+        let mut d = pa + pa.transpose() - pb * pb.transpose();
         for i in 0..N {
             d[(i, i)] += 1.0;
         }
         d
     };
-    let mut p = p_final;
+    let mut p = (p_final + p_final.transpose()) * 0.5;
     let (mut a1, mut b1) = scaled(tf);
     let mut out = Vec::with_capacity(n + 1);
     out.push(gain(&p, &b1));

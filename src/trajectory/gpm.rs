@@ -232,14 +232,13 @@ impl<const NX: usize, const NU: usize> Solution<NX, NU> {
         let (k, tau) = self.locate(t);
         let seg = &self.segs[k];
         let n = seg.tau.len();
-        let mut y = vec![0.0; n + 2];
+        let mut w = vec![0.0; n + 2];
+        super::legendre::interpolation_weights(&seg.state_support, &seg.state_bary, tau, &mut w);
+        let nodes = &self.node_states[seg.first..seg.first + n];
+        let (start, end) = (&self.boundary_states[k], &self.boundary_states[k + 1]);
         std::array::from_fn(|i| {
-            y[0] = self.boundary_states[k][i];
-            for j in 0..n {
-                y[j + 1] = self.node_states[seg.first + j][i];
-            }
-            y[n + 1] = self.boundary_states[k + 1][i];
-            super::legendre::interpolate(&seg.state_support, &seg.state_bary, &y, tau)
+            let inner: f64 = nodes.iter().zip(&w[1..=n]).map(|(x, wj)| x[i] * wj).sum();
+            w[0] * start[i] + inner + w[n + 1] * end[i]
         })
     }
 
@@ -248,13 +247,10 @@ impl<const NX: usize, const NU: usize> Solution<NX, NU> {
         let (k, tau) = self.locate(t);
         let seg = &self.segs[k];
         let n = seg.tau.len();
-        let mut y = vec![0.0; n];
-        std::array::from_fn(|i| {
-            for j in 0..n {
-                y[j] = self.node_controls[seg.first + j][i];
-            }
-            super::legendre::interpolate(&seg.tau, &seg.control_bary, &y, tau)
-        })
+        let mut w = vec![0.0; n];
+        super::legendre::interpolation_weights(&seg.tau, &seg.control_bary, tau, &mut w);
+        let nodes = &self.node_controls[seg.first..seg.first + n];
+        std::array::from_fn(|i| nodes.iter().zip(&w).map(|(u, wj)| u[i] * wj).sum())
     }
 
     /// The final state (end point of the last segment).

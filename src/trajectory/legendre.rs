@@ -86,18 +86,30 @@ pub fn differentiation_matrix(tau: &[f64]) -> Vec<Vec<f64>> {
 
 /// Barycentric interpolation (second form) of values `y` on supports `s` with weights `b`.
 pub fn interpolate(s: &[f64], b: &[f64], y: &[f64], x: f64) -> f64 {
-    let mut num = 0.0;
+    let mut w = vec![0.0; s.len()];
+    interpolation_weights(s, b, x, &mut w);
+    w.iter().zip(y).map(|(wi, yi)| wi * yi).sum()
+}
+
+/// The second barycentric form's normalized weights at `x`, written into `w` (one per
+/// support): the interpolant of any values y is Σ wᵢ yᵢ, so the components of a state are
+/// interpolated as dot products with one set of divisions.
+pub fn interpolation_weights(s: &[f64], b: &[f64], x: f64, w: &mut [f64]) {
     let mut den = 0.0;
     for i in 0..s.len() {
         let d = x - s[i];
         if d == 0.0 {
-            return y[i];
+            w.fill(0.0);
+            w[i] = 1.0;
+            return;
         }
-        let c = b[i] / d;
-        num += c * y[i];
-        den += c;
+        w[i] = b[i] / d;
+        den += w[i];
     }
-    num / den
+    let inv = den.recip();
+    for wi in w.iter_mut() {
+        *wi *= inv;
+    }
 }
 
 #[cfg(test)]
