@@ -147,6 +147,44 @@ fn online_replan_under_coefficient_errors_meets_the_paper_bounds() {
     assert!(o.cl_error_100s_pct.abs() <= 0.86 && o.cd_error_100s_pct.abs() <= 0.75);
 }
 
+/// The same scenario planned from the state predicted at the switch (`plan_from_switch`): the
+/// vehicle meets the new reference at its first point instead of 10 s late on its AOA ramp, so
+/// the switch costs no transient. The bank stays within 5° of the offline reference's own
+/// extreme (the paper's policy reaches 88°), and the paper's bounds hold.
+#[test]
+fn planning_from_the_switch_state_removes_the_switch_transient() {
+    let mut cfg = PaperScenario::OnlineReplan.config();
+    cfg.replan.plan_from_switch = true;
+    let o = fly(&cfg, &offline().reference, &CoeffFactors::NOMINAL).expect("valid");
+    let e = o.terminal;
+    let bank = o.path.bank_max_abs_rad.to_degrees();
+    eprintln!(
+        "plan from switch: {:?}, altitude {:.1} m, position {:.1} m, speed {:.3} m/s, \
+         |bank| <= {bank:.2} deg, attitude error std {:.5?} deg, replans {:?}",
+        o.status, e.altitude_m, e.position_m, e.speed_mps, o.attitude_error_std_deg, o.replans
+    );
+    assert_eq!(o.status, FlightStatus::Completed);
+    let first = &o.replans[0];
+    assert!(
+        (first.start_s - 120.0).abs() < 1e-6 && first.accepted,
+        "{first:?}"
+    );
+    assert!((first.switch_s - 130.0).abs() < 1e-6, "{first:?}");
+    assert!(
+        e.altitude_m.abs() <= 200.0 && e.position_m <= 200.0,
+        "{e:?}"
+    );
+    assert!(e.speed_mps.abs() <= 0.5, "{e:?}");
+    let offline_bank = offline()
+        .reference
+        .node_states
+        .iter()
+        .map(|x| x[8].abs().to_degrees())
+        .fold(0.0, f64::max);
+    assert!(bank <= offline_bank + 5.0, "{bank} vs {offline_bank}");
+    assert!(o.attitude_error_std_max_deg() <= 0.05);
+}
+
 /// Failures: an 80 % loss of roll effectiveness from 300 s is absorbed (the SMC does not know
 /// of it; the moments the reference needs are small against the surfaces' authority, so the
 /// flight meets the normal-case bounds), while a total loss leaves the bank uncontrollable: the

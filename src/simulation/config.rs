@@ -262,6 +262,12 @@ pub struct ReplanSettings {
     /// bind at the collocation points only, and the interpolated reference and the tracking
     /// around it need room.
     pub limit_margin_deg: f64,
+    /// Plan from the state predicted at the switch instead of the state at the replan's
+    /// start (the paper's policy, the default). The prediction carries the tracking error
+    /// at the start along the active reference to the switch time: the vehicle keeps
+    /// flying that reference during the solve, so at the switch it stands at the new
+    /// reference's first point instead of one window late on it.
+    pub plan_from_switch: bool,
     /// Planner settings of the online problem.
     pub planner: PlannerSettings,
 }
@@ -274,6 +280,7 @@ impl Default for ReplanSettings {
             target: Target::default(),
             terminal: TerminalConditions::default(),
             limit_margin_deg: 1.0,
+            plan_from_switch: false,
             planner: PlannerSettings::online(),
         }
     }

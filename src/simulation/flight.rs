@@ -300,6 +300,20 @@ impl<'a> Loop<'a> {
     ) -> Option<Pending> {
         let rs = &self.cfg.replan;
         let p = &rs.planner;
+        // The replan starts at `t` in every case (its record, its wall time from `t`); with
+        // `plan_from_switch` the problem starts at the switch, from the predicted state.
+        let (t_plan, x_plan) = if rs.plan_from_switch && switch_s > t {
+            let (now, then) = (
+                active.reference.state_at(t),
+                active.reference.state_at(switch_s),
+            );
+            (
+                switch_s,
+                std::array::from_fn(|i| x0[i] + (then[i] - now[i])),
+            )
+        } else {
+            (t, *x0)
+        };
         let mut planning = self.v;
         let m = rs.limit_margin_deg;
         planning.limits.alpha_min_deg += m;
@@ -307,13 +321,15 @@ impl<'a> Loop<'a> {
         planning.limits.bank_max_deg -= m;
         let spec = online_spec(
             &planning,
-            t,
-            x0,
+            t_plan,
+            &x_plan,
             &rs.terminal,
             // A late replan has less than the planner's minimum final time left.
             (
-                t + p.final_time_min_s.min(0.5 * (active.reference.tf_s - t)),
-                t + p.final_time_max_s,
+                t_plan
+                    + p.final_time_min_s
+                        .min(0.5 * (active.reference.tf_s - t_plan)),
+                t_plan + p.final_time_max_s,
             ),
         );
         let problem = ReentryProblem {
@@ -326,7 +342,7 @@ impl<'a> Loop<'a> {
             },
             moment_weight: p.moment_weight,
         };
-        let guess = guess_from_reference(&active.reference, t);
+        let guess = guess_from_reference(&active.reference, t_plan);
         let start = Instant::now();
         let result = plan(&problem, &spec, &guess, p);
         let wall_s = start.elapsed().as_secs_f64();
