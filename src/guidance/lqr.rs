@@ -27,8 +27,14 @@ pub struct LqrWeights {
     pub speed_mps: f64,
     /// Largest acceptable flight-path and heading error, deg (paper: 0.1°).
     pub path_angle_deg: f64,
-    /// Largest acceptable flow-angle (α, β, σ) error, deg (paper: 10°).
+    /// Largest acceptable AOA and bank (α, σ) error, deg (paper: 10°).
     pub flow_angle_deg: f64,
+    /// Largest acceptable sideslip (β) error, deg. The paper weighs β like α and σ (10°);
+    /// then the LQR steers with sideslip at high AOA, where eq. 2 couples β with the bank
+    /// rate, although eq. 1 gives β no force: β swings ±2–5°, the bank departs from the
+    /// reference, and 4 of 50 noise draws of the online scenario lose the vehicle
+    /// (campaigns/online_replan_noise.toml). At 0.5° none does (docs/guidance.md).
+    pub sideslip_deg: f64,
     /// Largest acceptable body-rate error, deg/s (paper: 50°/s).
     pub body_rate_deg_s: f64,
     /// Largest acceptable moment updates (ΔM_x, ΔM_y, ΔM_z), N·m (paper: π/45, π/180, π/90).
@@ -44,6 +50,7 @@ impl Default for LqrWeights {
             speed_mps: 30.0,
             path_angle_deg: 0.1,
             flow_angle_deg: 10.0,
+            sideslip_deg: 0.5,
             body_rate_deg_s: 50.0,
             moment_n_m: [PI / 45.0, PI / 180.0, PI / 90.0],
         }
@@ -56,6 +63,7 @@ impl LqrWeights {
     pub fn state_max(&self, r0_m: f64) -> [f64; 12] {
         let a = self.path_angle_deg.to_radians();
         let f = self.flow_angle_deg.to_radians();
+        let b = self.sideslip_deg.to_radians();
         let w = self.body_rate_deg_s.to_radians();
         [
             self.radius_m,
@@ -65,7 +73,7 @@ impl LqrWeights {
             a,
             a,
             f,
-            f,
+            b,
             f,
             w,
             w,
@@ -113,6 +121,7 @@ impl LqrWeights {
             ("speed_mps", self.speed_mps),
             ("path_angle_deg", self.path_angle_deg),
             ("flow_angle_deg", self.flow_angle_deg),
+            ("sideslip_deg", self.sideslip_deg),
             ("body_rate_deg_s", self.body_rate_deg_s),
         ] {
             require_positive(name, v)?;
