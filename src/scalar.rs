@@ -18,6 +18,13 @@ pub fn c<T: Real>(x: f64) -> T {
 /// truncation errors there are below 2e-21, under f64 rounding.
 pub const SERIES_MAX: f64 = 0.02;
 
+/// True when every increment lies within [`SERIES_MAX`]: the test each model's `shifted`
+/// makes before carrying its terms, falling back to library calls otherwise.
+#[inline]
+pub fn series_fits(increments: &[f64]) -> bool {
+    increments.iter().all(|x| x.abs() <= SERIES_MAX)
+}
+
 /// e^x for |x| ≤ [`SERIES_MAX`], Taylor to x⁸ (remainder below x⁹/9! ≈ 1.4e-21).
 ///
 /// With [`sin_cos_small`] this carries a model's transcendental terms from one state to a

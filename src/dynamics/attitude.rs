@@ -65,8 +65,8 @@ impl FlowAngleTrig<f64> {
     /// theorem; `None` when a change is too large for its series.
     #[inline]
     pub fn shifted(&self, d: [f64; 3]) -> Option<Self> {
-        use crate::scalar::{SERIES_MAX, rotate_small};
-        if !d.iter().all(|x| x.abs() <= SERIES_MAX) {
+        use crate::scalar::{rotate_small, series_fits};
+        if !series_fits(&d) {
             return None;
         }
         Some(Self {

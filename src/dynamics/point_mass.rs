@@ -40,8 +40,6 @@ pub fn point_mass_rhs_with_forces<T: Real>(
 /// different forces (the UKF's sigma points that differ only in their factors) share them.
 #[derive(Debug, Clone, Copy)]
 pub struct PointMassTerms<T> {
-    /// Radius r, m.
-    pub r_m: T,
     /// Speed V, m/s.
     pub v_mps: T,
     /// (sin φ, cos φ) of the latitude.
@@ -76,7 +74,6 @@ impl<T: Real> PointMassTerms<T> {
     ) -> Self {
         let w = vehicle.earth.omega_rad_s;
         Self {
-            r_m,
             v_mps,
             sin_cos_phi,
             sin_cos_gamma,
@@ -127,9 +124,9 @@ impl PointMassTerms<f64> {
     /// library calls. `None` when an angle moves more than the series allow.
     #[inline]
     pub fn shifted(&self, vehicle: &Vehicle, from: &[f64; 6], to: &[f64; 6]) -> Option<Self> {
-        use crate::scalar::{SERIES_MAX, rotate_small};
+        use crate::scalar::{rotate_small, series_fits};
         let d = [to[2] - from[2], to[4] - from[4], to[5] - from[5]];
-        if !d.iter().all(|x| x.abs() <= SERIES_MAX) {
+        if !series_fits(&d) {
             return None;
         }
         Some(Self::with_trig(

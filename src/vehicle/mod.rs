@@ -397,7 +397,7 @@ impl AeroTerms<f64> {
     /// `None` when the step is too large for the series.
     #[inline]
     pub fn shifted(&self, vehicle: &Vehicle, dr_m: f64, v_mps: f64) -> Option<Self> {
-        use crate::scalar::{SERIES_MAX, exp_small};
+        use crate::scalar::{exp_small, series_fits};
         let a = &vehicle.aero;
         let dv = v_mps - self.v_mps;
         let args = [
@@ -405,7 +405,7 @@ impl AeroTerms<f64> {
             dv * a.cl3_s_per_m,
             dv * a.cd3_s_per_m,
         ];
-        if !args.iter().all(|x| x.abs() <= SERIES_MAX) {
+        if !series_fits(&args) {
             return None;
         }
         Some(Self {
@@ -444,11 +444,12 @@ impl Vehicle {
         alpha_rad: T,
         eta: &CoeffFactors,
     ) -> PathQuantities<T> {
-        let rho = self.atmosphere.density(r_m - self.earth.radius_m);
-        let (l, d) = self.lift_drag(r_m, v_mps, alpha_rad, eta);
+        // One density for all three (it was evaluated twice, once more inside lift_drag).
+        let aero = AeroTerms::new(self, r_m, v_mps);
+        let (l, d) = aero.lift_drag(self, alpha_rad, eta);
         PathQuantities {
-            heat_rate_w_m2: rho.sqrt() * v_mps.powf(3.15) * HEATING_K_Q,
-            dynamic_pressure_pa: rho * v_mps * v_mps * 0.5,
+            heat_rate_w_m2: aero.rho_kg_m3.sqrt() * v_mps.powf(3.15) * HEATING_K_Q,
+            dynamic_pressure_pa: aero.dynamic_pressure_pa(),
             load_factor: (l * l + d * d).sqrt() * (1.0 / (self.mass_kg * self.earth.g0())),
         }
     }
