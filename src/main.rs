@@ -766,7 +766,12 @@ fn plot_cmd(dir: &std::path::Path, out: Option<PathBuf>, confidence: f64) -> Res
 }
 
 /// The wall-time columns: no replay reproduces them.
-const WALL_TIME_COLUMNS: [&str; 2] = ["run_wall_s", "replan_wall_s"];
+const WALL_TIME_COLUMNS: [&str; 4] = [
+    "run_wall_s",
+    "replan_wall_s",
+    "replan_each_wall_s",
+    "replan_max_wall_s",
+];
 
 fn cells(t: &reentry::results::Table) -> Vec<(String, reentry_analysis::Cell)> {
     use reentry::results::Column;

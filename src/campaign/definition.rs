@@ -49,6 +49,19 @@ pub struct SuccessCriteria {
     pub path_limits: LimitMode,
     /// Flow-angle (α, β, σ) limits.
     pub flow_angle_limits: LimitMode,
+    /// Largest distance of the final point from the replan target (altitude difference and
+    /// great-circle distance), m; judged when the flight replans (`flight.replan.scheduled`
+    /// or `event`). The terminal errors are against the *active* reference: a run whose
+    /// replans all fail tracks the old reference and can end close to it and far from the
+    /// mission's target. None: `max_position_error_m`.
+    pub max_target_miss_m: Option<f64>,
+}
+
+impl SuccessCriteria {
+    /// The target-miss tolerance in force, m.
+    pub fn target_miss_tolerance_m(&self) -> f64 {
+        self.max_target_miss_m.unwrap_or(self.max_position_error_m)
+    }
 }
 
 impl Default for SuccessCriteria {
@@ -59,6 +72,7 @@ impl Default for SuccessCriteria {
             max_speed_error_mps: 5.0,
             path_limits: LimitMode::Soft,
             flow_angle_limits: LimitMode::Hard,
+            max_target_miss_m: None,
         }
     }
 }
@@ -173,6 +187,7 @@ impl Campaign {
             ("max_altitude_error_m", s.max_altitude_error_m),
             ("max_position_error_m", s.max_position_error_m),
             ("max_speed_error_mps", s.max_speed_error_mps),
+            ("max_target_miss_m", s.target_miss_tolerance_m()),
         ] {
             require_positive(k, v).map_err(|e| e.within("success"))?;
         }

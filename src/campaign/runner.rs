@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
 /// Schema version of the run table (docs/results.md).
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// A shard K/N: the runs with id ≡ K (mod N).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -236,6 +236,12 @@ fn judge(c: &Campaign, o: &FlightOutcome) -> Option<String> {
     if t.speed_mps.abs().is_nan() || t.speed_mps.abs() > s.max_speed_error_mps {
         why.push(format!("speed error {:.3} m/s", t.speed_mps));
     }
+    if c.flight.replan.enabled() {
+        let miss = o.target_miss_m;
+        if miss.is_nan() || miss > s.target_miss_tolerance_m() {
+            why.push(format!("target miss {miss:.1} m"));
+        }
+    }
     let p = &o.path;
     if s.path_limits == LimitMode::Hard {
         for (name, v) in [
@@ -328,21 +334,34 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
         "replan_iterations",
         f(&|o| o.replans.iter().map(|r| r.iterations as f64).sum()),
     );
-    t.opt_str(
-        "replan_status",
+    // Per-replan values as comma-separated lists in replan order (null without replans).
+    let per_replan = |f: &dyn Fn(&crate::simulation::ReplanRecord) -> String| {
         rows.iter()
             .map(|r| {
                 r.outcome.as_ref().and_then(|o| {
-                    (!o.replans.is_empty()).then(|| {
-                        o.replans
-                            .iter()
-                            .map(|x| x.status.clone())
-                            .collect::<Vec<_>>()
-                            .join(",")
-                    })
+                    (!o.replans.is_empty())
+                        .then(|| o.replans.iter().map(f).collect::<Vec<_>>().join(","))
                 })
             })
-            .collect(),
+            .collect::<Vec<_>>()
+    };
+    t.opt_str("replan_status", per_replan(&|x| x.status.clone()));
+    t.opt_str(
+        "replan_each_wall_s",
+        per_replan(&|x| format!("{:.4}", x.wall_s)),
+    );
+    t.f64(
+        "replan_max_wall_s",
+        f(&|o| o.replans.iter().map(|r| r.wall_s).fold(0.0, f64::max)),
+    );
+    t.f64(
+        "replan_start_excess_max_pct",
+        f(&|o| {
+            o.replans
+                .iter()
+                .filter_map(|r| r.recovery.map(|x| 100.0 * x.start_excess))
+                .fold(f64::NAN, f64::max)
+        }),
     );
     t.f64("ukf_cl_error_pct_100s", f(&|o| o.cl_error_100s_pct));
     t.f64("ukf_cd_error_pct_100s", f(&|o| o.cd_error_100s_pct));

@@ -40,6 +40,9 @@ pub struct FlightConfig {
     pub history_hz: f64,
     /// Seed of the sensor noise.
     pub seed: u64,
+    /// Keep each replan's problem in its record ([`ReplanRecord::problem`](super::ReplanRecord)),
+    /// to capture planner test cases from real flights; recording does not change the flight.
+    pub record_replan_problems: bool,
 }
 
 impl Default for FlightConfig {
@@ -57,6 +60,7 @@ impl Default for FlightConfig {
             failure: None,
             replan: ReplanSettings::default(),
             history_hz: 1.0,
+            record_replan_problems: false,
             seed: 1,
         }
     }
@@ -432,6 +436,10 @@ impl FlightConfig {
         }
         require_nonnegative("limit_margin_deg", self.replan.limit_margin_deg)
             .map_err(|e| e.within("replan"))?;
+        self.replan
+            .planner
+            .validate()
+            .map_err(|e| e.within("replan.planner"))?;
         let t = &self.replan.target;
         for (name, v) in [
             ("altitude_m", t.altitude_m),

@@ -22,9 +22,8 @@ use crate::guidance::lqr::GainTable;
 use crate::guidance::{CommandModel, GainSchedule, RiccatiError, state_error, wrap_pi};
 use crate::trajectory::Solution;
 use crate::trajectory::Status;
-use crate::trajectory::reentry::{
-    ReentryCost, ReentryProblem, guess_from_reference, online_spec, plan,
-};
+use crate::trajectory::reentry::ReentryCost;
+use crate::trajectory::replan::{ReplanGuess, ReplanProblem, Replanned};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::SVector;
 use rand::SeedableRng;
@@ -140,6 +139,11 @@ impl SharedGains {
             && self.reference == fingerprint(reference)
     }
 }
+
+/// Samples of the active reference that seed a replan: the guess is interpolated linearly
+/// onto at most ~100 collocation points, so 120 samples (15 s apart on a 1800 s remainder)
+/// lose nothing.
+const GUESS_SAMPLES: usize = 120;
 
 /// A solved replan waiting for its switch time.
 struct Pending {
@@ -319,32 +323,28 @@ impl<'a> Loop<'a> {
         planning.limits.alpha_min_deg += m;
         planning.limits.alpha_max_deg -= m;
         planning.limits.bank_max_deg -= m;
-        let spec = online_spec(
-            &planning,
-            t_plan,
-            &x_plan,
-            &rs.terminal,
-            // A late replan has less than the planner's minimum final time left.
-            (
-                t_plan
-                    + p.final_time_min_s
-                        .min(0.5 * (active.reference.tf_s - t_plan)),
-                t_plan + p.final_time_max_s,
-            ),
-        );
-        let problem = ReentryProblem {
+        let problem = ReplanProblem {
             vehicle: planning,
             eta: *eta,
+            t0_s: t_plan,
+            x0: x_plan,
             cost: ReentryCost::TargetMiss {
                 altitude_m: rs.target.altitude_m,
                 longitude_deg: rs.target.longitude_deg,
                 latitude_deg: rs.target.latitude_deg,
             },
-            moment_weight: p.moment_weight,
+            terminal: rs.terminal,
+            // A late replan has less than the planner's minimum final time left.
+            final_time_s: [
+                t_plan
+                    + p.final_time_min_s
+                        .min(0.5 * (active.reference.tf_s - t_plan)),
+                t_plan + p.final_time_max_s,
+            ],
+            guess: ReplanGuess::from_reference(&active.reference, t_plan, GUESS_SAMPLES),
         };
-        let guess = guess_from_reference(&active.reference, t_plan);
         let start = Instant::now();
-        let result = plan(&problem, &spec, &guess, p);
+        let result = problem.solve(p);
         let wall_s = start.elapsed().as_secs_f64();
         let mut rec = ReplanRecord {
             start_s: t,
@@ -356,13 +356,16 @@ impl<'a> Loop<'a> {
             delay_s: f64::NAN,
             planned_miss_m: f64::NAN,
             final_time_s: f64::NAN,
+            recovery: None,
+            problem: None,
         };
         let out = match result {
-            Ok(plan) => {
+            Ok(Replanned { plan, recovery }) => {
                 rec.iterations = plan.iterations();
                 rec.status = plan.reference.status.as_str().to_string();
                 rec.final_time_s = plan.reference.tf_s;
                 rec.planned_miss_m = target_miss_m(&self.v, &plan.reference.final_state(), rs);
+                rec.recovery = Some(recovery);
                 if plan.reference.status == Status::Converged {
                     rec.accepted = true;
                     Some(Pending {
@@ -381,6 +384,9 @@ impl<'a> Loop<'a> {
                 None
             }
         };
+        if self.cfg.record_replan_problems {
+            rec.problem = Some(Box::new(problem));
+        }
         records.push(rec);
         out
     }

@@ -221,6 +221,11 @@ pub struct ReplanRecord {
     pub planned_miss_m: f64,
     /// Final time of the new reference, s.
     pub final_time_s: f64,
+    /// How the new reference recovers path limits the start was beyond (None: no solution).
+    pub recovery: Option<crate::trajectory::replan::Recovery>,
+    /// The problem solved, when the flight records them
+    /// ([`FlightConfig::record_replan_problems`](super::FlightConfig)).
+    pub problem: Option<Box<crate::trajectory::replan::ReplanProblem>>,
 }
 
 /// The outcome of one flight.
@@ -405,6 +410,15 @@ impl FlightOutcome {
         t.f64("delay_s", col(&|x| x.delay_s));
         t.f64("planned_miss_m", col(&|x| x.planned_miss_m));
         t.f64("final_time_s", col(&|x| x.final_time_s));
+        let rec = |f: &dyn Fn(&crate::trajectory::replan::Recovery) -> f64| {
+            col(&|x| x.recovery.as_ref().map_or(f64::NAN, f))
+        };
+        t.f64("start_path_excess_pct", rec(&|r| 100.0 * r.start_excess));
+        t.f64(
+            "planned_path_excess_pct",
+            rec(&|r| 100.0 * r.planned_max_excess),
+        );
+        t.f64("recovered_after_s", rec(&|r| r.recovered_after_s));
         t
     }
 }

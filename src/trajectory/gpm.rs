@@ -47,6 +47,14 @@ pub struct ScpSettings {
     pub min_virtual_control_weight: f64,
     /// Weight of the ℓ1 path-constraint slack penalty.
     pub slack_weight: f64,
+    /// Weight of the ℓ1 penalty on path-constraint violations within the recovery window
+    /// ([`ProblemSpec::path_recovery_s`]): there the violation is part of the objective, not a
+    /// constraint. It must stay well below the smallest exact-penalty weight of the dynamics
+    /// rows (`min_virtual_control_weight`): otherwise the merit is cheaper to lower by a
+    /// dynamics defect in the first seconds than by the excess, the iterates settle on
+    /// defects of ~1e-3 and the solve runs into its iteration limit. Measured on 40 dispersed
+    /// first replans (docs/trajectory.md): weight 1 → 16 converge, 1e-2 → 39, 1e-3 → 40.
+    pub recovery_weight: f64,
     /// Converged when the largest scaled step is below this ...
     pub step_tolerance: f64,
     /// ... the largest scaled dynamics defect below this ...
@@ -81,6 +89,17 @@ pub struct ScpSettings {
     /// subproblem, with the multipliers of the previous subproblem: a regularized SQP. Off,
     /// the method is first-order SCP with Gauss–Newton costs.
     pub exact_hessian: bool,
+    /// Wall-time budget of the solve, s (∞: none); checked before each subproblem, so a solve
+    /// overruns it by at most one iteration. A solve that runs out ends with
+    /// [`Status::TimeLimit`]. With a finite budget the result can depend on the machine.
+    pub time_limit_s: f64,
+    /// A solve whose iterate is still infeasible after this many accepted iterations and whose
+    /// merit improved by less than `stall_improvement` (relative) over the last
+    /// `stall_window` of them ends with [`Status::Stalled`]: it is not converging, and every
+    /// further iteration only costs time. 0: never.
+    pub stall_after: usize,
+    /// Relative merit improvement below which an infeasible solve counts as stalled.
+    pub stall_improvement: f64,
 }
 
 impl Default for ScpSettings {
@@ -91,6 +110,7 @@ impl Default for ScpSettings {
             virtual_control_weight: 1e2,
             min_virtual_control_weight: 1e-2,
             slack_weight: 1e2,
+            recovery_weight: 1e-3,
             step_tolerance: 1e-6,
             defect_tolerance: 1e-6,
             path_tolerance: 1e-6,
@@ -103,6 +123,9 @@ impl Default for ScpSettings {
             expand_ratio: 0.75,
             exact_hessian: true,
             second_order_correction: true,
+            time_limit_s: f64::INFINITY,
+            stall_after: 0,
+            stall_improvement: 1e-3,
         }
     }
 }
@@ -118,6 +141,11 @@ pub enum Status {
     Infeasible,
     /// A subproblem failed or the iterate became non-finite.
     NumericalFailure,
+    /// The wall-time budget ran out first ([`ScpSettings::time_limit_s`]).
+    TimeLimit,
+    /// The merit stopped improving while the iterate was infeasible
+    /// ([`ScpSettings::stall_after`]).
+    Stalled,
 }
 
 impl Status {
@@ -128,6 +156,8 @@ impl Status {
             Status::IterationLimit => "iteration_limit",
             Status::Infeasible => "infeasible",
             Status::NumericalFailure => "numerical_failure",
+            Status::TimeLimit => "time_limit",
+            Status::Stalled => "stalled",
         }
     }
 }
@@ -589,8 +619,17 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         self.duals = None;
         self.row_penalty = vec![self.settings.virtual_control_weight; self.n_vc];
         let mut accepted_merits: Vec<f64> = Vec::new();
+        let mut merits_accepted: Vec<f64> = Vec::new();
         let tol = self.settings;
         for it in 0..self.settings.max_iterations {
+            if start.elapsed().as_secs_f64() > self.settings.time_limit_s {
+                status = Status::TimeLimit;
+                message = format!(
+                    "wall-time budget of {:.1} s spent after {it} iterations",
+                    self.settings.time_limit_s
+                );
+                break;
+            }
             if !z.iter().all(|v| v.is_finite()) || !merit.is_finite() {
                 status = Status::NumericalFailure;
                 message = format!("non-finite iterate at iteration {it}");
@@ -760,10 +799,12 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let feasible = defect <= tol.defect_tolerance && path_viol <= tol.path_tolerance;
             let watched = if tol.regularization_residuals {
                 self.primary_cost(&z, &nodes, &bnd) / self.spec.cost_scale
+                    + self.recovery_penalty(problem, &nodes)
             } else {
                 merit
             };
             accepted_merits.push(watched);
+            merits_accepted.push(merit);
             let n_acc = accepted_merits.len();
             let stalled = n_acc > tol.stall_window
                 && (accepted_merits[n_acc - 1 - tol.stall_window] - watched).abs()
@@ -771,6 +812,23 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             if feasible && stalled {
                 status = Status::Converged;
                 message.clear();
+                break;
+            }
+            // Not converging: infeasible and the merit (all of it: the penalties measure the
+            // infeasibility) flat over the window.
+            let n_m = merits_accepted.len();
+            if !feasible
+                && tol.stall_after > 0
+                && n_m >= tol.stall_after.max(tol.stall_window + 1)
+                && merits_accepted[n_m - 1 - tol.stall_window] - merit
+                    <= tol.stall_improvement * (1.0 + merit.abs())
+            {
+                status = Status::Stalled;
+                message = format!(
+                    "merit flat over {} accepted iterations with dynamics defect {defect:.3e} \
+                     and path violation {path_viol:.3e}",
+                    tol.stall_window
+                );
                 break;
             }
             // A small step or a vanishing predicted reduction means stationarity only while the
@@ -1102,7 +1160,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         )
     }
 
-    /// Merit: scaled cost plus the ℓ1 penalties of dynamics defects and path violations.
+    /// Merit: scaled cost plus the ℓ1 penalties of dynamics defects and path violations
+    /// (`viol_sum` is the weighted penalty of [`Self::path_violation`]).
     fn merit(
         &self,
         z: &[f64],
@@ -1111,9 +1170,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         defect_sum: f64,
         viol_sum: f64,
     ) -> f64 {
-        self.cost(z, nodes, b) / self.spec.cost_scale
-            + defect_sum
-            + self.settings.slack_weight * viol_sum
+        self.cost(z, nodes, b) / self.spec.cost_scale + defect_sum + viol_sum
     }
 
     /// Largest absolute scaled defect at z, and the defects' ℓ1 penalty: each collocation row
@@ -1159,7 +1216,9 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         out
     }
 
-    /// Largest and summed path-constraint violations.
+    /// Largest path-constraint violation outside the recovery window
+    /// ([`ProblemSpec::path_recovery_s`]) and the weighted ℓ1 penalty of all violations: the
+    /// slack weight outside the window, the recovery weight within it.
     fn path_violation<P: OptimalControlProblem<NX, NU>>(
         &self,
         problem: &P,
@@ -1168,11 +1227,15 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         let mut worst: f64 = 0.0;
         let mut sum = 0.0;
         for n in nodes {
+            let elastic = self.elastic(n.t);
+            let w = self.slack_weight_at(n.t);
             for p in 0..self.np {
                 let (lo, hi) = problem.path_bounds(p);
                 let v = (n.g[p] - hi).max(lo - n.g[p]).max(0.0);
-                worst = worst.max(v);
-                sum += v;
+                if !elastic {
+                    worst = worst.max(v);
+                }
+                sum += w * v;
             }
         }
         if sum.is_finite() {
@@ -1180,6 +1243,36 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         } else {
             (f64::INFINITY, f64::INFINITY)
         }
+    }
+
+    /// The recovery window's share of the path penalty: part of the objective there.
+    fn recovery_penalty<P: OptimalControlProblem<NX, NU>>(
+        &self,
+        problem: &P,
+        nodes: &[NodeEval<NX, NU>],
+    ) -> f64 {
+        let mut sum = 0.0;
+        for n in nodes.iter().filter(|n| self.elastic(n.t)) {
+            for p in 0..self.np {
+                let (lo, hi) = problem.path_bounds(p);
+                sum += (n.g[p] - hi).max(lo - n.g[p]).max(0.0);
+            }
+        }
+        self.settings.recovery_weight * sum
+    }
+
+    /// Penalty weight of a path violation at time `t`.
+    fn slack_weight_at(&self, t: f64) -> f64 {
+        if self.elastic(t) {
+            self.settings.recovery_weight
+        } else {
+            self.settings.slack_weight
+        }
+    }
+
+    /// True at times within the path constraints' recovery window.
+    fn elastic(&self, t: f64) -> bool {
+        t - self.spec.t0_s < self.spec.path_recovery_s
     }
 
     /// The Mayer cost plus the Gauss quadrature of `integrand` over the nodes.
@@ -1458,8 +1551,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         for r in 0..2 * self.n_vc {
             q[self.n_core + r] = self.row_penalty[r % self.n_vc];
         }
-        for v in self.n_core + 2 * self.n_vc..self.n_var {
-            q[v] = self.settings.slack_weight;
+        for (g, n) in nodes.iter().enumerate() {
+            let w = self.slack_weight_at(n.t);
+            for p in 0..self.np {
+                q[self.vslack(g, p)] = w;
+            }
         }
         // Mayer: linear part and Gauss–Newton on residuals.
         if self.has_mayer {
@@ -2050,6 +2146,9 @@ fn check_spec<const NX: usize, const NU: usize>(
     }
     if !(spec.cost_scale > 0.0 && spec.cost_scale.is_finite()) {
         return bad("cost scale must be positive".into());
+    }
+    if !(spec.path_recovery_s >= 0.0 && spec.path_recovery_s.is_finite()) {
+        return bad("the path recovery window must be finite and ≥ 0".into());
     }
     Ok(())
 }

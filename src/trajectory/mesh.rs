@@ -46,6 +46,20 @@ impl Mesh {
         }
     }
 
+    /// This mesh squeezed into [`fraction`, 1] behind a first segment [0, `fraction`] of
+    /// `nodes` Gauss points: a fine start for problems whose fixed initial state may have to
+    /// make a fast transient (an online replan's measured attitude and rates), which a
+    /// polynomial over a long first segment cannot represent.
+    pub fn with_start_segment(&self, fraction: f64, nodes: usize) -> Self {
+        let mut breaks = vec![0.0];
+        breaks.extend(self.breaks.iter().map(|b| fraction + (1.0 - fraction) * b));
+        let last = breaks.len() - 1;
+        breaks[last] = 1.0;
+        let mut n = vec![nodes];
+        n.extend(&self.nodes);
+        Self { breaks, nodes: n }
+    }
+
     /// Check the mesh.
     pub fn validate(&self) -> Result<(), MeshError> {
         let b = &self.breaks;

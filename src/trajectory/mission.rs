@@ -116,25 +116,7 @@ impl Mission {
                 "must lie within ±45°",
             ));
         }
-        let p = &self.planner;
-        if p.segments == 0 || p.nodes < p.segments {
-            return Err(Invalid::new(
-                "planner.nodes",
-                "needs at least one node per segment",
-            ));
-        }
-        if !(p.moment_weight >= 0.0 && p.moment_weight.is_finite()) {
-            return Err(Invalid::new(
-                "planner.moment_weight",
-                "must be finite and ≥ 0",
-            ));
-        }
-        if !(p.final_time_min_s > 0.0 && p.final_time_max_s > p.final_time_min_s) {
-            return Err(Invalid::new(
-                "planner.final_time_min_s",
-                "need 0 < final_time_min_s < final_time_max_s",
-            ));
-        }
+        self.planner.validate().map_err(|e| e.within("planner"))?;
         if let ReentryCost::TargetMiss { latitude_deg, .. } = self.cost
             && latitude_deg.abs() >= 85.0
         {

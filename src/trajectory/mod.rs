@@ -8,6 +8,7 @@ pub mod mesh;
 pub mod mission;
 pub mod problem;
 pub mod reentry;
+pub mod replan;
 pub mod sparse;
 
 pub use gpm::{Gpm, GpmError, IterationLog, ScpSettings, Solution, Status};

@@ -88,6 +88,14 @@ pub struct ProblemSpec<const NX: usize, const NU: usize> {
     pub control_scale: Option<[f64; NU]>,
     /// Scale of the cost: the solver minimizes J / cost_scale.
     pub cost_scale: f64,
+    /// Recovery window of the path constraints, s from t0 (0: none). At collocation points
+    /// within it a path constraint is elastic: its violation is still penalized in the merit
+    /// and in every subproblem (the same exact ℓ1 penalty as everywhere, so a solution
+    /// violates it only where it cannot do otherwise), but it does not count against
+    /// feasibility. A problem that starts at or beyond a path limit, as an online replan of a
+    /// dispersed flight can, is then well posed: the excess it cannot undo is admitted, and
+    /// the limit holds again after the window.
+    pub path_recovery_s: f64,
 }
 
 impl<const NX: usize, const NU: usize> ProblemSpec<NX, NU> {
@@ -103,6 +111,7 @@ impl<const NX: usize, const NU: usize> ProblemSpec<NX, NU> {
             state_scale: None,
             control_scale: None,
             cost_scale: 1.0,
+            path_recovery_s: 0.0,
         }
     }
 }

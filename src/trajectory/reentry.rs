@@ -12,6 +12,7 @@ use super::mesh::Mesh;
 use super::problem::{
     Boundary, Bounds, FinalTime, InitialGuess, OptimalControlProblem, ProblemSpec,
 };
+use crate::config::Invalid;
 use crate::dynamics::open_loop::{OpenLoopSettings, fly_constant_attitude};
 use crate::dynamics::{EntryState, six_dof_rhs};
 use crate::scalar::Real;
@@ -419,6 +420,7 @@ pub fn point_mass_spec(spec12: &ProblemSpec<12, 3>) -> ProblemSpec<6, 2> {
     s.initial = std::array::from_fn(|i| spec12.initial[i]);
     s.terminal = std::array::from_fn(|i| spec12.terminal[i]);
     s.cost_scale = spec12.cost_scale;
+    s.path_recovery_s = spec12.path_recovery_s;
     s
 }
 
@@ -490,6 +492,12 @@ pub fn point_mass_guess(guess12: &InitialGuess<12, 3>) -> InitialGuess<6, 2> {
     }
 }
 
+/// Most mesh segments a planner may be given (a subproblem's size grows with them).
+pub const MAX_SEGMENTS: usize = 200;
+/// Most collocation nodes a planner may be given (186 is the paper's offline count; a
+/// subproblem of 2000 nodes already takes seconds).
+pub const MAX_NODES: usize = 2000;
+
 /// How the re-entry planner discretizes and solves (defaults measured in docs/trajectory.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -532,6 +540,33 @@ pub struct PlannerSettings {
     pub final_time_min_s: f64,
     /// Upper final-time bound, s.
     pub final_time_max_s: f64,
+    /// Margin kept inside the heating-rate limit, as a fraction of it (0.05: plan to 95 % of
+    /// Q_max). A reference that rides a limit leaves the tracking loop no room: a dispersed
+    /// flight slightly below it is over the limit.
+    pub heat_rate_margin: f64,
+    /// Margin inside the dynamic-pressure limit, fraction of it.
+    pub dynamic_pressure_margin: f64,
+    /// Margin inside the load-factor limit, fraction of it.
+    pub load_factor_margin: f64,
+    /// Recovery window of the path limits, s ([`ProblemSpec::path_recovery_s`]): an online
+    /// replan may start at or beyond a limit (the flight computer cannot undo the present), so
+    /// the limits are elastic for this long after its start and hard after it.
+    pub recovery_s: f64,
+    /// Penalty weight of the excess within the recovery window
+    /// ([`ScpSettings::recovery_weight`]).
+    pub recovery_weight: f64,
+    /// Length of a first mesh segment of its own at the start, s (0: none): a replan starts
+    /// from a measured attitude and body rates that the first seconds must bring onto the
+    /// plan, a transient that the first point of a 110 s segment (4 s after the start) skips.
+    pub start_segment_s: f64,
+    /// Gauss points of that first segment (on top of `nodes`).
+    pub start_segment_nodes: usize,
+    /// Wall-time budget of a whole plan (both stages), s; ∞: none. A finite budget makes the
+    /// result depend on the machine when it binds.
+    pub time_limit_s: f64,
+    /// Accepted iterations after which an infeasible solve whose merit is flat stops as
+    /// `stalled` ([`ScpSettings::stall_after`]); 0: never.
+    pub stall_after: usize,
 }
 
 impl PlannerSettings {
@@ -553,6 +588,15 @@ impl PlannerSettings {
             second_order_correction: false,
             final_time_min_s: 1000.0,
             final_time_max_s: 4000.0,
+            heat_rate_margin: 0.0,
+            dynamic_pressure_margin: 0.0,
+            load_factor_margin: 0.0,
+            recovery_s: 0.0,
+            recovery_weight: 1e-3,
+            start_segment_s: 0.0,
+            start_segment_nodes: 4,
+            time_limit_s: f64::INFINITY,
+            stall_after: 0,
         }
     }
 
@@ -576,6 +620,9 @@ impl PlannerSettings {
             trust_weight_12: 1.0,
             stall_window: 2,
             max_iterations: 40,
+            recovery_s: 60.0,
+            time_limit_s: 8.0,
+            stall_after: 0,
             ..Self::offline()
         }
     }
@@ -583,6 +630,106 @@ impl PlannerSettings {
     /// The mesh.
     pub fn mesh(&self) -> Mesh {
         Mesh::uniform_total(self.segments, self.nodes)
+    }
+
+    /// The meshes of the 12-state and the 3-DOF stage for a problem expected to last
+    /// `duration_s`: uniform, behind the start segment when there is one.
+    pub fn meshes(&self, duration_s: f64) -> (Mesh, Mesh) {
+        let n3 = if self.nodes_3dof > 0 {
+            self.nodes_3dof
+        } else {
+            self.nodes
+        };
+        let (m12, m3) = (self.mesh(), Mesh::uniform_total(self.segments, n3));
+        let f = self.start_segment_s / duration_s;
+        if self.start_segment_s > 0.0 && f > 0.0 && f < 0.5 / self.segments as f64 {
+            (
+                m12.with_start_segment(f, self.start_segment_nodes),
+                m3.with_start_segment(f, self.start_segment_nodes),
+            )
+        } else {
+            (m12, m3)
+        }
+    }
+
+    /// `vehicle` with its heating, dynamic-pressure and load-factor limits reduced by the
+    /// margins: the vehicle as the planner poses its path constraints.
+    pub fn with_path_margins(&self, vehicle: &Vehicle) -> Vehicle {
+        let mut v = *vehicle;
+        let l = &mut v.limits;
+        l.heat_rate_max_w_m2 *= 1.0 - self.heat_rate_margin;
+        l.dynamic_pressure_max_pa *= 1.0 - self.dynamic_pressure_margin;
+        l.load_factor_max *= 1.0 - self.load_factor_margin;
+        v
+    }
+
+    /// Check every field: finite, in range, bounded sizes.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        let bad = |k: &str, why: &str| Err(Invalid::new(k, why));
+        if self.segments == 0 || self.segments > MAX_SEGMENTS {
+            return bad("segments", &format!("must lie within 1…{MAX_SEGMENTS}"));
+        }
+        if self.nodes < self.segments || self.nodes > MAX_NODES {
+            return bad(
+                "nodes",
+                &format!("needs at least one node per segment and at most {MAX_NODES} in all"),
+            );
+        }
+        if self.nodes_3dof != 0 && (self.nodes_3dof < self.segments || self.nodes_3dof > MAX_NODES)
+        {
+            return bad(
+                "nodes_3dof",
+                &format!("0, or at least one node per segment and at most {MAX_NODES}"),
+            );
+        }
+        if self.start_segment_nodes == 0 || self.start_segment_nodes > 50 {
+            return bad("start_segment_nodes", "must lie within 1…50");
+        }
+        if self.max_iterations == 0 || self.max_iterations > 1000 {
+            return bad("max_iterations", "must lie within 1…1000");
+        }
+        if self.stall_window == 0 || self.stall_window > 100 {
+            return bad("stall_window", "must lie within 1…100");
+        }
+        if self.stall_after > 1000 {
+            return bad("stall_after", "must lie within 0…1000");
+        }
+        for (k, v, lo, hi) in [
+            ("moment_weight", self.moment_weight, 0.0, 1e3),
+            ("trust_weight_12", self.trust_weight_12, 1e-9, 1e6),
+            ("expand_ratio_3dof", self.expand_ratio_3dof, 0.25, 1.0),
+            ("expand_ratio_12", self.expand_ratio_12, 0.25, 1.0),
+            ("cost_tolerance", self.cost_tolerance, 1e-12, 1.0),
+            ("defect_tolerance", self.defect_tolerance, 1e-12, 1.0),
+            ("heat_rate_margin", self.heat_rate_margin, 0.0, 0.5),
+            (
+                "dynamic_pressure_margin",
+                self.dynamic_pressure_margin,
+                0.0,
+                0.5,
+            ),
+            ("load_factor_margin", self.load_factor_margin, 0.0, 0.5),
+            ("recovery_s", self.recovery_s, 0.0, 600.0),
+            ("recovery_weight", self.recovery_weight, 1e-6, 1e2),
+            ("start_segment_s", self.start_segment_s, 0.0, 600.0),
+        ] {
+            if !(v >= lo && v <= hi) {
+                return bad(k, &format!("must lie within {lo}…{hi}"));
+            }
+        }
+        if !(self.time_limit_s > 0.0) {
+            return bad("time_limit_s", "must be > 0 (inf: no budget)");
+        }
+        if !(self.final_time_min_s > 0.0
+            && self.final_time_max_s > self.final_time_min_s
+            && self.final_time_max_s <= 20_000.0)
+        {
+            return bad(
+                "final_time_min_s",
+                "need 0 < final_time_min_s < final_time_max_s ≤ 20000",
+            );
+        }
+        Ok(())
     }
 }
 
@@ -619,13 +766,17 @@ pub fn plan(
     settings: &PlannerSettings,
 ) -> Result<Plan, GpmError> {
     let start = std::time::Instant::now();
-    let mesh = settings.mesh();
+    let (mesh, mesh3) = settings.meshes(guess.final_time_s() - spec.t0_s);
+    let mut problem = problem.clone();
+    problem.vehicle = settings.with_path_margins(&problem.vehicle);
+    let mut spec = spec.clone();
+    spec.path_recovery_s = spec.path_recovery_s.max(settings.recovery_s);
     let pm = PointMassProblem {
         vehicle: problem.vehicle,
         eta: problem.eta,
         cost: problem.cost,
     };
-    let spec3 = point_mass_spec(spec);
+    let spec3 = point_mass_spec(&spec);
     let scp = ScpSettings {
         max_iterations: settings.max_iterations,
         cost_tolerance: settings.cost_tolerance,
@@ -633,28 +784,29 @@ pub fn plan(
         second_order_correction: settings.second_order_correction,
         expand_ratio: settings.expand_ratio_3dof,
         stall_window: settings.stall_window,
+        stall_after: settings.stall_after,
+        time_limit_s: settings.time_limit_s,
+        recovery_weight: settings.recovery_weight,
         ..ScpSettings::default()
-    };
-    let mesh3 = if settings.nodes_3dof > 0 {
-        Mesh::uniform_total(settings.segments, settings.nodes_3dof)
-    } else {
-        mesh.clone()
     };
     let point_mass = Gpm::new(&spec3, &mesh3, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
     let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
-    let mut problem = problem.clone();
     problem.moment_weight = settings.moment_weight;
+    // The 12-state stage gets what is left of the budget (at least a little, so that it
+    // reports its own status rather than none).
+    let left_s = (settings.time_limit_s - start.elapsed().as_secs_f64()).max(1e-3);
     let reference = Gpm::new(
-        spec,
+        &spec,
         &mesh,
         ScpSettings {
             trust_weight: settings.trust_weight_12,
             expand_ratio: settings.expand_ratio_12,
             regularization_residuals: settings.regularization_stop,
+            time_limit_s: left_s,
             ..scp
         },
     )?
-    .solve(&problem, spec, &guess12)?;
+    .solve(&problem, &spec, &guess12)?;
     Ok(Plan {
         point_mass,
         reference,

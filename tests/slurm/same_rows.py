@@ -12,7 +12,7 @@ import sys
 
 import pyarrow.parquet as pq
 
-WALL = {"run_wall_s", "replan_wall_s"}
+WALL = {"run_wall_s", "replan_wall_s", "replan_each_wall_s", "replan_max_wall_s"}
 
 
 def rows(root):

@@ -1,0 +1,94 @@
+//! Solves captured replan problems (JSON lines from `capture_replans`) with the online
+//! planner's settings and prints one line each: status, iterations, wall time, planned miss
+//! and path-limit recovery. Planner settings can be overridden as TOML on the command line,
+//! to compare formulations on the same problems:
+//!
+//! ```sh
+//! cargo run --release --example solve_replans -- tests/data/replan_problems.jsonl 'recovery_s = 30.0'
+//! ```
+
+use reentry::trajectory::reentry::{PlannerSettings, ReentryCost};
+use reentry::trajectory::replan::ReplanProblem;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(path) = args.first() else {
+        return Err("usage: solve_replans PROBLEMS.jsonl ['key = value' ...]".into());
+    };
+    let mut settings = PlannerSettings::online();
+    if args.len() > 1 {
+        // Overrides on top of the online settings.
+        let mut table: toml::Table = toml::from_str(&toml::to_string(&settings)?)?;
+        let over: toml::Table = toml::from_str(&args[1..].join("\n"))?;
+        table.extend(over);
+        settings = table.try_into()?;
+    }
+    let text = std::fs::read_to_string(path)?;
+    let mut walls = Vec::new();
+    let mut converged = 0;
+    let mut n = 0;
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let v: serde_json::Value = serde_json::from_str(line)?;
+        let p: ReplanProblem = serde_json::from_value(v["problem"].clone())?;
+        n += 1;
+        match p.solve(&settings) {
+            Ok(r) => {
+                let sol = &r.plan.reference;
+                let miss = miss_m(&p, &sol.final_state());
+                walls.push(r.plan.wall_s);
+                if sol.status == reentry::trajectory::Status::Converged {
+                    converged += 1;
+                }
+                println!(
+                    "run {:>4} replan {} t0 {:7.1}: {:<17} {:>3} it {:6.2} s  miss {:9.1} m  start {:+6.2} %  planned {:+6.2} %  recovered {:5.1} s  defect {:.1e} path {:.1e} 3dof {} {}",
+                    v["run_id"],
+                    v["replan"],
+                    p.t0_s,
+                    sol.status.as_str(),
+                    r.plan.iterations(),
+                    r.plan.wall_s,
+                    miss,
+                    100.0 * r.recovery.start_excess,
+                    100.0 * r.recovery.planned_max_excess,
+                    r.recovery.recovered_after_s,
+                    sol.max_defect,
+                    sol.max_path_violation,
+                    r.plan.point_mass.status.as_str(),
+                    r.plan.point_mass.iterations,
+                );
+            }
+            Err(e) => println!("run {} replan {}: error {e}", v["run_id"], v["replan"]),
+        }
+    }
+    walls.sort_by(f64::total_cmp);
+    let q = |f: f64| walls[((walls.len() - 1) as f64 * f).round() as usize];
+    if !walls.is_empty() {
+        println!(
+            "{converged}/{n} converged; wall median {:.2} s, p95 {:.2} s, max {:.2} s",
+            q(0.5),
+            q(0.95),
+            q(1.0)
+        );
+    }
+    Ok(())
+}
+
+/// Distance of `x` from the problem's target, m (altitude and great-circle distance).
+fn miss_m(p: &ReplanProblem, x: &[f64; 12]) -> f64 {
+    let ReentryCost::TargetMiss {
+        altitude_m,
+        longitude_deg,
+        latitude_deg,
+    } = p.cost
+    else {
+        return f64::NAN;
+    };
+    let r0 = p.vehicle.earth.radius_m;
+    let c = reentry::simulation::outcome::central_angle(
+        x[1],
+        x[2],
+        longitude_deg.to_radians(),
+        latitude_deg.to_radians(),
+    );
+    ((x[0] - r0 - altitude_m).powi(2) + (r0 * c).powi(2)).sqrt()
+}

@@ -1,0 +1,100 @@
+//! Planner regression set: online replan problems captured from real runs of
+//! campaigns/dispersion.toml (`cargo run --release --example capture_replans`; how the set was
+//! chosen is in tests/data/README.md). Every one must converge with the online planner's
+//! settings and reach the target within 100 m: among them are starts beyond the heating limit,
+//! which the recovery window must admit (docs/trajectory.md).
+
+use rayon::prelude::*;
+use reentry::simulation::outcome::central_angle;
+use reentry::trajectory::Status;
+use reentry::trajectory::reentry::{PlannerSettings, ReentryCost};
+use reentry::trajectory::replan::ReplanProblem;
+
+fn problems() -> Vec<(String, ReplanProblem)> {
+    let text = include_str!("data/replan_problems.jsonl");
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
+            let name = format!("run {} replan {}", v["run_id"], v["replan"]);
+            let p = serde_json::from_value(v["problem"].clone()).expect("a replan problem");
+            (name, p)
+        })
+        .collect()
+}
+
+fn miss_m(p: &ReplanProblem, x: &[f64; 12]) -> f64 {
+    let ReentryCost::TargetMiss {
+        altitude_m,
+        longitude_deg,
+        latitude_deg,
+    } = p.cost
+    else {
+        panic!("a replan aims at a target");
+    };
+    let r0 = p.vehicle.earth.radius_m;
+    let c = central_angle(
+        x[1],
+        x[2],
+        longitude_deg.to_radians(),
+        latitude_deg.to_radians(),
+    );
+    ((x[0] - r0 - altitude_m).powi(2) + (r0 * c).powi(2)).sqrt()
+}
+
+#[test]
+fn every_captured_replan_converges_to_its_target() {
+    let set = problems();
+    assert!(set.len() >= 40, "the set holds {} problems", set.len());
+    let above = set
+        .iter()
+        .filter(|(_, p)| {
+            let v = PlannerSettings::online().with_path_margins(&p.vehicle);
+            let q = v.path_quantities(p.x0[0], p.x0[3], p.x0[6], &p.eta);
+            q.heat_rate_w_m2 > v.limits.heat_rate_max_w_m2
+        })
+        .count();
+    assert!(
+        above >= 10,
+        "only {above} problems start beyond the heating limit"
+    );
+    let settings = PlannerSettings::online();
+    let results: Vec<(String, Result<(Status, f64, f64, f64), String>)> = set
+        .par_iter()
+        .map(|(name, p)| {
+            let r = p.solve(&settings).map_err(|e| e.to_string()).map(|r| {
+                let sol = &r.plan.reference;
+                (
+                    sol.status,
+                    miss_m(p, &sol.final_state()),
+                    r.plan.wall_s,
+                    r.recovery.planned_max_excess,
+                )
+            });
+            (name.clone(), r)
+        })
+        .collect();
+    let mut bad = Vec::new();
+    for (name, r) in &results {
+        match r {
+            Ok((status, miss, wall, excess)) => {
+                eprintln!(
+                    "{name}: {} miss {miss:.1} m, {wall:.2} s, planned excess {:+.2} %",
+                    status.as_str(),
+                    100.0 * excess
+                );
+                if *status != Status::Converged || !(*miss <= 100.0) {
+                    bad.push(format!("{name}: {} miss {miss:.1} m", status.as_str()));
+                }
+            }
+            Err(e) => bad.push(format!("{name}: {e}")),
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "{} of {} failed:\n{}",
+        bad.len(),
+        results.len(),
+        bad.join("\n")
+    );
+}
