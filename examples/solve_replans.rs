@@ -15,6 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let Some(path) = args.first() else {
         return Err("usage: solve_replans PROBLEMS.jsonl ['key = value' ...]".into());
     };
+    let verbose = std::env::var_os("SOLVE_REPLANS_VERBOSE").is_some();
     let mut settings = PlannerSettings::online();
     if args.len() > 1 {
         // Overrides on top of the online settings.
@@ -36,11 +37,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let sol = &r.plan.reference;
                 let miss = miss_m(&p, &sol.final_state());
                 walls.push(r.plan.wall_s);
+                if verbose {
+                    for (stage, h) in [("3dof", &r.plan.point_mass.history), ("12", &sol.history)] {
+                        for it in h.iter() {
+                            eprintln!("  {stage}: qp {} its {:.4} s ratio {:.3} accepted {}", it.qp_iterations, it.qp_wall_s, it.ratio, it.accepted);
+                        }
+                    }
+                }
                 if sol.status == reentry::trajectory::Status::Converged {
                     converged += 1;
                 }
                 println!(
-                    "run {:>4} replan {} t0 {:7.1}: {:<17} {:>3} it {:6.2} s  miss {:9.1} m  start {:+6.2} %  planned {:+6.2} %  recovered {:5.1} s  defect {:.1e} path {:.1e} 3dof {} {}",
+                    "run {:>4} replan {} t0 {:7.1}: {:<17} {:>3} it {:6.2} s  miss {:9.1} m  start {:+6.2} %  planned {:+6.2} %  recovered {:5.1} s  defect {:.1e} path {:.1e} 3dof {} {} it {:.2} s",
                     v["run_id"],
                     v["replan"],
                     p.t0_s,
@@ -55,6 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     sol.max_path_violation,
                     r.plan.point_mass.status.as_str(),
                     r.plan.point_mass.iterations,
+                    r.plan.point_mass.wall_s,
                 );
             }
             Err(e) => println!("run {} replan {}: error {e}", v["run_id"], v["replan"]),

@@ -93,10 +93,10 @@ pub struct ScpSettings {
     /// overruns it by at most one iteration. A solve that runs out ends with
     /// [`Status::TimeLimit`]. With a finite budget the result can depend on the machine.
     pub time_limit_s: f64,
-    /// A solve whose iterate is still infeasible after this many accepted iterations and whose
-    /// merit improved by less than `stall_improvement` (relative) over the last
-    /// `stall_window` of them ends with [`Status::Stalled`]: it is not converging, and every
-    /// further iteration only costs time. 0: never.
+    /// A solve whose iterate is still infeasible after this many accepted iterations (≥ 2) and
+    /// whose merit improved by less than `stall_improvement` (relative) over the last half of
+    /// them ends with [`Status::Stalled`]: it is not converging, and every further iteration
+    /// only costs time. 0: never.
     pub stall_after: usize,
     /// Relative merit improvement below which an infeasible solve counts as stalled.
     pub stall_improvement: f64,
@@ -814,20 +814,20 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 message.clear();
                 break;
             }
-            // Not converging: infeasible and the merit (all of it: the penalties measure the
-            // infeasibility) flat over the window.
+            // Not converging: infeasible, and the merit (all of it: the penalties measure the
+            // infeasibility) flat over the last half of `stall_after` accepted iterations.
             let n_m = merits_accepted.len();
+            let span = tol.stall_after.div_ceil(2);
             if !feasible
                 && tol.stall_after > 0
-                && n_m >= tol.stall_after.max(tol.stall_window + 1)
-                && merits_accepted[n_m - 1 - tol.stall_window] - merit
+                && n_m >= tol.stall_after
+                && merits_accepted[n_m - 1 - span] - merit
                     <= tol.stall_improvement * (1.0 + merit.abs())
             {
                 status = Status::Stalled;
                 message = format!(
-                    "merit flat over {} accepted iterations with dynamics defect {defect:.3e} \
-                     and path violation {path_viol:.3e}",
-                    tol.stall_window
+                    "merit flat over {span} accepted iterations with dynamics defect \
+                     {defect:.3e} and path violation {path_viol:.3e}"
                 );
                 break;
             }

@@ -561,6 +561,10 @@ pub struct PlannerSettings {
     pub start_segment_s: f64,
     /// Gauss points of that first segment (on top of `nodes`).
     pub start_segment_nodes: usize,
+    /// Hessian of the Lagrangian in the subproblems ([`ScpSettings::exact_hessian`]).
+    pub exact_hessian: bool,
+    /// Gap and feasibility tolerance of each convex subproblem ([`ScpSettings::qp_tolerance`]).
+    pub qp_tolerance: f64,
     /// Wall-time budget of a whole plan (both stages), s; ∞: none. A finite budget makes the
     /// result depend on the machine when it binds.
     pub time_limit_s: f64,
@@ -595,6 +599,8 @@ impl PlannerSettings {
             recovery_weight: 1e-3,
             start_segment_s: 0.0,
             start_segment_nodes: 4,
+            qp_tolerance: 1e-8,
+            exact_hessian: true,
             time_limit_s: f64::INFINITY,
             stall_after: 0,
         }
@@ -604,25 +610,25 @@ impl PlannerSettings {
     /// J_GPM2 is flat once the target is reached (every trajectory through it is optimal) and
     /// the moment regularization only picks one of them, so the 12-state stage starts with a
     /// wide trust region (weight 1, which keeps it near the 3-DOF optimum) and stops when it
-    /// is feasible and the miss has not moved over 3 accepted iterations. Shorter segments
-    /// make each subproblem cheaper (its factorization grows with the cube of the points per
-    /// segment). At most 40 SQP iterations a stage: the converged replans of 24 runs of
-    /// campaigns/dispersion.toml took 7–14 in both stages together, and one that has not
-    /// converged by then is abandoned (the flight keeps its reference) rather than run on to
-    /// 100. Measured in docs/trajectory.md:
-    /// 10 iterations and 0.36 s instead of 34 and 4.6 s, the online-replan flight ending closer
-    /// to its target.
+    /// is feasible and the miss has not moved over one accepted iteration (2: 0.66 s median
+    /// over 137 dispersed replans, 1: 0.44 s, every one converged, largest miss 3.3 m).
+    /// Shorter segments make each subproblem cheaper (its factorization grows with the cube of
+    /// the points per segment). A replan may start beyond a path limit: the limits are elastic
+    /// for its first 60 s (the dispersed replans recover within 20–42 s). It gives up after
+    /// 40 SQP iterations a stage, after 16 accepted infeasible ones with a flat merit
+    /// (`stalled`) or after 8 s (`time_limit`), whichever comes first: the switch window is
+    /// 10 s. Measured in docs/trajectory.md.
     pub fn online() -> Self {
         Self {
             segments: 15,
             nodes: 89,
             nodes_3dof: 45,
             trust_weight_12: 1.0,
-            stall_window: 2,
+            stall_window: 1,
             max_iterations: 40,
             recovery_s: 60.0,
             time_limit_s: 8.0,
-            stall_after: 0,
+            stall_after: 16,
             ..Self::offline()
         }
     }
@@ -691,8 +697,8 @@ impl PlannerSettings {
         if self.stall_window == 0 || self.stall_window > 100 {
             return bad("stall_window", "must lie within 1…100");
         }
-        if self.stall_after > 1000 {
-            return bad("stall_after", "must lie within 0…1000");
+        if self.stall_after == 1 || self.stall_after > 1000 {
+            return bad("stall_after", "must be 0 (never) or lie within 2…1000");
         }
         for (k, v, lo, hi) in [
             ("moment_weight", self.moment_weight, 0.0, 1e3),
@@ -712,6 +718,7 @@ impl PlannerSettings {
             ("recovery_s", self.recovery_s, 0.0, 600.0),
             ("recovery_weight", self.recovery_weight, 1e-6, 1e2),
             ("start_segment_s", self.start_segment_s, 0.0, 600.0),
+            ("qp_tolerance", self.qp_tolerance, 1e-12, 1e-3),
         ] {
             if !(v >= lo && v <= hi) {
                 return bad(k, &format!("must lie within {lo}…{hi}"));
@@ -787,6 +794,8 @@ pub fn plan(
         stall_after: settings.stall_after,
         time_limit_s: settings.time_limit_s,
         recovery_weight: settings.recovery_weight,
+        qp_tolerance: settings.qp_tolerance,
+        exact_hessian: settings.exact_hessian,
         ..ScpSettings::default()
     };
     let point_mass = Gpm::new(&spec3, &mesh3, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
