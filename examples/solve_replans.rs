@@ -40,7 +40,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if verbose {
                     for (stage, h) in [("3dof", &r.plan.point_mass.history), ("12", &sol.history)] {
                         for it in h.iter() {
-                            eprintln!("  {stage}: qp {} its {:.4} s ratio {:.3} accepted {}", it.qp_iterations, it.qp_wall_s, it.ratio, it.accepted);
+                            eprintln!(
+                                "  {stage}: qp {} its {:.4} s ratio {:.3} accepted {}",
+                                it.qp_iterations, it.qp_wall_s, it.ratio, it.accepted
+                            );
                         }
                     }
                 }

@@ -1,0 +1,59 @@
+//! The planner regression set (tests/data/replan_problems.jsonl: 49 online replans captured
+//! from dispersed flights, 23 of them starting beyond the heating limit): each problem solved
+//! three times, its fastest solve kept, and the median, p95 and largest of those over the set
+//! printed; then criterion on the set's slowest problem.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use reentry::trajectory::reentry::PlannerSettings;
+use reentry::trajectory::replan::ReplanProblem;
+use std::time::{Duration, Instant};
+
+fn problems() -> Vec<ReplanProblem> {
+    include_str!("../tests/data/replan_problems.jsonl")
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
+            serde_json::from_value(v["problem"].clone()).expect("a replan problem")
+        })
+        .collect()
+}
+
+fn solve_s(p: &ReplanProblem, s: &PlannerSettings) -> f64 {
+    let t = Instant::now();
+    let r = p.solve(s).expect("a solve");
+    std::hint::black_box(&r);
+    t.elapsed().as_secs_f64()
+}
+
+fn bench(c: &mut Criterion) {
+    let set = problems();
+    let s = PlannerSettings::online();
+    let mut best: Vec<(f64, usize)> = set
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let t = (0..3).map(|_| solve_s(p, &s)).fold(f64::INFINITY, f64::min);
+            (t, k)
+        })
+        .collect();
+    best.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let q = |f: f64| best[((best.len() - 1) as f64 * f).round() as usize].0;
+    eprintln!(
+        "replan regression set, {} problems: median {:.3} s, p95 {:.3} s, max {:.3} s",
+        best.len(),
+        q(0.5),
+        q(0.95),
+        q(1.0)
+    );
+    let slowest = &set[best[best.len() - 1].1];
+    let mut g = c.benchmark_group("replan");
+    g.sample_size(10).measurement_time(Duration::from_secs(10));
+    g.bench_function("slowest_of_the_regression_set", |b| {
+        b.iter(|| slowest.solve(&s).expect("a solve"))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
