@@ -23,6 +23,14 @@ fn problems() -> Vec<(String, ReplanProblem)> {
         .collect()
 }
 
+/// What a solve of one problem gave.
+struct Solved {
+    status: Status,
+    miss_m: f64,
+    wall_s: f64,
+    planned_excess: f64,
+}
+
 fn miss_m(p: &ReplanProblem, x: &[f64; 12]) -> f64 {
     let ReentryCost::TargetMiss {
         altitude_m,
@@ -59,17 +67,17 @@ fn every_captured_replan_converges_to_its_target() {
         "only {above} problems start beyond the heating limit"
     );
     let settings = PlannerSettings::online();
-    let results: Vec<(String, Result<(Status, f64, f64, f64), String>)> = set
+    let results: Vec<(String, Result<Solved, String>)> = set
         .par_iter()
         .map(|(name, p)| {
             let r = p.solve(&settings).map_err(|e| e.to_string()).map(|r| {
                 let sol = &r.plan.reference;
-                (
-                    sol.status,
-                    miss_m(p, &sol.final_state()),
-                    r.plan.wall_s,
-                    r.recovery.planned_max_excess,
-                )
+                Solved {
+                    status: sol.status,
+                    miss_m: miss_m(p, &sol.final_state()),
+                    wall_s: r.plan.wall_s,
+                    planned_excess: r.recovery.planned_max_excess,
+                }
             });
             (name.clone(), r)
         })
@@ -77,14 +85,21 @@ fn every_captured_replan_converges_to_its_target() {
     let mut bad = Vec::new();
     for (name, r) in &results {
         match r {
-            Ok((status, miss, wall, excess)) => {
+            Ok(s) => {
                 eprintln!(
-                    "{name}: {} miss {miss:.1} m, {wall:.2} s, planned excess {:+.2} %",
-                    status.as_str(),
-                    100.0 * excess
+                    "{name}: {} miss {:.1} m, {:.2} s, planned excess {:+.2} %",
+                    s.status.as_str(),
+                    s.miss_m,
+                    s.wall_s,
+                    100.0 * s.planned_excess
                 );
-                if *status != Status::Converged || !(*miss <= 100.0) {
-                    bad.push(format!("{name}: {} miss {miss:.1} m", status.as_str()));
+                let reached = s.miss_m <= 100.0;
+                if s.status != Status::Converged || !reached {
+                    bad.push(format!(
+                        "{name}: {} miss {:.1} m",
+                        s.status.as_str(),
+                        s.miss_m
+                    ));
                 }
             }
             Err(e) => bad.push(format!("{name}: {e}")),

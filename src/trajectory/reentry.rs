@@ -724,7 +724,7 @@ impl PlannerSettings {
                 return bad(k, &format!("must lie within {lo}…{hi}"));
             }
         }
-        if !(self.time_limit_s > 0.0) {
+        if self.time_limit_s.is_nan() || self.time_limit_s <= 0.0 {
             return bad("time_limit_s", "must be > 0 (inf: no budget)");
         }
         if !(self.final_time_min_s > 0.0
