@@ -46,7 +46,7 @@ fn bench(c: &mut Criterion) {
         },
         moment_weight: on.moment_weight,
     };
-    let guess_on = guess_from_reference(&offline.reference, t0);
+    let guess_on = guess_from_reference(&offline.reference, t0, 400);
     let p = plan(&online_problem, &spec_on, &guess_on, &on).expect("online plan");
     eprintln!(
         "online: {} iterations ({} 3-DOF)",

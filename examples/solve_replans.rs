@@ -7,7 +7,7 @@
 //! cargo run --release --example solve_replans -- tests/data/replan_problems.jsonl 'recovery_s = 30.0'
 //! ```
 
-use reentry::trajectory::reentry::{PlannerSettings, ReentryCost};
+use reentry::trajectory::reentry::PlannerSettings;
 use reentry::trajectory::replan::ReplanProblem;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -35,7 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         match p.solve(&settings) {
             Ok(r) => {
                 let sol = &r.plan.reference;
-                let miss = miss_m(&p, &sol.final_state());
+                let miss = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
                 walls.push(r.plan.wall_s);
                 if verbose {
                     for (stage, h) in [("3dof", &r.plan.point_mass.history), ("12", &sol.history)] {
@@ -83,24 +83,4 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     Ok(())
-}
-
-/// Distance of `x` from the problem's target, m (altitude and great-circle distance).
-fn miss_m(p: &ReplanProblem, x: &[f64; 12]) -> f64 {
-    let ReentryCost::TargetMiss {
-        altitude_m,
-        longitude_deg,
-        latitude_deg,
-    } = p.cost
-    else {
-        return f64::NAN;
-    };
-    let r0 = p.vehicle.earth.radius_m;
-    let c = reentry::simulation::outcome::central_angle(
-        x[1],
-        x[2],
-        longitude_deg.to_radians(),
-        latitude_deg.to_radians(),
-    );
-    ((x[0] - r0 - altitude_m).powi(2) + (r0 * c).powi(2)).sqrt()
 }

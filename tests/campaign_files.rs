@@ -43,3 +43,32 @@ fn shipped_campaigns_parse_and_the_paper_ones_match_the_scenarios() {
     let ci = load("ci_coefficient_error");
     assert!(ci.runs <= 16);
 }
+
+/// Planner settings of the mission and of the replan are range-checked before anything is
+/// planned, and the error names the dotted key and its line.
+#[test]
+fn planner_settings_out_of_range_are_named() {
+    let base = "name = \"x\"\nruns = 1\nseed = 1\n";
+    for (table, key, value) in [
+        ("mission.planner", "nodes", "100000000"),
+        ("mission.planner", "cost_tolerance", "nan"),
+        ("mission.planner", "heat_rate_margin", "0.9"),
+        ("flight.replan.planner", "recovery_s", "-1.0"),
+        ("flight.replan.planner", "recovery_weight", "0.0"),
+        ("flight.replan.planner", "time_limit_s", "0.0"),
+        ("flight.replan.planner", "stall_after", "1"),
+        ("flight.replan.planner", "segments", "0"),
+    ] {
+        let text = format!("{base}[{table}]\n{key} = {value}\n");
+        let e = Campaign::from_toml("c.toml", &text).expect_err(&text);
+        assert_eq!(e.key.as_deref(), Some(format!("{table}.{key}").as_str()), "{e}");
+        assert_eq!(e.line, Some(5), "{e}");
+    }
+    // In range, they are taken.
+    let text = format!(
+        "{base}[mission.planner]\nheat_rate_margin = 0.05\n[flight.replan.planner]\nrecovery_s = 30.0\n"
+    );
+    let c = Campaign::from_toml("c.toml", &text).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(c.mission.planner.heat_rate_margin, 0.05);
+    assert_eq!(c.flight.replan.planner.recovery_s, 30.0);
+}

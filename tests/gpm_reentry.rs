@@ -217,7 +217,7 @@ fn online_replan_reaches_the_target() {
         },
         moment_weight: settings.moment_weight,
     };
-    let guess = guess_from_reference(&o.plan.reference, t0);
+    let guess = guess_from_reference(&o.plan.reference, t0, 400);
     let p = plan(&problem, &spec, &guess, &settings).unwrap();
     log_plan("online", &p);
     assert_eq!(

@@ -5,9 +5,8 @@
 //! which the recovery window must admit (docs/trajectory.md).
 
 use rayon::prelude::*;
-use reentry::simulation::outcome::central_angle;
 use reentry::trajectory::Status;
-use reentry::trajectory::reentry::{PlannerSettings, ReentryCost};
+use reentry::trajectory::reentry::PlannerSettings;
 use reentry::trajectory::replan::ReplanProblem;
 
 fn problems() -> Vec<(String, ReplanProblem)> {
@@ -29,25 +28,6 @@ struct Solved {
     miss_m: f64,
     wall_s: f64,
     planned_excess: f64,
-}
-
-fn miss_m(p: &ReplanProblem, x: &[f64; 12]) -> f64 {
-    let ReentryCost::TargetMiss {
-        altitude_m,
-        longitude_deg,
-        latitude_deg,
-    } = p.cost
-    else {
-        panic!("a replan aims at a target");
-    };
-    let r0 = p.vehicle.earth.radius_m;
-    let c = central_angle(
-        x[1],
-        x[2],
-        longitude_deg.to_radians(),
-        latitude_deg.to_radians(),
-    );
-    ((x[0] - r0 - altitude_m).powi(2) + (r0 * c).powi(2)).sqrt()
 }
 
 #[test]
@@ -74,7 +54,7 @@ fn every_captured_replan_converges_to_its_target() {
                 let sol = &r.plan.reference;
                 Solved {
                     status: sol.status,
-                    miss_m: miss_m(p, &sol.final_state()),
+                    miss_m: p.cost.target_miss_m(&p.vehicle, &sol.final_state()),
                     wall_s: r.plan.wall_s,
                     planned_excess: r.recovery.planned_max_excess,
                 }

@@ -60,3 +60,19 @@ impl EntryState {
         }
     }
 }
+
+/// Central angle between two points given by (longitude, latitude), rad (haversine).
+pub fn central_angle(lon1: f64, lat1: f64, lon2: f64, lat2: f64) -> f64 {
+    let s_lat = ((lat2 - lat1) * 0.5).sin();
+    let s_lon = ((lon2 - lon1) * 0.5).sin();
+    let a = s_lat * s_lat + lat1.cos() * lat2.cos() * s_lon * s_lon;
+    2.0 * a.sqrt().min(1.0).asin()
+}
+
+/// Initial bearing (azimuth, clockwise from north) of the great circle from point 1 to point 2,
+/// given by (longitude, latitude), rad.
+pub fn bearing(lon1: f64, lat1: f64, lon2: f64, lat2: f64) -> f64 {
+    let d_lon = lon2 - lon1;
+    (d_lon.sin() * lat2.cos())
+        .atan2(lat1.cos() * lat2.sin() - lat1.sin() * lat2.cos() * d_lon.cos())
+}

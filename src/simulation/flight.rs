@@ -328,11 +328,7 @@ impl<'a> Loop<'a> {
             eta: *eta,
             t0_s: t_plan,
             x0: x_plan,
-            cost: ReentryCost::TargetMiss {
-                altitude_m: rs.target.altitude_m,
-                longitude_deg: rs.target.longitude_deg,
-                latitude_deg: rs.target.latitude_deg,
-            },
+            cost: target_cost(rs),
             terminal: rs.terminal,
             // A late replan has less than the planner's minimum final time left.
             final_time_s: [
@@ -766,15 +762,14 @@ fn coefficient_errors_pct(
 /// Distance from `x` to the replan target, m (altitude difference and great-circle distance at
 /// the target's radius, combined).
 fn target_miss_m(v: &Vehicle, x: &[f64; 12], rs: &super::config::ReplanSettings) -> f64 {
-    let tg = &rs.target;
-    let r_t = v.earth.radius_m + tg.altitude_m;
-    let dh = x[0] - r_t;
-    let d = r_t
-        * super::outcome::central_angle(
-            x[1],
-            x[2],
-            tg.longitude_deg.to_radians(),
-            tg.latitude_deg.to_radians(),
-        );
-    (dh * dh + d * d).sqrt()
+    target_cost(rs).target_miss_m(v, x)
+}
+
+/// J_GPM2 to the replan target.
+fn target_cost(rs: &super::config::ReplanSettings) -> ReentryCost {
+    ReentryCost::TargetMiss {
+        altitude_m: rs.target.altitude_m,
+        longitude_deg: rs.target.longitude_deg,
+        latitude_deg: rs.target.latitude_deg,
+    }
 }

@@ -37,6 +37,31 @@ pub enum ReentryCost {
     },
 }
 
+impl ReentryCost {
+    /// Distance of the state `x` from J_GPM2's target, m: the altitude difference and the
+    /// great-circle distance at the target's radius; NaN for J_GPM1, which has no target.
+    pub fn target_miss_m(&self, vehicle: &Vehicle, x: &[f64; 12]) -> f64 {
+        let ReentryCost::TargetMiss {
+            altitude_m,
+            longitude_deg,
+            latitude_deg,
+        } = *self
+        else {
+            return f64::NAN;
+        };
+        let r_t = vehicle.earth.radius_m + altitude_m;
+        let dh = x[0] - r_t;
+        let d = r_t
+            * crate::dynamics::state::central_angle(
+                x[1],
+                x[2],
+                longitude_deg.to_radians(),
+                latitude_deg.to_radians(),
+            );
+        (dh * dh + d * d).sqrt()
+    }
+}
+
 /// The re-entry optimal-control problem: 12 states, 3 moments.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReentryProblem {
@@ -335,9 +360,14 @@ pub fn open_loop_guess(
     guess
 }
 
-/// A guess for a re-plan from time `t0_s`: the given reference from `t0_s` on.
-pub fn guess_from_reference(reference: &Solution<12, 3>, t0_s: f64) -> InitialGuess<12, 3> {
-    let n = 400;
+/// A guess for a re-plan from time `t0_s`: `samples` + 1 evenly spaced samples of the given
+/// reference from `t0_s` to its end.
+pub fn guess_from_reference(
+    reference: &Solution<12, 3>,
+    t0_s: f64,
+    samples: usize,
+) -> InitialGuess<12, 3> {
+    let n = samples.max(1);
     let span = reference.tf_s - t0_s;
     let times: Vec<f64> = (0..=n).map(|k| t0_s + span * k as f64 / n as f64).collect();
     InitialGuess {

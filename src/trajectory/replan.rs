@@ -14,7 +14,8 @@
 use super::gpm::{GpmError, Solution};
 use super::problem::{InitialGuess, OptimalControlProblem};
 use super::reentry::{
-    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, online_spec, plan,
+    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference,
+    online_spec, plan,
 };
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -34,13 +35,11 @@ pub struct ReplanGuess {
 impl ReplanGuess {
     /// `samples` + 1 evenly spaced samples of `reference` from `t0_s` to its end.
     pub fn from_reference(reference: &Solution<12, 3>, t0_s: f64, samples: usize) -> Self {
-        let n = samples.max(1);
-        let span = reference.tf_s - t0_s;
-        let times_s: Vec<f64> = (0..=n).map(|k| t0_s + span * k as f64 / n as f64).collect();
+        let g = guess_from_reference(reference, t0_s, samples);
         Self {
-            states: times_s.iter().map(|&t| reference.state_at(t)).collect(),
-            controls: times_s.iter().map(|&t| reference.control_at(t)).collect(),
-            times_s,
+            times_s: g.times_s,
+            states: g.states,
+            controls: g.controls,
         }
     }
 
