@@ -61,7 +61,11 @@ fn planner_settings_out_of_range_are_named() {
     ] {
         let text = format!("{base}[{table}]\n{key} = {value}\n");
         let e = Campaign::from_toml("c.toml", &text).expect_err(&text);
-        assert_eq!(e.key.as_deref(), Some(format!("{table}.{key}").as_str()), "{e}");
+        assert_eq!(
+            e.key.as_deref(),
+            Some(format!("{table}.{key}").as_str()),
+            "{e}"
+        );
         assert_eq!(e.line, Some(5), "{e}");
     }
     // In range, they are taken.
