@@ -76,3 +76,19 @@ fn planner_settings_out_of_range_are_named() {
     assert_eq!(c.mission.planner.heat_rate_margin, 0.05);
     assert_eq!(c.flight.replan.planner.recovery_s, 30.0);
 }
+
+/// A replan planner table that sets one key keeps the online values of the others.
+#[test]
+fn a_partial_replan_planner_table_keeps_the_online_settings() {
+    use reentry::trajectory::reentry::PlannerSettings;
+    let text = "name = \"x\"\nruns = 1\nseed = 1\n[flight.replan.planner]\nrecovery_s = 30.0\n";
+    let c = Campaign::from_toml("c.toml", text).unwrap_or_else(|e| panic!("{e}"));
+    let expected = PlannerSettings {
+        recovery_s: 30.0,
+        ..PlannerSettings::online()
+    };
+    assert_eq!(c.flight.replan.planner, expected);
+    let bad = "name = \"x\"\nruns = 1\nseed = 1\n[flight.replan.planner]\nno_such_key = 1\n";
+    let e = Campaign::from_toml("c.toml", bad).expect_err("an unknown key");
+    assert!(e.to_string().contains("no_such_key"), "{e}");
+}

@@ -272,7 +272,9 @@ pub struct ReplanSettings {
     /// flying that reference during the solve, so at the switch it stands at the new
     /// reference's first point instead of one window late on it.
     pub plan_from_switch: bool,
-    /// Planner settings of the online problem.
+    /// Planner settings of the online problem; keys left out keep their online values
+    /// ([`PlannerSettings::online`]), not the offline ones.
+    #[serde(deserialize_with = "online_planner")]
     pub planner: PlannerSettings,
 }
 
@@ -288,6 +290,16 @@ impl Default for ReplanSettings {
             planner: PlannerSettings::online(),
         }
     }
+}
+
+/// A `[replan.planner]` table on top of the online settings: a table that sets one key must
+/// not silently take the offline mesh, iteration cap and (missing) time budget for the rest.
+fn online_planner<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PlannerSettings, D::Error> {
+    use serde::de::Error;
+    let given = toml::Table::deserialize(d)?;
+    let mut table = toml::Table::try_from(PlannerSettings::online()).map_err(D::Error::custom)?;
+    table.extend(given);
+    table.try_into().map_err(D::Error::custom)
 }
 
 impl ReplanSettings {
