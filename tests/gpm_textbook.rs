@@ -167,3 +167,64 @@ fn brachistochrone_with_free_final_time() {
         );
     }
 }
+
+/// Bryson–Denham started beyond its limit (x(0) = 0.2 > ℓ = 1/9, moving away from it at
+/// v(0) = 1): with the path constraint hard at every collocation point no control can satisfy
+/// it at the first points, and the solve cannot converge; with a recovery window of 0.4 the
+/// problem is well posed, the solve converges, and the limit holds at every point after the
+/// window.
+#[test]
+fn a_start_beyond_a_path_limit_converges_with_a_recovery_window() {
+    let l = 1.0 / 9.0;
+    let mut spec = ProblemSpec::<2, 1>::new(0.0, FinalTime::Fixed(1.0));
+    spec.state_bounds = Bounds {
+        lower: [-1.0, -3.0],
+        upper: [1.0, 3.0],
+    };
+    spec.control_bounds = Bounds::symmetric([20.0]);
+    spec.initial = [Boundary::Fixed(0.2), Boundary::Fixed(1.0)];
+    spec.terminal = [Boundary::Fixed(0.0), Boundary::Fixed(-1.0)];
+    let mesh = Mesh::uniform(8, 5);
+    let guess = InitialGuess {
+        times_s: vec![0.0, 1.0],
+        states: vec![[0.2, 1.0], [0.0, -1.0]],
+        controls: vec![[0.0], [0.0]],
+    };
+    let settings = ScpSettings {
+        max_iterations: 60,
+        ..ScpSettings::default()
+    };
+    let hard = Gpm::new(&spec, &mesh, settings)
+        .unwrap()
+        .solve(&BrysonDenham { l }, &spec, &guess)
+        .unwrap();
+    assert_ne!(
+        hard.status,
+        Status::Converged,
+        "{:?}",
+        hard.max_path_violation
+    );
+
+    spec.path_recovery_s = 0.4;
+    let sol = Gpm::new(&spec, &mesh, settings)
+        .unwrap()
+        .solve(&BrysonDenham { l }, &spec, &guess)
+        .unwrap();
+    assert_eq!(sol.status, Status::Converged, "{}", sol.message);
+    assert!(sol.max_defect <= 1e-6, "defect {}", sol.max_defect);
+    let mut excess_inside: f64 = 0.0;
+    for (x, t) in sol.node_states.iter().zip(&sol.node_times_s) {
+        if *t >= 0.4 {
+            assert!(x[0] <= l + 1e-6, "t {t}: x {} over the limit {l}", x[0]);
+        } else {
+            excess_inside = excess_inside.max(x[0] - l);
+        }
+    }
+    // No control does better than full braking: x rises by v(0)²/(2·u_max) = 0.025 after the
+    // start, so the peak excess is at least 0.225 − ℓ.
+    eprintln!(
+        "largest excess inside the window: {excess_inside:.4} (bound {:.4})",
+        0.225 - l
+    );
+    assert!(excess_inside >= 0.225 - l - 1e-3, "{excess_inside}");
+}

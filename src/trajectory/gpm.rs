@@ -619,7 +619,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         self.duals = None;
         self.row_penalty = vec![self.settings.virtual_control_weight; self.n_vc];
         let mut accepted_merits: Vec<f64> = Vec::new();
-        let mut merits_accepted: Vec<f64> = Vec::new();
+        // The merit itself at each accepted iterate (the stall test of infeasible solves).
+        let mut merit_history: Vec<f64> = Vec::new();
         let tol = self.settings;
         for it in 0..self.settings.max_iterations {
             if start.elapsed().as_secs_f64() > self.settings.time_limit_s {
@@ -804,7 +805,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 merit
             };
             accepted_merits.push(watched);
-            merits_accepted.push(merit);
+            merit_history.push(merit);
             let n_acc = accepted_merits.len();
             let stalled = n_acc > tol.stall_window
                 && (accepted_merits[n_acc - 1 - tol.stall_window] - watched).abs()
@@ -816,12 +817,12 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             }
             // Not converging: infeasible, and the merit (all of it: the penalties measure the
             // infeasibility) flat over the last half of `stall_after` accepted iterations.
-            let n_m = merits_accepted.len();
+            let n_m = merit_history.len();
             let span = tol.stall_after.div_ceil(2);
             if !feasible
                 && tol.stall_after > 0
                 && n_m >= tol.stall_after
-                && merits_accepted[n_m - 1 - span] - merit
+                && merit_history[n_m - 1 - span] - merit
                     <= tol.stall_improvement * (1.0 + merit.abs())
             {
                 status = Status::Stalled;
@@ -1230,8 +1231,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let elastic = self.elastic(n.t);
             let w = self.slack_weight_at(n.t);
             for p in 0..self.np {
-                let (lo, hi) = problem.path_bounds(p);
-                let v = (n.g[p] - hi).max(lo - n.g[p]).max(0.0);
+                let v = violation(problem, n, p);
                 if !elastic {
                     worst = worst.max(v);
                 }
@@ -1253,10 +1253,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     ) -> f64 {
         let mut sum = 0.0;
         for n in nodes.iter().filter(|n| self.elastic(n.t)) {
-            for p in 0..self.np {
-                let (lo, hi) = problem.path_bounds(p);
-                sum += (n.g[p] - hi).max(lo - n.g[p]).max(0.0);
-            }
+            sum += (0..self.np).map(|p| violation(problem, n, p)).sum::<f64>();
         }
         self.settings.recovery_weight * sum
     }
@@ -2035,6 +2032,16 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
 }
 
 /// Mark the entries of a (∂/∂x, ∂/∂u) row that are nonzero.
+/// How far path constraint `p` is outside its bounds at node `n` (0 within them).
+fn violation<P: OptimalControlProblem<NX, NU>, const NX: usize, const NU: usize>(
+    problem: &P,
+    n: &NodeEval<NX, NU>,
+    p: usize,
+) -> f64 {
+    let (lo, hi) = problem.path_bounds(p);
+    (n.g[p] - hi).max(lo - n.g[p]).max(0.0)
+}
+
 fn mark_nonzero<const NX: usize, const NU: usize>(
     mx: &mut [bool; NX],
     mu: &mut [bool; NU],
