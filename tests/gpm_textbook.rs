@@ -35,25 +35,32 @@ impl OptimalControlProblem<2, 1> for BrysonDenham {
     }
 }
 
+/// Bryson–Denham's data from x(0) = `x0`, v(0) = 1 to x(1) = 0, v(1) = −1 with |v| ≤ `v_max`,
+/// |u| ≤ 20, and a straight-line guess.
+fn bryson_denham_spec(x0: f64, v_max: f64) -> (ProblemSpec<2, 1>, InitialGuess<2, 1>) {
+    let mut spec = ProblemSpec::<2, 1>::new(0.0, FinalTime::Fixed(1.0));
+    spec.state_bounds = Bounds {
+        lower: [-1.0, -v_max],
+        upper: [1.0, v_max],
+    };
+    spec.control_bounds = Bounds::symmetric([20.0]);
+    spec.initial = [Boundary::Fixed(x0), Boundary::Fixed(1.0)];
+    spec.terminal = [Boundary::Fixed(0.0), Boundary::Fixed(-1.0)];
+    let guess = InitialGuess {
+        times_s: vec![0.0, 1.0],
+        states: vec![[x0, 1.0], [0.0, -1.0]],
+        controls: vec![[0.0], [0.0]],
+    };
+    (spec, guess)
+}
+
 #[test]
 fn bryson_denham_with_active_state_constraint() {
     let l = 1.0 / 9.0;
-    let mut spec = ProblemSpec::<2, 1>::new(0.0, FinalTime::Fixed(1.0));
-    spec.state_bounds = Bounds {
-        lower: [-1.0, -2.0],
-        upper: [1.0, 2.0],
-    };
-    spec.control_bounds = Bounds::symmetric([20.0]);
-    spec.initial = [Boundary::Fixed(0.0), Boundary::Fixed(1.0)];
-    spec.terminal = [Boundary::Fixed(0.0), Boundary::Fixed(-1.0)];
+    let (spec, guess) = bryson_denham_spec(0.0, 2.0);
     // Junctions of the optimal arcs at 1/3 and 2/3 lie on segment breaks of a uniform 6-segment
     // mesh; within each arc the optimal state is a cubic, which the collocation represents.
     let mesh = Mesh::uniform(6, 5);
-    let guess = InitialGuess {
-        times_s: vec![0.0, 1.0],
-        states: vec![[0.0, 1.0], [0.0, -1.0]],
-        controls: vec![[0.0], [0.0]],
-    };
     let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
     let sol = gpm.solve(&BrysonDenham { l }, &spec, &guess).unwrap();
     for h in &sol.history {
@@ -176,20 +183,8 @@ fn brachistochrone_with_free_final_time() {
 #[test]
 fn a_start_beyond_a_path_limit_converges_with_a_recovery_window() {
     let l = 1.0 / 9.0;
-    let mut spec = ProblemSpec::<2, 1>::new(0.0, FinalTime::Fixed(1.0));
-    spec.state_bounds = Bounds {
-        lower: [-1.0, -3.0],
-        upper: [1.0, 3.0],
-    };
-    spec.control_bounds = Bounds::symmetric([20.0]);
-    spec.initial = [Boundary::Fixed(0.2), Boundary::Fixed(1.0)];
-    spec.terminal = [Boundary::Fixed(0.0), Boundary::Fixed(-1.0)];
+    let (mut spec, guess) = bryson_denham_spec(0.2, 3.0);
     let mesh = Mesh::uniform(8, 5);
-    let guess = InitialGuess {
-        times_s: vec![0.0, 1.0],
-        states: vec![[0.2, 1.0], [0.0, -1.0]],
-        controls: vec![[0.0], [0.0]],
-    };
     let settings = ScpSettings {
         max_iterations: 60,
         ..ScpSettings::default()
