@@ -96,6 +96,26 @@ pub fn navigation_measurement<R: rand::Rng + ?Sized>(
     ]
 }
 
+/// The filter's inputs at one instant: AOA α and bank σ, rad, with sin σ and cos σ taken once
+/// for all sigma points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowInput {
+    /// AOA α, rad.
+    pub alpha_rad: f64,
+    /// (sin σ, cos σ).
+    pub sin_cos_sigma: (f64, f64),
+}
+
+impl FlowInput {
+    /// The input at AOA `alpha_rad` and bank `sigma_rad`.
+    pub fn new(alpha_rad: f64, sigma_rad: f64) -> Self {
+        Self {
+            alpha_rad,
+            sin_cos_sigma: sigma_rad.sin_cos(),
+        }
+    }
+}
+
 /// Outcome of one filter step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepOutcome {
@@ -219,11 +239,26 @@ impl CoefficientEstimator {
         sigma_rad: f64,
         z: Option<&Measurement>,
     ) -> Result<StepOutcome, UkfError> {
+        let held = FlowInput::new(alpha_rad, sigma_rad);
+        self.step_between(held, held, z)
+    }
+
+    /// One filter period whose inputs were measured at both of its ends: the prediction's
+    /// first Heun stage takes (α, σ) at the start, the second at the end (the trapezoidal
+    /// rule). A hold of the start values lags the truth by half a period, and during a bank
+    /// sweep of 4 °/s that lag is a systematic error of the lift's vertical component the
+    /// filter reads as a coefficient error; the end values are measured before the update,
+    /// so nothing here looks ahead.
+    pub fn step_between(
+        &mut self,
+        start: FlowInput,
+        end: FlowInput,
+        z: Option<&Measurement>,
+    ) -> Result<StepOutcome, UkfError> {
         let dt = self.settings.dt_s();
         let v = self.vehicle;
-        let sc = sigma_rad.sin_cos();
         self.ukf
-            .predict_batch(|pts| transition_sigma_points(&v, pts, alpha_rad, sc, dt))?;
+            .predict_batch(|pts| transition_sigma_points(&v, pts, start, end, dt))?;
         self.t_s += dt;
         let Some(z) = z else {
             return Ok(StepOutcome::Predicted);
@@ -379,8 +414,8 @@ impl StageTerms {
 fn transition_sigma_points(
     vehicle: &Vehicle,
     pts: &mut [SVector<f64, 12>],
-    alpha: f64,
-    sin_cos_sigma: (f64, f64),
+    start: FlowInput,
+    end: FlowInput,
     dt: f64,
 ) {
     let Some(first) = pts.first() else {
@@ -396,12 +431,12 @@ fn transition_sigma_points(
         } else {
             StageTerms::new(vehicle, &s0)
         };
-        let k1 = t1.rhs(vehicle, alpha, &eta, sin_cos_sigma);
+        let k1 = t1.rhs(vehicle, start.alpha_rad, &eta, start.sin_cos_sigma);
         let s_mid: [f64; 6] = std::array::from_fn(|i| s0[i] + k1[i] * dt);
         let t2 = t1
             .shifted(vehicle, &s0, &s_mid)
             .unwrap_or_else(|| StageTerms::new(vehicle, &s_mid));
-        let k2 = t2.rhs(vehicle, alpha, &eta, sin_cos_sigma);
+        let k2 = t2.rhs(vehicle, end.alpha_rad, &eta, end.sin_cos_sigma);
         for i in 0..6 {
             x[i] = s0[i] + (k1[i] + k2[i]) * (0.5 * dt);
         }
@@ -443,6 +478,56 @@ mod tests {
         );
     }
 
+    /// Over one filter period of a bank sweep (σ from −50° at 4 °/s, α falling 0.6 °/s, as
+    /// in the dispersed flights' reversals), the trapezoidal inputs of
+    /// [`CoefficientEstimator::step_between`] against the truth integrated finely with the
+    /// angles varying linearly: the hold of the start values errs in γ by the lift's lag, the
+    /// end-point inputs by two orders less.
+    #[test]
+    fn end_point_inputs_follow_a_bank_sweep_that_a_hold_lags() {
+        let v = Vehicle::default();
+        let pm = EntryState::default().to_point_mass(&v);
+        let mut x = SVector::<f64, 12>::zeros();
+        for i in 0..6 {
+            x[i] = pm[i];
+        }
+        for i in 6..12 {
+            x[i] = 1.0;
+        }
+        let eta = CoeffFactors::default();
+        let dt = 0.1;
+        let (alpha0, alpha_rate) = (20f64.to_radians(), -0.6f64.to_radians());
+        let (sigma0, sigma_rate) = ((-50f64).to_radians(), 4f64.to_radians());
+        let angles = |t: f64| (alpha0 + alpha_rate * t, sigma0 + sigma_rate * t);
+        let mut truth = SVector::<f64, 6>::from_fn(|i, _| pm[i]);
+        let sub = 200;
+        let h = dt / sub as f64;
+        for j in 0..sub {
+            let mut f = |t: f64, s: &SVector<f64, 6>| {
+                let (a, sg) = angles(t);
+                SVector::from(point_mass_rhs(&v, &(*s).into(), a, sg, &eta))
+            };
+            truth = rk4_step(&mut f, j as f64 * h, &truth, h);
+        }
+        let (a0, s0) = angles(0.0);
+        let (a1, s1) = angles(dt);
+        let (start, end) = (FlowInput::new(a0, s0), FlowInput::new(a1, s1));
+        let mut held = vec![x];
+        transition_sigma_points(&v, &mut held, start, start, dt);
+        let mut trapezoid = vec![x];
+        transition_sigma_points(&v, &mut trapezoid, start, end, dt);
+        let gamma_err = |p: &SVector<f64, 12>| (p[4] - truth[4]).abs();
+        let speed_err = |p: &SVector<f64, 12>| (p[3] - truth[3]).abs();
+        let (g_held, g_trap) = (gamma_err(&held[0]), gamma_err(&trapezoid[0]));
+        let (v_held, v_trap) = (speed_err(&held[0]), speed_err(&trapezoid[0]));
+        eprintln!(
+            "γ error held {g_held:.2e} rad, trapezoid {g_trap:.2e} rad; speed error held {v_held:.2e} m/s, trapezoid {v_trap:.2e} m/s"
+        );
+        assert!(g_held > 1e-7, "the hold's lag is physical: {g_held:e}");
+        assert!(g_trap < 0.01 * g_held, "{g_trap:e} vs {g_held:e}");
+        assert!(v_trap < 0.01 * v_held, "{v_trap:e} vs {v_held:e}");
+    }
+
     /// The batch transition (shared first stage, second stage by addition theorems) against
     /// the plain per-point Heun step, on the sigma points of the filter's initial covariance
     /// widened a hundredfold, at the filter period and at a 20 s step whose increments are too
@@ -469,7 +554,8 @@ mod tests {
         let (alpha, sigma) = (0.3, -0.6f64);
         for dt in [0.1, 20.0] {
             let mut batch = pts.clone();
-            transition_sigma_points(&v, &mut batch, alpha, sigma.sin_cos(), dt);
+            let held = FlowInput::new(alpha, sigma);
+            transition_sigma_points(&v, &mut batch, held, held, dt);
             for (k, (b, p0)) in batch.iter().zip(&pts).enumerate() {
                 let one = transition(&v, p0, alpha, sigma, dt);
                 let scale = [one[0], 1.0, 1.0, one[3], 1.0, 1.0];

@@ -16,8 +16,8 @@ use super::outcome::{
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, rk4_step};
 use crate::estimation::CoefficientEstimator;
-use crate::estimation::coefficients::StepOutcome;
 use crate::estimation::coefficients::navigation_measurement;
+use crate::estimation::coefficients::{FlowInput, StepOutcome};
 use crate::guidance::lqr::GainTable;
 use crate::guidance::{CommandModel, GainSchedule, RiccatiError, state_error, wrap_pi};
 use crate::trajectory::Solution;
@@ -459,7 +459,7 @@ impl<'a> Loop<'a> {
         );
         let mut ukf = CoefficientEstimator::new(&v, &est_cfg, t, &z0, x[4], x[5]);
         let mut att_meas = self.measure_attitude(&x);
-        let mut filter_inputs = (att_meas[0], att_meas[2]);
+        let mut filter_inputs = FlowInput::new(att_meas[0], att_meas[2]);
         let mut cmd_model = CommandModel::new(std::array::from_fn(|i| x[6 + i]));
 
         let mut hist = History::default();
@@ -476,7 +476,9 @@ impl<'a> Loop<'a> {
             if t >= tf - 1e-9 {
                 break FlightStatus::Completed;
             }
-            // Navigation filter (eqs. 15–18), inputs held over its period.
+            att_meas = self.measure_attitude(&x);
+            // Navigation filter (eqs. 15–18) over the period just ended, with the flow angles
+            // measured at both of its ends.
             if k > 0 && k.is_multiple_of(self.filter_every) {
                 let z = navigation_measurement(
                     x.as_slice(),
@@ -484,15 +486,15 @@ impl<'a> Loop<'a> {
                     est_cfg.speed_sigma_mps,
                     &mut self.nav_rng,
                 );
-                match ukf.step(filter_inputs.0, filter_inputs.1, Some(&z)) {
+                let now = FlowInput::new(att_meas[0], att_meas[2]);
+                match ukf.step_between(filter_inputs, now, Some(&z)) {
                     Ok(StepOutcome::Rejected(_)) => filter_rejected += 1,
                     Ok(_) => {}
                     Err(e) => break FlightStatus::EstimatorFailure(e.to_string()),
                 }
             }
-            att_meas = self.measure_attitude(&x);
             if k.is_multiple_of(self.filter_every) {
-                filter_inputs = (att_meas[0], att_meas[2]);
+                filter_inputs = FlowInput::new(att_meas[0], att_meas[2]);
             }
             let nav = ukf.state();
             let eta_hat = ukf.factors();

@@ -88,6 +88,31 @@ pub struct Recovery {
     pub recovered_after_s: f64,
 }
 
+/// A start state outside the planner's state bounds: the start is a fixed boundary condition,
+/// so such a replan is infeasible by construction and is not asked (e.g. a flight already
+/// slower than the planner's 300 m/s speed floor).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutsideDomain {
+    /// The point-mass state out of bounds (`altitude`, `speed`, …).
+    pub state: &'static str,
+    /// Its value, in the unit of `unit`.
+    pub value: f64,
+    /// The planner's bounds, same unit.
+    pub bounds: (f64, f64),
+    /// Unit of the three numbers.
+    pub unit: &'static str,
+}
+
+impl std::fmt::Display for OutsideDomain {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} {:.1} {} outside the planner's [{:.1}, {:.1}] {}",
+            self.state, self.value, self.unit, self.bounds.0, self.bounds.1, self.unit
+        )
+    }
+}
+
 /// A solved replan.
 #[derive(Debug, Clone)]
 pub struct Replanned {
@@ -98,6 +123,40 @@ pub struct Replanned {
 }
 
 impl ReplanProblem {
+    /// The first point-mass state of the start outside the planner's bounds, if any. The
+    /// flow angles and body rates are not checked: their bounds widen to the start.
+    pub fn outside_domain(&self) -> Option<OutsideDomain> {
+        let (b, _) = super::reentry::reentry_bounds(&self.vehicle);
+        let r0 = self.vehicle.earth.radius_m;
+        let names = [
+            ("altitude", "m"),
+            ("longitude", "deg"),
+            ("latitude", "deg"),
+            ("speed", "m/s"),
+            ("flight-path angle", "deg"),
+            ("heading", "deg"),
+        ];
+        (0..6).find_map(|i| {
+            let (x, lo, hi) = (self.x0[i], b.lower[i], b.upper[i]);
+            // NaN is outside too.
+            if x >= lo && x <= hi {
+                return None;
+            }
+            let (state, unit) = names[i];
+            let to_unit = |v: f64| match i {
+                0 => v - r0,
+                3 => v,
+                _ => v.to_degrees(),
+            };
+            Some(OutsideDomain {
+                state,
+                value: to_unit(x),
+                bounds: (to_unit(lo), to_unit(hi)),
+                unit,
+            })
+        })
+    }
+
     /// Solve with `settings` (the online planner's).
     pub fn solve(&self, settings: &PlannerSettings) -> Result<Replanned, GpmError> {
         let mut spec = online_spec(
