@@ -44,6 +44,7 @@ REQUIRED = {
     "replan_wall_s": pl.Float64,
     "replan_iterations": pl.Float64,
     "replan_status": pl.String,
+    "replan_path": pl.String,
     "replan_each_wall_s": pl.String,
     "replan_max_wall_s": pl.Float64,
     "replan_start_excess_max_pct": pl.Float64,
@@ -90,7 +91,7 @@ def main():
     for key in [b"campaign", b"campaign_hash", b"schema_version", b"reentry_version", b"master_seed"]:
         if key not in meta:
             fail(f"metadata key {key.decode()} missing")
-    if meta[b"schema_version"] != b"3":
+    if meta[b"schema_version"] != b"4":
         fail(f"schema version {meta[b'schema_version']!r}")
     manifests = glob.glob(os.path.join(root, "manifest-*.json"))
     if not manifests:

@@ -7,7 +7,8 @@
 //!
 //! flies the runs of shard 0/25 exactly as the campaign does (recording a replan's problem
 //! does not change the flight) and writes each of their replans with its run id, its index in
-//! the run and how the flight's planner ended on it.
+//! the run and how the flight's planner ended on it. Instead of a shard, the third argument
+//! may list run ids (`ids=75,91,274`).
 
 use rayon::prelude::*;
 use reentry::campaign::runner::fly_run;
@@ -18,16 +19,31 @@ use std::io::Write;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [campaign_path, out_path, shard] = args.as_slice() else {
-        return Err("usage: capture_replans CAMPAIGN.toml OUT.jsonl K/N".into());
+        return Err("usage: capture_replans CAMPAIGN.toml OUT.jsonl K/N|ids=A,B,...".into());
     };
     let text = std::fs::read_to_string(campaign_path)?;
     let campaign = Campaign::from_toml(campaign_path, &text)?;
-    let shard = Shard::parse(shard)?;
+    let ids: Vec<u64> = if let Some(list) = shard.strip_prefix("ids=") {
+        let ids = list
+            .split(',')
+            .map(|x| x.trim().parse::<u64>())
+            .collect::<Result<Vec<_>, _>>()?;
+        if let Some(bad) = ids.iter().find(|&&id| id >= campaign.runs) {
+            return Err(format!(
+                "run id {bad} is not below the campaign's {} runs",
+                campaign.runs
+            )
+            .into());
+        }
+        ids
+    } else {
+        let shard = Shard::parse(shard)?;
+        (0..campaign.runs)
+            .filter(|&id| shard.contains(id))
+            .collect()
+    };
     let plan = campaign.mission.plan()?;
     let strata = campaign.strata();
-    let ids: Vec<u64> = (0..campaign.runs)
-        .filter(|&id| shard.contains(id))
-        .collect();
     let lines: Vec<Vec<String>> = ids
         .par_iter()
         .map(|&id| {

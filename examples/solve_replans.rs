@@ -47,6 +47,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         }
                     }
                 }
+                if verbose {
+                    let xf = sol.final_state();
+                    let pm = &r.plan.point_mass;
+                    eprintln!(
+                        "  final: t {:.1} s in [{:.1}, {:.1}], h {:.0} m, V {:.1} m/s, gamma {:.3} deg; 3-DOF t {:.1} s, h {:.0} m",
+                        sol.tf_s,
+                        p.final_time_s[0],
+                        p.final_time_s[1],
+                        xf[0] - p.vehicle.earth.radius_m,
+                        xf[3],
+                        xf[4].to_degrees(),
+                        pm.tf_s,
+                        pm.final_state()[0] - p.vehicle.earth.radius_m,
+                    );
+                    eprintln!(
+                        "  start: h {:.0} m, V {:.1} m/s, gamma {:.3} deg, eta {:?}",
+                        p.x0[0] - p.vehicle.earth.radius_m,
+                        p.x0[3],
+                        p.x0[4].to_degrees(),
+                        p.eta.to_array()
+                    );
+                }
                 if sol.status == reentry::trajectory::Status::Converged {
                     converged += 1;
                 }

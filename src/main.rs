@@ -697,6 +697,28 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
             p.column, p.n, p.p50, p.p90, p.p99, p.max
         );
     }
+    if let Some(rp) = &s.replans {
+        let st: Vec<String> = rp
+            .status_counts
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        println!(
+            "replans: {} asked, {} converged ({:.1} %), {} skipped; {}; wall time per replan p50 {:.3} s, p99 {:.3} s, max {:.3} s",
+            rp.asked,
+            rp.converged,
+            if rp.asked == 0 {
+                f64::NAN
+            } else {
+                100.0 * rp.converged as f64 / rp.asked as f64
+            },
+            rp.skipped,
+            st.join(", "),
+            rp.wall_s.0,
+            rp.wall_s.1,
+            rp.wall_s.2
+        );
+    }
     let vc: Vec<String> = s
         .violation_counts
         .iter()

@@ -466,6 +466,70 @@ pub struct Driver {
     pub rank_corr_failure: f64,
 }
 
+/// The replans of a campaign, one entry per replan over all runs (from the comma-separated
+/// `replan_status`, `replan_path` and `replan_each_wall_s` columns).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplanStats {
+    /// Replans asked of the planner (skipped ones excluded).
+    pub asked: usize,
+    /// Of those, converged.
+    pub converged: usize,
+    /// Not asked: the start lay outside the planner's domain.
+    pub skipped: usize,
+    /// Replans per status, most frequent first.
+    pub status_counts: Vec<(String, usize)>,
+    /// Wall time of one asked replan, s: 50th and 99th percentiles and the largest.
+    pub wall_s: (f64, f64, f64),
+}
+
+/// Per-replan statistics, or None when no run replanned.
+fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
+    // Datasets written by hand (tests, other tools) may lack the per-replan columns.
+    let has = |c: &str| r.frame.column(c).is_ok();
+    if !has("replan_status") || !has("replan_each_wall_s") {
+        return Ok(None);
+    }
+    let status = r.strs("replan_status")?;
+    let walls = r.strs("replan_each_wall_s")?;
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut asked_walls = Vec::new();
+    let (mut asked, mut converged, mut skipped) = (0, 0, 0);
+    for (st, w) in status.iter().zip(&walls) {
+        let Some(st) = st else { continue };
+        let ws: Vec<f64> = w
+            .as_deref()
+            .unwrap_or("")
+            .split(',')
+            .map(|x| x.trim().parse::<f64>().unwrap_or(f64::NAN))
+            .collect();
+        for (k, one) in st.split(',').enumerate() {
+            *counts.entry(one.to_string()).or_default() += 1;
+            if one == "skipped" {
+                skipped += 1;
+                continue;
+            }
+            asked += 1;
+            if one == "converged" {
+                converged += 1;
+            }
+            asked_walls.push(ws.get(k).copied().unwrap_or(f64::NAN));
+        }
+    }
+    if asked + skipped == 0 {
+        return Ok(None);
+    }
+    let mut status_counts: Vec<(String, usize)> = counts.into_iter().collect();
+    status_counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    let q = stats::percentiles(&asked_walls, &[50.0, 99.0, 100.0]);
+    Ok(Some(ReplanStats {
+        asked,
+        converged,
+        skipped,
+        status_counts,
+        wall_s: (q[0], q[1], q[2]),
+    }))
+}
+
 /// The summary of a results directory (`reentry summarize --json`, docs/analysis.md).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -497,6 +561,8 @@ pub struct Summary {
     pub worst: Vec<WorstRun>,
     /// Dispersed quantities by |rank correlation| with the position error, largest first.
     pub drivers: Vec<Driver>,
+    /// The replans, if any run replanned.
+    pub replans: Option<ReplanStats>,
 }
 
 /// Summarize `r` at `confidence` (e.g. 0.95).
@@ -516,7 +582,9 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
     let mut violation_counts = Vec::new();
     let mut worst = Vec::new();
     let mut drivers = Vec::new();
+    let mut replans = None;
     if n > 0 {
+        replans = replan_stats(r)?;
         for c in [
             "final_altitude_error_m",
             "final_position_error_m",
@@ -620,6 +688,7 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         violation_counts,
         worst,
         drivers,
+        replans,
     })
 }
 

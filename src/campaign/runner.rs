@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
 /// Schema version of the run table (docs/results.md).
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// A shard K/N: the runs with id ≡ K (mod N).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -346,6 +346,7 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
             .collect::<Vec<_>>()
     };
     t.opt_str("replan_status", per_replan(&|x| x.status.clone()));
+    t.opt_str("replan_path", per_replan(&|x| x.path.as_str().to_string()));
     t.opt_str(
         "replan_each_wall_s",
         per_replan(&|x| format!("{:.4}", x.wall_s)),

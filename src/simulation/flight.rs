@@ -11,7 +11,7 @@
 use super::config::FlightConfig;
 use super::config::GainMode;
 use super::outcome::{
-    FlightOutcome, FlightStatus, History, ReplanRecord, RunningStats, TerminalErrors,
+    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
 };
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, rk4_step};
@@ -339,12 +339,9 @@ impl<'a> Loop<'a> {
             ],
             guess: ReplanGuess::from_reference(&active.reference, t_plan, GUESS_SAMPLES),
         };
-        let start = Instant::now();
-        let result = problem.solve(p);
-        let wall_s = start.elapsed().as_secs_f64();
         let mut rec = ReplanRecord {
             start_s: t,
-            wall_s,
+            wall_s: 0.0,
             iterations: 0,
             status: String::new(),
             accepted: false,
@@ -354,30 +351,46 @@ impl<'a> Loop<'a> {
             final_time_s: f64::NAN,
             recovery: None,
             problem: None,
+            path: ReplanPath::Kept,
+            note: String::new(),
         };
-        let out = match result {
-            Ok(Replanned { plan, recovery }) => {
-                rec.iterations = plan.iterations();
-                rec.status = plan.reference.status.as_str().to_string();
-                rec.final_time_s = plan.reference.tf_s;
-                rec.planned_miss_m = target_miss_m(&self.v, &plan.reference.final_state(), rs);
-                rec.recovery = Some(recovery);
-                if plan.reference.status == Status::Converged {
-                    rec.accepted = true;
-                    Some(Pending {
-                        reference: plan.reference,
-                        eta: *eta,
-                        available_s: t + wall_s,
-                        switch_s,
-                        record: records.len(),
-                    })
-                } else {
+        let out = if let Some(outside) = problem.outside_domain() {
+            rec.status = "skipped".into();
+            rec.path = ReplanPath::Skipped;
+            rec.note = outside.to_string();
+            None
+        } else {
+            let start = Instant::now();
+            let result = problem.solve(p);
+            let wall_s = start.elapsed().as_secs_f64();
+            rec.wall_s = wall_s;
+            match result {
+                Ok(Replanned { plan, recovery }) => {
+                    rec.iterations = plan.iterations();
+                    rec.status = plan.reference.status.as_str().to_string();
+                    rec.final_time_s = plan.reference.tf_s;
+                    rec.planned_miss_m = target_miss_m(&self.v, &plan.reference.final_state(), rs);
+                    rec.recovery = Some(recovery);
+                    if plan.reference.status == Status::Converged {
+                        rec.accepted = true;
+                        rec.path = ReplanPath::Switched;
+                        Some(Pending {
+                            reference: plan.reference,
+                            eta: *eta,
+                            available_s: t + wall_s,
+                            switch_s,
+                            record: records.len(),
+                        })
+                    } else {
+                        rec.note = plan.reference.message.clone();
+                        None
+                    }
+                }
+                Err(e) => {
+                    rec.status = "error".into();
+                    rec.note = e.to_string();
                     None
                 }
-            }
-            Err(e) => {
-                rec.status = format!("error: {e}");
-                None
             }
         };
         if self.cfg.record_replan_problems {
@@ -562,7 +575,8 @@ impl<'a> Loop<'a> {
                             }
                             Err(e) => {
                                 rec.accepted = false;
-                                rec.status = format!("no gains: {e}");
+                                rec.path = ReplanPath::Kept;
+                                rec.note = format!("no gains: {e}");
                             }
                         }
                         if t >= active.reference.tf_s - 1e-9 {

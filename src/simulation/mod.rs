@@ -11,4 +11,4 @@ pub use config::{
     InitialOffset, LoopRates, PaperScenario, ReplanSettings, ScheduledReplan, Target,
 };
 pub use flight::{SharedGains, fly, fly_shared};
-pub use outcome::{FlightOutcome, FlightStatus, History, ReplanRecord, TerminalErrors};
+pub use outcome::{FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, TerminalErrors};

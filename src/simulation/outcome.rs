@@ -212,6 +212,33 @@ pub struct ReplanRecord {
     /// The problem solved, when the flight records them
     /// ([`FlightConfig::record_replan_problems`](super::FlightConfig)).
     pub problem: Option<Box<crate::trajectory::replan::ReplanProblem>>,
+    /// What the flight did with the replan.
+    pub path: ReplanPath,
+    /// Why it was skipped or not accepted (the planner's message), empty otherwise.
+    pub note: String,
+}
+
+/// What became of one replan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplanPath {
+    /// Solved and converged: the flight switches to the new reference.
+    Switched,
+    /// Solved but not converged (or no gains for it): the flight keeps the active reference.
+    Kept,
+    /// Not asked: the start lies outside the planner's domain (its state bounds), where the
+    /// problem is infeasible by construction; the flight keeps the active reference.
+    Skipped,
+}
+
+impl ReplanPath {
+    /// The name stored in the results.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ReplanPath::Switched => "switched",
+            ReplanPath::Kept => "kept",
+            ReplanPath::Skipped => "skipped",
+        }
+    }
 }
 
 /// The outcome of one flight.
@@ -297,6 +324,7 @@ impl FlightOutcome {
 
     /// Total replan wall time, s.
     pub fn replan_wall_s(&self) -> f64 {
+        // A skipped replan has no wall time (0).
         self.replans.iter().map(|r| r.wall_s).sum()
     }
 
@@ -405,6 +433,11 @@ impl FlightOutcome {
             rec(&|r| 100.0 * r.planned_max_excess),
         );
         t.f64("recovered_after_s", rec(&|r| r.recovered_after_s));
+        t.str(
+            "path",
+            r.iter().map(|x| x.path.as_str().to_string()).collect(),
+        );
+        t.str("note", r.iter().map(|x| x.note.clone()).collect());
         t
     }
 }
