@@ -27,6 +27,10 @@ pub struct LqrWeights {
     pub speed_mps: f64,
     /// Largest acceptable flight-path and heading error, deg (paper: 0.1°).
     pub path_angle_deg: f64,
+    /// Largest acceptable flight-path error alone, deg, where it differs from
+    /// `path_angle_deg` (which then holds for the heading only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flight_path_deg: Option<f64>,
     /// Largest acceptable AOA and bank (α, σ) error, deg (paper: 10°).
     pub flow_angle_deg: f64,
     /// Largest acceptable sideslip (β) error, deg. The paper weighs β like α and σ (10°);
@@ -49,6 +53,7 @@ impl Default for LqrWeights {
             position_m: 1000.0,
             speed_mps: 30.0,
             path_angle_deg: 0.1,
+            flight_path_deg: None,
             flow_angle_deg: 10.0,
             sideslip_deg: 0.5,
             body_rate_deg_s: 50.0,
@@ -62,6 +67,10 @@ impl LqrWeights {
     /// turning the position errors into angles.
     pub fn state_max(&self, r0_m: f64) -> [f64; 12] {
         let a = self.path_angle_deg.to_radians();
+        let g = self
+            .flight_path_deg
+            .unwrap_or(self.path_angle_deg)
+            .to_radians();
         let f = self.flow_angle_deg.to_radians();
         let b = self.sideslip_deg.to_radians();
         let w = self.body_rate_deg_s.to_radians();
@@ -70,7 +79,7 @@ impl LqrWeights {
             self.position_m / r0_m,
             self.position_m / r0_m,
             self.speed_mps,
-            a,
+            g,
             a,
             f,
             b,
@@ -125,6 +134,9 @@ impl LqrWeights {
             ("body_rate_deg_s", self.body_rate_deg_s),
         ] {
             require_positive(name, v)?;
+        }
+        if let Some(g) = self.flight_path_deg {
+            require_positive("flight_path_deg", g)?;
         }
         for (i, v) in self.moment_n_m.iter().enumerate() {
             require_positive(&format!("moment_n_m.{i}"), *v)?;

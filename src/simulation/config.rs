@@ -164,16 +164,17 @@ pub struct GuidanceSettings {
 
 impl Default for GuidanceSettings {
     /// The paper's weights but for two, both measured on the dispersion campaign (shard 0/5,
-    /// 200 runs, docs/guidance.md): flight-path and heading errors of 0.3° instead of 0.1°
-    /// (at 0.1° the LQR holds γ on the reference rather than spend it on an altitude error,
-    /// and a flight that lacks energy late sinks 0.5–1 km below it at unchanged speed), and
-    /// a terminal radius of 5 m instead of 20 m (an energy error at the end then goes more
-    /// into the speed, whose tolerance is wider: p90 of the final altitude error 326 m →
-    /// 108 m, of the speed error 0.33 → 0.75 m/s; 192 → 197 successes of 200).
+    /// 200 runs, docs/guidance.md): a flight-path error of 0.3° instead of 0.1° (at 0.1° the
+    /// LQR holds γ on the reference rather than spend it on an altitude error, and a flight
+    /// that lacks energy late sinks 0.5–1 km below it at unchanged speed; the heading stays at
+    /// 0.1°, looser it lost flights to cross-range corrections after late switches), and a
+    /// terminal radius of 5 m instead of 20 m (an energy error at the end then goes more into
+    /// the speed, whose tolerance is wider: p90 of the final altitude error 326 m → 119 m, of
+    /// the speed error 0.33 → 0.92 m/s; 192 → 196 successes of 200).
     fn default() -> Self {
         Self {
             weights: LqrWeights {
-                path_angle_deg: 0.3,
+                flight_path_deg: Some(0.3),
                 ..LqrWeights::default()
             },
             gain_mode: GainMode::FiniteHorizon,
