@@ -448,17 +448,17 @@ mod tests {
     use super::*;
     use crate::dynamics::{EntryState, point_mass_rhs, rk4_step};
 
+    /// The paper's entry state as a filter state with every factor at `factor`.
+    fn entry_filter_state(v: &Vehicle, factor: f64) -> ([f64; 6], SVector<f64, 12>) {
+        let pm = EntryState::default().to_point_mass(v);
+        let x = SVector::<f64, 12>::from_fn(|i, _| if i < 6 { pm[i] } else { factor });
+        (pm, x)
+    }
+
     #[test]
     fn heun_transition_matches_rk4_over_a_filter_period() {
         let v = Vehicle::default();
-        let pm = EntryState::default().to_point_mass(&v);
-        let mut x = SVector::<f64, 12>::zeros();
-        for i in 0..6 {
-            x[i] = pm[i];
-        }
-        for i in 6..12 {
-            x[i] = 1.05;
-        }
+        let (pm, x) = entry_filter_state(&v, 1.05);
         let (alpha, sigma, dt) = (0.3, -0.6, 0.1);
         let heun = transition(&v, &x, alpha, sigma, dt);
         let eta = CoeffFactors::from_array([1.05; 6]);
@@ -486,14 +486,7 @@ mod tests {
     #[test]
     fn end_point_inputs_follow_a_bank_sweep_that_a_hold_lags() {
         let v = Vehicle::default();
-        let pm = EntryState::default().to_point_mass(&v);
-        let mut x = SVector::<f64, 12>::zeros();
-        for i in 0..6 {
-            x[i] = pm[i];
-        }
-        for i in 6..12 {
-            x[i] = 1.0;
-        }
+        let (pm, x) = entry_filter_state(&v, 1.0);
         let eta = CoeffFactors::default();
         let dt = 0.1;
         let (alpha0, alpha_rate) = (20f64.to_radians(), -0.6f64.to_radians());
