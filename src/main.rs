@@ -681,12 +681,7 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
             s.duplicate_runs[0]
         );
     }
-    let st: Vec<String> = s
-        .status_counts
-        .iter()
-        .map(|(k, v)| format!("{k} {v}"))
-        .collect();
-    println!("statuses: {}", st.join(", "));
+    println!("statuses: {}", counts_line(&s.status_counts));
     println!(
         "{:<26} {:>6} {:>12} {:>12} {:>12} {:>12}",
         "|value|", "n", "p50", "p90", "p99", "max"
@@ -698,11 +693,6 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
         );
     }
     if let Some(rp) = &s.replans {
-        let st: Vec<String> = rp
-            .status_counts
-            .iter()
-            .map(|(k, v)| format!("{k} {v}"))
-            .collect();
         println!(
             "replans: {} asked, {} converged ({:.1} %), {} skipped; {}; wall time per replan p50 {:.3} s, p99 {:.3} s, max {:.3} s",
             rp.asked,
@@ -713,7 +703,7 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
                 100.0 * rp.converged as f64 / rp.asked as f64
             },
             rp.skipped,
-            st.join(", "),
+            counts_line(&rp.status_counts),
             rp.wall_s.0,
             rp.wall_s.1,
             rp.wall_s.2
@@ -748,6 +738,12 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
         );
     }
     Ok(())
+}
+
+/// "name count, name count, …".
+fn counts_line(counts: &[(String, usize)]) -> String {
+    let parts: Vec<String> = counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    parts.join(", ")
 }
 
 fn check_cmd(dir: &std::path::Path, min_success: f64, confidence: f64) -> Result<(), String> {

@@ -521,6 +521,25 @@ mod tests {
             g_held > 3e-8 && v_held > 1e-4,
             "the hold's lag is physical: {g_held:e}, {v_held:e}"
         );
+        // To first order the hold misses ∫₀ᵈᵗ (∂ẋ/∂α·α̇ + ∂ẋ/∂σ·σ̇) t dt = (…)·dt²/2, with
+        // the partial derivatives of eq. 1 by central differences at the start.
+        let first_order = |i: usize| {
+            let f = |a: f64, sg: f64| point_mass_rhs(&v, &pm, a, sg, &eta)[i];
+            let h = 1e-6;
+            let d_alpha = (f(a0 + h, s0) - f(a0 - h, s0)) / (2.0 * h);
+            let d_sigma = (f(a0, s0 + h) - f(a0, s0 - h)) / (2.0 * h);
+            (d_alpha * alpha_rate + d_sigma * sigma_rate).abs() * dt * dt / 2.0
+        };
+        let (g_pred, v_pred) = (first_order(4), first_order(3));
+        eprintln!("first-order hold error: γ {g_pred:.2e} rad, speed {v_pred:.2e} m/s");
+        assert!(
+            (g_held / g_pred - 1.0).abs() < 0.2,
+            "{g_held:e} vs {g_pred:e}"
+        );
+        assert!(
+            (v_held / v_pred - 1.0).abs() < 0.2,
+            "{v_held:e} vs {v_pred:e}"
+        );
         assert!(g_trap < 0.01 * g_held, "{g_trap:e} vs {g_held:e}");
         assert!(v_trap < 0.01 * v_held, "{v_trap:e} vs {v_held:e}");
     }
