@@ -17,7 +17,7 @@ fn bench(c: &mut Criterion) {
     eprintln!(
         "offline: {} iterations ({} 3-DOF)",
         offline.iterations(),
-        offline.point_mass.iterations
+        offline.point_mass.as_ref().map_or(0, |p| p.iterations)
     );
 
     let on = PlannerSettings::online();
@@ -51,7 +51,7 @@ fn bench(c: &mut Criterion) {
     eprintln!(
         "online: {} iterations ({} 3-DOF)",
         p.iterations(),
-        p.point_mass.iterations
+        p.point_mass.as_ref().map_or(0, |p| p.iterations)
     );
 
     let mut g = c.benchmark_group("gpm");

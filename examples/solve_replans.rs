@@ -38,18 +38,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let miss = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
                 walls.push(r.plan.wall_s);
                 if verbose {
-                    for (stage, h) in [("3dof", &r.plan.point_mass.history), ("12", &sol.history)] {
+                    let pm = r.plan.point_mass.as_ref().map(|p| p.history.as_slice());
+                    for (stage, h) in [("3dof", pm.unwrap_or(&[])), ("12", &sol.history)] {
                         for it in h.iter() {
                             eprintln!(
-                                "  {stage}: qp {} its {:.4} s ratio {:.3} accepted {}",
-                                it.qp_iterations, it.qp_wall_s, it.ratio, it.accepted
+                                "  {stage}: qp {} its {:.4} s ratio {:.3} accepted {} cost {:.6e} defect {:.1e} step {:.1e} vc {:.1e}",
+                                it.qp_iterations,
+                                it.qp_wall_s,
+                                it.ratio,
+                                it.accepted,
+                                it.cost,
+                                it.max_defect,
+                                it.step,
+                                it.virtual_control
                             );
                         }
                     }
                 }
                 if verbose {
                     let xf = sol.final_state();
-                    let pm = &r.plan.point_mass;
+                    let (pm_tf, pm_h) = r
+                        .plan
+                        .point_mass
+                        .as_ref()
+                        .map_or((f64::NAN, f64::NAN), |pm| {
+                            (pm.tf_s, pm.final_state()[0] - p.vehicle.earth.radius_m)
+                        });
                     eprintln!(
                         "  final: t {:.1} s in [{:.1}, {:.1}], h {:.0} m, V {:.1} m/s, gamma {:.3} deg; 3-DOF t {:.1} s, h {:.0} m",
                         sol.tf_s,
@@ -58,8 +72,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         xf[0] - p.vehicle.earth.radius_m,
                         xf[3],
                         xf[4].to_degrees(),
-                        pm.tf_s,
-                        pm.final_state()[0] - p.vehicle.earth.radius_m,
+                        pm_tf,
+                        pm_h,
                     );
                     eprintln!(
                         "  start: h {:.0} m, V {:.1} m/s, gamma {:.3} deg, eta {:?}",
@@ -72,8 +86,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if sol.status == reentry::trajectory::Status::Converged {
                     converged += 1;
                 }
+                let three = r.plan.point_mass.as_ref().map_or_else(
+                    || "skipped (seed reaches the target)".to_string(),
+                    |pm| {
+                        format!(
+                            "{} {} it {:.2} s",
+                            pm.status.as_str(),
+                            pm.iterations,
+                            pm.wall_s
+                        )
+                    },
+                );
                 println!(
-                    "run {:>4} replan {} t0 {:7.1}: {:<17} {:>3} it {:6.2} s  miss {:9.1} m  start {:+6.2} %  planned {:+6.2} %  recovered {:5.1} s  defect {:.1e} path {:.1e} 3dof {} {} it {:.2} s",
+                    "run {:>4} replan {} t0 {:7.1}: {:<17} {:>3} it {:6.2} s  miss {:9.1} m  start {:+6.2} %  planned {:+6.2} %  recovered {:5.1} s  defect {:.1e} path {:.1e} 3dof {three}",
                     v["run_id"],
                     v["replan"],
                     p.t0_s,
@@ -86,9 +111,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     r.recovery.recovered_after_s,
                     sol.max_defect,
                     sol.max_path_violation,
-                    r.plan.point_mass.status.as_str(),
-                    r.plan.point_mass.iterations,
-                    r.plan.point_mass.wall_s,
                 );
             }
             Err(e) => println!("run {} replan {}: error {e}", v["run_id"], v["replan"]),

@@ -43,7 +43,9 @@ fn log<const NX: usize, const NU: usize>(name: &str, sol: &Solution<NX, NU>) {
 }
 
 fn log_plan(name: &str, p: &Plan) {
-    log(&format!("{name}/3dof"), &p.point_mass);
+    if let Some(pm) = &p.point_mass {
+        log(&format!("{name}/3dof"), pm);
+    }
     log(&format!("{name}/12"), &p.reference);
     eprintln!("{name}: {} iterations, {:.2} s", p.iterations(), p.wall_s);
 }
@@ -68,7 +70,12 @@ fn offline() -> &'static Offline {
 #[test]
 fn offline_max_latitude_converges_near_the_independent_3dof_optimum() {
     let o = offline();
-    let (three, twelve) = (&o.plan.point_mass, &o.plan.reference);
+    let three = o
+        .plan
+        .point_mass
+        .as_ref()
+        .expect("the offline plan runs both stages");
+    let twelve = &o.plan.reference;
     assert_eq!(three.status, Status::Converged, "{}", three.message);
     assert_eq!(twelve.status, Status::Converged, "{}", twelve.message);
     let lat3 = three.final_state()[2].to_degrees();

@@ -6,7 +6,7 @@
 
 use rayon::prelude::*;
 use reentry::trajectory::Status;
-use reentry::trajectory::reentry::PlannerSettings;
+use reentry::trajectory::reentry::{PlannerSettings, Stages};
 use reentry::trajectory::replan::ReplanProblem;
 
 fn problems() -> Vec<(String, ReplanProblem)> {
@@ -47,6 +47,28 @@ fn every_captured_replan_converges_to_its_target() {
         "only {above} problems start beyond the heating limit"
     );
     let settings = PlannerSettings::online();
+    // Both planner paths are in the set: first replans seeded from the J_GPM1 reference
+    // (ending ~2000 km from the target) run both stages; event replans seeded from a previous
+    // replan's reference (ending at the target) the 12-state stage alone.
+    let twelve_only: Vec<&str> = set
+        .iter()
+        .filter(|(_, p)| p.stages(&settings) == Stages::TwelveStateOnly)
+        .map(|(n, _)| n.as_str())
+        .collect();
+    for (name, p) in &set {
+        let miss = p.seed_miss_m();
+        let first = p.t0_s < 121.0;
+        assert!(
+            if first { miss > 1e6 } else { miss < 100.0 },
+            "{name}: seed ends {miss:.0} m from the target"
+        );
+    }
+    assert_eq!(
+        twelve_only.len(),
+        set.iter().filter(|(_, p)| p.t0_s >= 121.0).count(),
+        "12-state-only: {twelve_only:?}"
+    );
+    assert!(twelve_only.len() >= 9);
     let results: Vec<(String, Result<Solved, String>)> = set
         .par_iter()
         .map(|(name, p)| {

@@ -76,6 +76,10 @@ pub struct ScpSettings {
     pub qp_max_iterations: u32,
     /// Clarabel's gap and feasibility tolerances (its default is 1e-8).
     pub qp_tolerance: f64,
+    /// Residual (relative and absolute) at which Clarabel stops refining each KKT solve.
+    /// Its defaults (1e-13, 1e-12) ask for about one refinement step more than an
+    /// interior-point method stopping at `qp_tolerance` = 1e-8 needs (docs/trajectory.md).
+    pub qp_refinement_tolerance: f64,
     /// Smallest trust-region weight the adaptation goes down to.
     pub min_trust_weight: f64,
     /// The trust region widens (its weight halves) after a step whose ratio of actual to
@@ -119,6 +123,7 @@ impl Default for ScpSettings {
             regularization_residuals: false,
             qp_max_iterations: 200,
             qp_tolerance: 1e-8,
+            qp_refinement_tolerance: 1e-10,
             min_trust_weight: 1e-6,
             expand_ratio: 0.75,
             exact_hessian: true,
@@ -1933,6 +1938,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     tol_gap_rel: self.settings.qp_tolerance,
                     tol_feas: self.settings.qp_tolerance,
                     tol_ktratio: self.settings.qp_tolerance.sqrt().min(1e-6),
+                    iterative_refinement_reltol: self.settings.qp_refinement_tolerance,
+                    iterative_refinement_abstol: self.settings.qp_refinement_tolerance,
                     ..DefaultSettings::default()
                 };
                 let solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings)

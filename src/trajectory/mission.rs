@@ -252,7 +252,7 @@ pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
         status: sol.status.as_str().to_string(),
         message: sol.message.clone(),
         iterations: plan.iterations(),
-        iterations_3dof: plan.point_mass.iterations,
+        iterations_3dof: plan.point_mass.as_ref().map_or(0, |p| p.iterations),
         solve_wall_s: plan.wall_s,
         nodes: mission.planner.nodes,
         segments: mission.planner.segments,
@@ -265,7 +265,10 @@ pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
         max_heat_rate_w_m2: max(&|p| p.heat_rate_w_m2),
         max_dynamic_pressure_pa: max(&|p| p.dynamic_pressure_pa),
         max_load_factor: max(&|p| p.load_factor),
-        final_lat_3dof_deg: plan.point_mass.final_state()[2].to_degrees(),
+        final_lat_3dof_deg: plan
+            .point_mass
+            .as_ref()
+            .map_or(f64::NAN, |p| p.final_state()[2].to_degrees()),
     };
     (t, summary)
 }

@@ -595,6 +595,13 @@ pub struct PlannerSettings {
     pub exact_hessian: bool,
     /// Gap and feasibility tolerance of each convex subproblem ([`ScpSettings::qp_tolerance`]).
     pub qp_tolerance: f64,
+    /// Residual at which each KKT solve stops its iterative refinement
+    /// ([`ScpSettings::qp_refinement_tolerance`]).
+    pub qp_refinement_tolerance: f64,
+    /// A replan whose seed already ends within this distance of the target, m (a previous
+    /// replan's reference: an event replan) skips the 3-DOF stage and seeds the 12-state stage
+    /// from it ([`Stages::TwelveStateOnly`]); 0: always both stages.
+    pub reseed_miss_m: f64,
     /// Wall-time budget of a whole plan (both stages), s; ∞: none. A finite budget makes the
     /// result depend on the machine when it binds.
     pub time_limit_s: f64,
@@ -630,6 +637,8 @@ impl PlannerSettings {
             start_segment_s: 0.0,
             start_segment_nodes: 4,
             qp_tolerance: 1e-8,
+            qp_refinement_tolerance: 1e-10,
+            reseed_miss_m: 0.0,
             exact_hessian: true,
             time_limit_s: f64::INFINITY,
             stall_after: 0,
@@ -659,6 +668,7 @@ impl PlannerSettings {
             recovery_s: 60.0,
             time_limit_s: 8.0,
             stall_after: 16,
+            reseed_miss_m: 1000.0,
             ..Self::offline()
         }
     }
@@ -748,7 +758,14 @@ impl PlannerSettings {
             ("recovery_s", self.recovery_s, 0.0, 600.0),
             ("recovery_weight", self.recovery_weight, 1e-6, 1e2),
             ("start_segment_s", self.start_segment_s, 0.0, 600.0),
+            ("reseed_miss_m", self.reseed_miss_m, 0.0, 1e6),
             ("qp_tolerance", self.qp_tolerance, 1e-12, 1e-3),
+            (
+                "qp_refinement_tolerance",
+                self.qp_refinement_tolerance,
+                1e-15,
+                1e-6,
+            ),
         ] {
             if !(v >= lo && v <= hi) {
                 return bad(k, &format!("must lie within {lo}…{hi}"));
@@ -779,8 +796,9 @@ impl Default for PlannerSettings {
 /// A planned reference: the 12-state solution and the 3-DOF optimum it started from.
 #[derive(Debug, Clone)]
 pub struct Plan {
-    /// The 3-DOF optimum (α, σ as controls).
-    pub point_mass: Solution<6, 2>,
+    /// The 3-DOF optimum (α, σ as controls); `None` when the 12-state stage was seeded from
+    /// the guess directly ([`Stages::TwelveStateOnly`]).
+    pub point_mass: Option<Solution<6, 2>>,
     /// The 12-state reference with moments as controls.
     pub reference: Solution<12, 3>,
     /// Total wall time of both stages, s.
@@ -790,8 +808,21 @@ pub struct Plan {
 impl Plan {
     /// SQP iterations of both stages.
     pub fn iterations(&self) -> usize {
-        self.point_mass.iterations + self.reference.iterations
+        self.point_mass.as_ref().map_or(0, |p| p.iterations) + self.reference.iterations
     }
+}
+
+/// Which stages a plan runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stages {
+    /// The 3-DOF problem from the guess's point-mass states, α and σ, then the 12-state
+    /// problem from the 3-DOF optimum: for a guess that is not a solution of this problem
+    /// (an open-loop flight, a reference to another target).
+    Both,
+    /// The 12-state problem from the guess itself: for a guess that is already a 12-state
+    /// solution to the same target (a previous replan's reference), which the 3-DOF optimum
+    /// would only replace by a worse seed.
+    TwelveStateOnly,
 }
 
 /// Solve a re-entry problem in two stages: the 3-DOF problem from `guess` (its α, σ and
@@ -802,18 +833,23 @@ pub fn plan(
     guess: &InitialGuess<12, 3>,
     settings: &PlannerSettings,
 ) -> Result<Plan, GpmError> {
+    plan_stages(problem, spec, guess, settings, Stages::Both)
+}
+
+/// [`plan`] with a choice of [`Stages`].
+pub fn plan_stages(
+    problem: &ReentryProblem,
+    spec: &ProblemSpec<12, 3>,
+    guess: &InitialGuess<12, 3>,
+    settings: &PlannerSettings,
+    stages: Stages,
+) -> Result<Plan, GpmError> {
     let start = std::time::Instant::now();
     let (mesh, mesh3) = settings.meshes(guess.final_time_s() - spec.t0_s);
     let mut problem = problem.clone();
     problem.vehicle = settings.with_path_margins(&problem.vehicle);
     let mut spec = spec.clone();
     spec.path_recovery_s = spec.path_recovery_s.max(settings.recovery_s);
-    let pm = PointMassProblem {
-        vehicle: problem.vehicle,
-        eta: problem.eta,
-        cost: problem.cost,
-    };
-    let spec3 = point_mass_spec(&spec);
     let scp = ScpSettings {
         max_iterations: settings.max_iterations,
         cost_tolerance: settings.cost_tolerance,
@@ -825,11 +861,25 @@ pub fn plan(
         time_limit_s: settings.time_limit_s,
         recovery_weight: settings.recovery_weight,
         qp_tolerance: settings.qp_tolerance,
+        qp_refinement_tolerance: settings.qp_refinement_tolerance,
         exact_hessian: settings.exact_hessian,
         ..ScpSettings::default()
     };
-    let point_mass = Gpm::new(&spec3, &mesh3, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
-    let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
+    let (point_mass, guess12) = match stages {
+        Stages::Both => {
+            let pm = PointMassProblem {
+                vehicle: problem.vehicle,
+                eta: problem.eta,
+                cost: problem.cost,
+            };
+            let spec3 = point_mass_spec(&spec);
+            let point_mass =
+                Gpm::new(&spec3, &mesh3, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
+            let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
+            (Some(point_mass), guess12)
+        }
+        Stages::TwelveStateOnly => (None, guess.clone()),
+    };
     problem.moment_weight = settings.moment_weight;
     // The 12-state stage gets what is left of the budget (at least a little, so that it
     // reports its own status rather than none).

@@ -14,8 +14,8 @@
 use super::gpm::{GpmError, Solution};
 use super::problem::{InitialGuess, OptimalControlProblem};
 use super::reentry::{
-    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference,
-    online_spec, plan,
+    Plan, PlannerSettings, ReentryCost, ReentryProblem, Stages, TerminalConditions,
+    guess_from_reference, online_spec, plan_stages,
 };
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -179,9 +179,34 @@ impl ReplanProblem {
             cost: self.cost,
             moment_weight: settings.moment_weight,
         };
-        let plan = plan(&problem, &spec, &self.guess.as_initial_guess(), settings)?;
+        let plan = plan_stages(
+            &problem,
+            &spec,
+            &self.guess.as_initial_guess(),
+            settings,
+            self.stages(settings),
+        )?;
         let recovery = self.recovery(settings, &plan.reference);
         Ok(Replanned { plan, recovery })
+    }
+
+    /// Distance of the seed's last sample from the target, m (NaN without a seed or a target).
+    pub fn seed_miss_m(&self) -> f64 {
+        self.guess
+            .states
+            .last()
+            .map_or(f64::NAN, |x| self.cost.target_miss_m(&self.vehicle, x))
+    }
+
+    /// The stages `settings` solve this problem with: the 12-state stage alone when the seed
+    /// already reaches the target ([`PlannerSettings::reseed_miss_m`]).
+    pub fn stages(&self, settings: &PlannerSettings) -> Stages {
+        // NaN compares false: no target, both stages.
+        if settings.reseed_miss_m > 0.0 && self.seed_miss_m() <= settings.reseed_miss_m {
+            Stages::TwelveStateOnly
+        } else {
+            Stages::Both
+        }
     }
 
     /// The path-limit excesses at the start and along `reference`.
