@@ -9,6 +9,46 @@ use reentry::vehicle::{CoeffFactors, Vehicle};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Why a command stopped before its end.
+enum Stop {
+    /// An error, reported in one sentence on stderr.
+    Error(String),
+    /// Standard output was closed (`reentry summarize DIR | head -1`): stop quietly, as Unix
+    /// tools do. Everything written to files before is complete.
+    Closed,
+}
+
+impl From<String> for Stop {
+    fn from(message: String) -> Self {
+        Stop::Error(message)
+    }
+}
+
+fn stdout_failed(e: std::io::Error) -> Stop {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Stop::Closed
+    } else {
+        Stop::Error(format!("cannot write to standard output: {e}"))
+    }
+}
+
+/// `println!` that stops the command (with [`Stop::Closed`] on a closed pipe) instead of
+/// panicking when standard output cannot be written.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err(stdout_failed)?
+    }};
+}
+
+/// `eprintln!` that never panics: a closed stderr leaves nothing to report to.
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "reentry",
@@ -180,9 +220,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(msg) => {
-            eprintln!("error: {msg}");
+        Ok(()) | Err(Stop::Closed) => ExitCode::SUCCESS,
+        Err(Stop::Error(msg)) => {
+            errln!("error: {msg}");
             ExitCode::FAILURE
         }
     }
@@ -200,7 +240,7 @@ fn load_vehicle(path: Option<&PathBuf>) -> Result<Vehicle, String> {
     }
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<(), Stop> {
     match cli.command {
         Command::Simulate {
             alpha_deg,
@@ -213,7 +253,9 @@ fn run(cli: Cli) -> Result<(), String> {
             let vehicle = load_vehicle(vehicle.as_ref())?;
             for (name, v) in [("--dt-s", dt_s), ("--max-time-s", max_time_s)] {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(format!("{name} must be a positive number, got {v}"));
+                    return Err(Stop::Error(format!(
+                        "{name} must be a positive number, got {v}"
+                    )));
                 }
             }
             let settings = OpenLoopSettings {
@@ -231,30 +273,31 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             let f = &flight.final_state;
             if flight.reached_final_altitude {
-                println!(
+                outln!(
                     "reached {final_altitude_m:.0} m after {:.2} s",
                     flight.time_s
                 );
             } else {
-                println!(
+                outln!(
                     "did not reach {final_altitude_m:.0} m within {:.0} s (altitude {:.0} m)",
-                    flight.time_s, f.altitude_m
+                    flight.time_s,
+                    f.altitude_m
                 );
             }
-            println!("final speed          {:10.2} m/s", f.speed_mps);
-            println!("final longitude      {:10.4} deg", f.longitude_deg);
-            println!("final latitude       {:10.4} deg", f.latitude_deg);
-            println!("final flight path    {:10.4} deg", f.flight_path_deg);
-            println!("final heading        {:10.4} deg", f.heading_deg);
-            println!(
+            outln!("final speed          {:10.2} m/s", f.speed_mps);
+            outln!("final longitude      {:10.4} deg", f.longitude_deg);
+            outln!("final latitude       {:10.4} deg", f.latitude_deg);
+            outln!("final flight path    {:10.4} deg", f.flight_path_deg);
+            outln!("final heading        {:10.4} deg", f.heading_deg);
+            outln!(
                 "max heating rate     {:10.1} kW/m^2",
                 flight.max_heat_rate_w_m2 / 1e3
             );
-            println!(
+            outln!(
                 "max dynamic pressure {:10.1} kPa",
                 flight.max_dynamic_pressure_pa / 1e3
             );
-            println!("max load factor      {:10.3} g0", flight.max_load_factor);
+            outln!("max load factor      {:10.3} g0", flight.max_load_factor);
             Ok(())
         }
         Command::Plan { mission, out } => {
@@ -281,7 +324,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let jpath = out.join("plan.json");
             std::fs::write(&jpath, json + "\n")
                 .map_err(|e| format!("cannot write {}: {e}", jpath.display()))?;
-            println!(
+            outln!(
                 "{}: {} iterations ({} 3-DOF), {:.2} s; final {:.4}° N {:.4}° E, {:.1} m, {:.2} m/s, γ {:.3}° at {:.1} s",
                 summary.status,
                 summary.iterations,
@@ -294,18 +337,18 @@ fn run(cli: Cli) -> Result<(), String> {
                 summary.final_gamma_deg,
                 summary.final_time_s
             );
-            println!(
+            outln!(
                 "max heating {:.1} kW/m², dynamic pressure {:.1} kPa, load factor {:.3}",
                 summary.max_heat_rate_w_m2 / 1e3,
                 summary.max_dynamic_pressure_pa / 1e3,
                 summary.max_load_factor
             );
-            println!("wrote {} and {}", path.display(), jpath.display());
+            outln!("wrote {} and {}", path.display(), jpath.display());
             if summary.status != "converged" {
-                return Err(format!(
+                return Err(Stop::Error(format!(
                     "{name}: the planner did not converge ({})",
                     summary.message
-                ));
+                )));
             }
             Ok(())
         }
@@ -365,9 +408,9 @@ fn run(cli: Cli) -> Result<(), String> {
             exp.estimator.position_sigma_m = position_sigma_m;
             exp.estimator.speed_sigma_mps = speed_sigma_mps;
             if !(duration_s.is_finite() && duration_s >= 1.0) {
-                return Err(format!(
+                return Err(Stop::Error(format!(
                     "--duration-s must be at least 1 s, got {duration_s}"
-                ));
+                )));
             }
             exp.estimator
                 .validate()
@@ -397,28 +440,32 @@ fn run(cli: Cli) -> Result<(), String> {
                 });
             for t in [70.0, 100.0] {
                 if let Some(r) = rec.iter().find(|r| (r.t_s - t).abs() < 1e-6) {
-                    println!(
+                    outln!(
                         "t = {t:5.1} s: C_L error {:.3} %, C_D error {:.3} %",
                         r.cl_error_pct(),
                         r.cd_error_pct()
                     );
                 }
             }
-            println!(
+            outln!(
                 "worst after 70 s: C_L {:.3} %, C_D {:.3} %",
-                worst.0, worst.1
+                worst.0,
+                worst.1
             );
             if let Some(r) = rec.last() {
                 let names = ["eta_D0", "eta_D1", "eta_D2", "eta_L0", "eta_L1", "eta_L2"];
                 let truth = exp.truth_eta.to_array();
                 for i in 0..6 {
-                    println!(
+                    outln!(
                         "{:7} {:.4} ± {:.4} (truth {:.2})",
-                        names[i], r.eta[i], r.eta_std[i], truth[i]
+                        names[i],
+                        r.eta[i],
+                        r.eta_std[i],
+                        truth[i]
                     );
                 }
             }
-            println!("wrote {} ({} rows)", path.display(), rec.len());
+            outln!("wrote {} ({} rows)", path.display(), rec.len());
             Ok(())
         }
     }
@@ -437,7 +484,7 @@ fn fly(
     seed: Option<u64>,
     out: &std::path::Path,
     no_plots: bool,
-) -> Result<(), String> {
+) -> Result<(), Stop> {
     use reentry::simulation::{FlightConfig, PaperScenario, fly};
     // Everything is read and validated before the (long) offline solve.
     let (m, mission_text) = match mission {
@@ -458,9 +505,9 @@ fn fly(
             let (name, text) = read(p)?;
             let c = FlightConfig::from_toml(&name, &text).map_err(|e| e.to_string())?;
             if c.vehicle != m.vehicle {
-                return Err(format!(
+                return Err(Stop::Error(format!(
                     "{name}: its vehicle differs from the mission's; give both the same vehicle"
-                ));
+                )));
             }
             (c, text, name)
         }
@@ -484,12 +531,12 @@ fn fly(
 
     let plan = m.plan().map_err(|e| format!("offline reference: {e}"))?;
     if plan.reference.status != reentry::trajectory::Status::Converged {
-        return Err(format!(
+        return Err(Stop::Error(format!(
             "offline reference: the planner did not converge ({})",
             plan.reference.message
-        ));
+        )));
     }
-    println!(
+    outln!(
         "offline reference: {} iterations, {:.2} s, final time {:.1} s",
         plan.iterations(),
         plan.wall_s,
@@ -526,7 +573,7 @@ fn fly(
     }
 
     let te = &o.terminal;
-    println!(
+    outln!(
         "{label}: {} at {:.1} s (reference ends at {:.1} s){}",
         o.status.as_str(),
         o.end_time_s,
@@ -536,12 +583,16 @@ fn fly(
             r => format!(": {r}"),
         }
     );
-    println!(
+    outln!(
         "terminal errors: altitude {:.1} m, position {:.1} m, speed {:.3} m/s, flight path {:.4} deg, heading {:.4} deg",
-        te.altitude_m, te.position_m, te.speed_mps, te.flight_path_deg, te.heading_deg
+        te.altitude_m,
+        te.position_m,
+        te.speed_mps,
+        te.flight_path_deg,
+        te.heading_deg
     );
     let p = &o.path;
-    println!(
+    outln!(
         "max heating {:.1} kW/m², dynamic pressure {:.1} kPa, load factor {:.3}; AOA {:.2}…{:.2} deg, |bank| ≤ {:.2} deg",
         p.heat_rate_max_w_m2 / 1e3,
         p.dynamic_pressure_max_pa / 1e3,
@@ -550,7 +601,7 @@ fn fly(
         p.alpha_max_rad.to_degrees(),
         p.bank_max_abs_rad.to_degrees()
     );
-    println!(
+    outln!(
         "attitude error std (AOA, sideslip, bank): {:.4} {:.4} {:.4} deg; C_L/C_D error at 100 s {:.3}/{:.3} %",
         o.attitude_error_std_deg[0],
         o.attitude_error_std_deg[1],
@@ -559,26 +610,31 @@ fn fly(
         o.cd_error_100s_pct
     );
     for r in &o.replans {
-        println!(
+        outln!(
             "replan from {:.1} s: {} in {:.2} s ({} iterations), switched at {:.1} s (delay {:.2} s)",
-            r.start_s, r.status, r.wall_s, r.iterations, r.switch_s, r.delay_s
+            r.start_s,
+            r.status,
+            r.wall_s,
+            r.iterations,
+            r.switch_s,
+            r.delay_s
         );
     }
     if cfg.replan.enabled() {
-        println!(
+        outln!(
             "distance to the target at the end: {:.1} m",
             o.target_miss_m
         );
     }
-    println!("flight wall time {:.2} s", o.wall_s);
+    outln!("flight wall time {:.2} s", o.wall_s);
     for p in &written {
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
     }
     if o.status != reentry::simulation::FlightStatus::Completed {
-        return Err(format!(
+        return Err(Stop::Error(format!(
             "{label}: the flight ended early: {}",
             o.status.reason()
-        ));
+        )));
     }
     Ok(())
 }
@@ -589,7 +645,7 @@ fn run_campaign_cmd(
     threads: usize,
     shard: Option<&str>,
     resume: bool,
-) -> Result<(), String> {
+) -> Result<(), Stop> {
     use reentry::campaign::{Campaign, RunOptions, Shard, run_campaign};
     let (name, text) = read(path)?;
     let c = Campaign::from_toml(&name, &text).map_err(|e| e.to_string())?;
@@ -611,7 +667,7 @@ fn run_campaign_cmd(
     } else {
         f64::NAN
     };
-    println!(
+    outln!(
         "{}: {} runs in shard {}/{}, {} already done, {} flown: {} successes ({rate:.1} %), {} errors",
         c.name,
         s.runs_in_shard,
@@ -623,13 +679,13 @@ fn run_campaign_cmd(
         s.errors
     );
     let fly_s = (s.wall_s - s.reference_wall_s).max(1e-9);
-    println!(
+    outln!(
         "wall {:.1} s (offline reference {:.1} s), {:.2} runs/s",
         s.wall_s,
         s.reference_wall_s,
         s.flown as f64 / fly_s
     );
-    println!("results in {}", out.display());
+    outln!("results in {}", out.display());
     Ok(())
 }
 
@@ -643,19 +699,19 @@ fn confidence_ok(c: f64) -> Result<(), String> {
     }
 }
 
-fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(), String> {
+fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(), Stop> {
     use reentry_analysis::{Results, summarize};
     confidence_ok(confidence)?;
     let r = Results::load(dir).map_err(|e| e.to_string())?;
     let s = summarize(&r, confidence).map_err(|e| e.to_string())?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
         );
         return Ok(());
     }
-    println!(
+    outln!(
         "{} ({}): {} runs, {} missing; {} successes, rate {:.3}, {:.0} % Wilson interval [{:.3}, {:.3}]",
         if s.campaign.is_empty() {
             "?"
@@ -672,28 +728,38 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
         s.success_interval.1
     );
     for gap in &s.missing_shards {
-        println!("incomplete: {gap}");
+        outln!("incomplete: {gap}");
     }
     if !s.duplicate_runs.is_empty() {
-        println!(
+        outln!(
             "{} run ids are stored more than once (first: run {})",
             s.duplicate_runs.len(),
             s.duplicate_runs[0]
         );
     }
-    println!("statuses: {}", counts_line(&s.status_counts));
-    println!(
+    outln!("statuses: {}", counts_line(&s.status_counts));
+    outln!(
         "{:<26} {:>6} {:>12} {:>12} {:>12} {:>12}",
-        "|value|", "n", "p50", "p90", "p99", "max"
+        "|value|",
+        "n",
+        "p50",
+        "p90",
+        "p99",
+        "max"
     );
     for p in &s.percentiles {
-        println!(
+        outln!(
             "{:<26} {:>6} {:>12.4} {:>12.4} {:>12.4} {:>12.4}",
-            p.column, p.n, p.p50, p.p90, p.p99, p.max
+            p.column,
+            p.n,
+            p.p50,
+            p.p90,
+            p.p99,
+            p.max
         );
     }
     if let Some(rp) = &s.replans {
-        println!(
+        outln!(
             "replans: {} asked, {} converged ({:.1} %), {} skipped; {}; wall time per replan p50 {:.3} s, p99 {:.3} s, max {:.3} s",
             rp.asked,
             rp.converged,
@@ -714,15 +780,15 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
         .iter()
         .map(|(k, v)| format!("{k}: {v} runs"))
         .collect();
-    println!("violations: {}", vc.join(", "));
-    println!("worst runs by terminal position error:");
+    outln!("violations: {}", vc.join(", "));
+    outln!("worst runs by terminal position error:");
     for w in &s.worst {
         let inputs: Vec<String> = w
             .inputs
             .iter()
             .map(|(k, v)| format!("{k}={v:.4}"))
             .collect();
-        println!(
+        outln!(
             "  run {:>6} {:<7} {:>12.1} m  {}",
             w.run_id,
             w.status,
@@ -730,11 +796,13 @@ fn summarize_cmd(dir: &std::path::Path, json: bool, confidence: f64) -> Result<(
             inputs.join(" ")
         );
     }
-    println!("drivers (Spearman rank correlation with position error, with failure):");
+    outln!("drivers (Spearman rank correlation with position error, with failure):");
     for d in &s.drivers {
-        println!(
+        outln!(
             "  {:<28} {:>7.3} {:>7.3}",
-            d.quantity, d.rank_corr_position_error, d.rank_corr_failure
+            d.quantity,
+            d.rank_corr_position_error,
+            d.rank_corr_failure
         );
     }
     Ok(())
@@ -746,20 +814,20 @@ fn counts_line(counts: &[(String, usize)]) -> String {
     parts.join(", ")
 }
 
-fn check_cmd(dir: &std::path::Path, min_success: f64, confidence: f64) -> Result<(), String> {
+fn check_cmd(dir: &std::path::Path, min_success: f64, confidence: f64) -> Result<(), Stop> {
     use reentry_analysis::{Results, check, summarize};
     confidence_ok(confidence)?;
     if !(0.0..=1.0).contains(&min_success) {
-        return Err(format!(
+        return Err(Stop::Error(format!(
             "--min-success must lie in [0, 1], got {min_success}"
-        ));
+        )));
     }
     let r = Results::load(dir).map_err(|e| e.to_string())?;
     if let Some(why) = check(&r, min_success, confidence).map_err(|e| e.to_string())? {
-        return Err(format!("check failed: {why}"));
+        return Err(Stop::Error(format!("check failed: {why}")));
     }
     let s = summarize(&r, confidence).map_err(|e| e.to_string())?;
-    println!(
+    outln!(
         "check passed: {}/{} successes, {:.0} % lower bound {:.3} ≥ {min_success}, no errors, all {} runs present",
         s.successes,
         s.runs,
@@ -770,7 +838,7 @@ fn check_cmd(dir: &std::path::Path, min_success: f64, confidence: f64) -> Result
     Ok(())
 }
 
-fn plot_cmd(dir: &std::path::Path, out: Option<PathBuf>, confidence: f64) -> Result<(), String> {
+fn plot_cmd(dir: &std::path::Path, out: Option<PathBuf>, confidence: f64) -> Result<(), Stop> {
     use reentry_analysis::{Results, plot::campaign_figures, summarize};
     confidence_ok(confidence)?;
     let r = Results::load(dir).map_err(|e| e.to_string())?;
@@ -778,7 +846,7 @@ fn plot_cmd(dir: &std::path::Path, out: Option<PathBuf>, confidence: f64) -> Res
     let out = out.unwrap_or_else(|| dir.join("plots"));
     let files = campaign_figures(&r, &s, &out).map_err(|e| e.to_string())?;
     for f in files {
-        println!("wrote {}", f.display());
+        outln!("wrote {}", f.display());
     }
     Ok(())
 }
@@ -815,14 +883,14 @@ fn replay_cmd(
     out: Option<PathBuf>,
     history_hz: f64,
     no_plots: bool,
-) -> Result<(), String> {
+) -> Result<(), Stop> {
     use reentry::campaign::Campaign;
     use reentry::campaign::runner::{replay_run, rows_table};
     use reentry_analysis::{Results, compare_rows};
     if !(history_hz.is_finite() && history_hz > 0.0) {
-        return Err(format!(
+        return Err(Stop::Error(format!(
             "--history-hz must be a positive number, got {history_hz}"
-        ));
+        )));
     }
     let r = Results::load(dir).map_err(|e| e.to_string())?;
     let stored = r.row(run_id).map_err(|e| e.to_string())?.ok_or_else(|| {
@@ -843,7 +911,7 @@ fn replay_cmd(
         .map_err(|e| e.to_string())?;
     let written_by = get("reentry_version").unwrap_or("?");
     if written_by != env!("CARGO_PKG_VERSION") {
-        eprintln!(
+        errln!(
             "warning: {part_name} was written by reentry {written_by}, this is {}; a mismatch may come from the version",
             env!("CARGO_PKG_VERSION")
         );
@@ -856,10 +924,10 @@ fn replay_cmd(
         .plan()
         .map_err(|e| format!("offline reference: {e}"))?;
     if plan.reference.status != reentry::trajectory::Status::Converged {
-        return Err(format!(
+        return Err(Stop::Error(format!(
             "offline reference: the planner did not converge ({})",
             plan.reference.message
-        ));
+        )));
     }
     let row = replay_run(
         &campaign,
@@ -896,7 +964,7 @@ fn replay_cmd(
         }
     }
     for p in &written {
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
     }
     let replayed = cells(&table);
     let mismatches = compare_rows(&stored, &replayed, &WALL_TIME_COLUMNS);
@@ -905,7 +973,7 @@ fn replay_cmd(
             .map_or_else(|| "(absent)".to_string(), |c| c.to_string())
     };
     for m in &mismatches {
-        println!(
+        outln!(
             "  {:<32} stored {:<24} replayed {}",
             m.column,
             show(&m.stored),
@@ -914,15 +982,15 @@ fn replay_cmd(
     }
     if !mismatches.is_empty() {
         let cols: Vec<&str> = mismatches.iter().map(|m| m.column.as_str()).collect();
-        return Err(format!(
+        return Err(Stop::Error(format!(
             "replay of run {run_id} differs from the stored row of {} in {} column(s): {}",
             dir.display(),
             cols.len(),
             cols.join(", ")
-        ));
+        )));
     }
     let compared = replayed.len() - WALL_TIME_COLUMNS.len();
-    println!(
+    outln!(
         "run {run_id} ({}, {}): all {compared} stored values reproduced exactly (wall times aside)",
         row.status(),
         if row.success() {

@@ -4,7 +4,7 @@
 use reentry::results::Table;
 use reentry::results::dataset::{Dataset, Manifest};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("reentry-analysis-{name}-{}", std::process::id()));
@@ -38,8 +38,12 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
             .map(|r| (!r.success).then(|| "position error".to_string()))
             .collect(),
     );
-    t.f64("eta_d0", f(&|r| r.driver));
-    t.f64("nav_position_sigma_m", f(&|r| r.noise));
+    // Rows whose drivers are all NaN stand for a campaign without dispersions: no columns
+    // between `reason` and `failure_applied`.
+    if rows.iter().any(|r| r.driver.is_finite()) {
+        t.f64("eta_d0", f(&|r| r.driver));
+        t.f64("nav_position_sigma_m", f(&|r| r.noise));
+    }
     t.bool("failure_applied", vec![false; rows.len()]);
     t.f64("final_time_s", f(&|_| 2400.0));
     t.f64("final_altitude_error_m", f(&|r| -0.5 * r.position_m));
@@ -406,4 +410,109 @@ fn summarize_a_hundred_thousand_rows() {
     let o = reentry(&["summarize", "--json"], &dir);
     assert!(o.status.success());
     eprintln!("summarize 100 000 rows: {:.3} s", t.elapsed().as_secs_f64());
+}
+
+#[test]
+fn empty_and_unrelated_directories_are_refused_in_one_sentence() {
+    let empty = tmp("empty-summary");
+    write(&empty, &[], 20, 6);
+    let unrelated = tmp("unrelated");
+    std::fs::create_dir_all(&unrelated).unwrap();
+    std::fs::write(unrelated.join("notes.txt"), "not results").unwrap();
+    for args in [&["summarize"][..], &["summarize", "--json"], &["plot"]] {
+        for (dir, why) in [
+            (
+                &empty,
+                "holds no runs yet (campaign synthetic, 20 runs expected)",
+            ),
+            (
+                &unrelated,
+                "has no manifest: it is not a campaign's results directory",
+            ),
+        ] {
+            let o = reentry(args, dir);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success(), "{args:?} on {}", dir.display());
+            assert!(err.contains(why), "{args:?}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+            assert!(o.stdout.is_empty(), "{args:?} printed a summary of nothing");
+        }
+    }
+}
+
+#[test]
+fn plot_draws_a_campaign_without_dispersions() {
+    // The paper's scenarios: one run, nothing dispersed.
+    let dir = tmp("plot-undispersed");
+    let rows: Vec<Row> = twenty()
+        .into_iter()
+        .take(1)
+        .map(|r| Row {
+            driver: f64::NAN,
+            ..r
+        })
+        .collect();
+    write(&dir, &rows, 1, 1);
+    let o = reentry(&["plot"], &dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for stem in [
+        "footprint",
+        "terminal_histograms",
+        "terminal_ecdf",
+        "replan_wall_time",
+        "success_vs_driver",
+    ] {
+        for ext in ["png", "svg"] {
+            let f = dir.join("plots").join(format!("{stem}.{ext}"));
+            assert!(f.is_file(), "{} missing", f.display());
+        }
+    }
+    let svg = std::fs::read_to_string(dir.join("plots/success_vs_driver.svg")).unwrap();
+    assert!(
+        svg.contains("no dispersed quantity"),
+        "the figure says why it is empty"
+    );
+}
+
+#[test]
+fn a_closed_standard_output_ends_every_command_quietly() {
+    let good = tmp("pipe-good");
+    write(&good, &twenty(), 20, 6);
+    let failing = tmp("pipe-failing");
+    write(&failing, &twenty(), 20, 6);
+    std::fs::remove_file(failing.join("part-0-of-1-00001.parquet")).unwrap();
+    let bin = env!("CARGO_BIN_EXE_reentry");
+    let dir = good.display().to_string();
+    let bad = failing.display().to_string();
+    let cases: [(&[&str], bool); 9] = [
+        (&["simulate"], true),
+        (&["summarize", &dir], true),
+        (&["summarize", &dir, "--json"], true),
+        (&["check", &dir, "--min-success", "0.1"], true),
+        (&["plot", &dir], true),
+        (&["--version"], true),
+        (&["--help"], true),
+        (&["summarize", "--help"], true),
+        // The verdict is the exit status, printed or not.
+        (&["check", &bad, "--min-success", "0.1"], false),
+    ];
+    for (args, ok) in cases {
+        // A pipe whose reading end is gone: every write to it fails with EPIPE.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = Command::new(bin)
+            .args(args)
+            .stdout(writer)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.success(), ok, "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        if ok {
+            assert!(err.is_empty(), "{args:?}: {err}");
+        } else {
+            assert!(err.contains("incomplete"), "{args:?}: {err}");
+        }
+    }
 }

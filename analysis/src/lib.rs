@@ -568,6 +568,22 @@ pub struct Summary {
 /// Summarize `r` at `confidence` (e.g. 0.95).
 pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError> {
     let n = r.frame.height();
+    // A summary of nothing would print NaN rates under an unknown name and exit 0.
+    let Some(expected) = &r.expected else {
+        return Err(io(
+            &r.dir,
+            "has no manifest: it is not a campaign's results directory",
+        ));
+    };
+    if n == 0 {
+        return Err(io(
+            &r.dir,
+            format!(
+                "holds no runs yet (campaign {}, {} runs expected)",
+                expected.campaign, expected.runs
+            ),
+        ));
+    }
     let (success, status, ids) = if n == 0 {
         (Vec::new(), Vec::new(), Vec::new())
     } else {

@@ -504,6 +504,10 @@ pub fn rate_bins(x: &[f64], success: &[bool]) -> Vec<(f64, u64, u64)> {
         .filter(|(x, _)| x.is_finite())
         .map(|(x, s)| (*x, *s))
         .collect();
+    if pts.is_empty() {
+        // No draw to bin (a campaign without dispersions): no bins, not a zero-size chunk.
+        return Vec::new();
+    }
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut distinct: Vec<f64> = pts.iter().map(|p| p.0).collect();
     distinct.dedup();
@@ -784,5 +788,13 @@ mod tests {
         assert_eq!(b.iter().map(|b| b.2).sum::<u64>(), 100);
         assert_eq!((b[0].1, b[9].1), (10, 0));
         assert!((b[0].0 - 4.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rate_bins_of_nothing_to_bin_are_empty() {
+        // A campaign without dispersions, or a quantity never drawn (all NaN), one run.
+        assert!(rate_bins(&[], &[]).is_empty());
+        assert!(rate_bins(&[f64::NAN; 3], &[true, false, true]).is_empty());
+        assert_eq!(rate_bins(&[0.5], &[true]), vec![(0.5, 1, 1)]);
     }
 }
