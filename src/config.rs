@@ -10,6 +10,10 @@ use std::fmt;
 use std::ops::Range;
 use toml::de::{DeTable, DeValue};
 
+/// Largest input file (campaign, mission, vehicle, flight) accepted, bytes: the shipped ones
+/// are 1–4 kB, and a campaign's text is stored in every part file's metadata.
+pub const MAX_INPUT_BYTES: usize = 1 << 20;
+
 /// An input-file error: file, 1-based line (when known), dotted key path (when known), message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub struct ConfigError {
@@ -118,6 +122,17 @@ impl ConfigError {
 
 /// Deserialize `text` (the contents of `file`) into `T`, with errors naming line and key.
 pub fn parse_toml<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, ConfigError> {
+    if text.len() > MAX_INPUT_BYTES {
+        return Err(ConfigError {
+            file: file.to_string(),
+            line: None,
+            key: None,
+            message: format!(
+                "{} bytes: an input file may hold at most {MAX_INPUT_BYTES} (its text is copied into every result part)",
+                text.len()
+            ),
+        });
+    }
     toml::from_str::<T>(text).map_err(|e| {
         let span = e.span();
         let line = span.as_ref().map(|s| line_of(text, s.start));

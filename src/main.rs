@@ -472,8 +472,20 @@ fn run(cli: Cli) -> Result<(), Stop> {
 }
 
 fn read(path: &PathBuf) -> Result<(String, String), String> {
+    use std::io::Read as _;
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+    let max = reentry::config::MAX_INPUT_BYTES;
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+    // Read one byte past the bound rather than trust the size of a pipe or a device.
+    let mut text = String::new();
+    f.take(max as u64 + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| format!("cannot read {name}: {e}"))?;
+    if text.len() > max {
+        return Err(format!(
+            "{name}: larger than {max} bytes, the most an input file may hold"
+        ));
+    }
     Ok((name, text))
 }
 

@@ -516,3 +516,16 @@ fn a_closed_standard_output_ends_every_command_quietly() {
         }
     }
 }
+
+#[test]
+fn a_manifest_with_an_impossible_shard_count_is_refused_not_walked() {
+    // Walking 10^12 shards to list the missing ones would hang summarize and check.
+    let dir = tmp("shard-count");
+    write_shard(&dir, &twenty(), 20, 6, (0, 1_000_000_000_000));
+    for args in [&["summarize"][..], &["check", "--min-success", "0.1"]] {
+        let o = reentry(args, &dir);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(err.contains("bad shard 0/1000000000000"), "{args:?}: {err}");
+    }
+}

@@ -407,6 +407,92 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
 }
 
 #[test]
+fn sizes_and_counts_are_bounded_before_any_work() {
+    let dir = tmp("bounds");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Campaign sizes: (file text, key, line).
+    let files: &[(&str, &str, usize)] = &[
+        ("name = \"b\"\nruns = 1000000000000\nseed = 1\n", "runs", 2),
+        (
+            "name = \"b\"\nruns = 9223372036854775807\nseed = 1\n",
+            "runs",
+            2,
+        ),
+        (
+            "name = \"b\"\nruns = 4\nseed = 1\n[output]\npart_runs = 9223372036854775807\n",
+            "output.part_runs",
+            5,
+        ),
+        (
+            "name = \"b\"\nruns = 4\nseed = 1\n[output]\npart_runs = 1000000000\n",
+            "output.part_runs",
+            5,
+        ),
+    ];
+    for (k, (text, key, line)) in files.iter().enumerate() {
+        let file = dir.join(format!("size{k}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join(format!("size-out{k}"));
+        let o = reentry()
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "case {k} was accepted");
+        assert!(
+            err.contains(&format!("size{k}.toml"))
+                && err.contains(&format!("key `{key}`"))
+                && err.contains(&format!("line {line}")),
+            "case {k}: {err}"
+        );
+        assert_eq!(err.trim().lines().count(), 1, "case {k}: {err}");
+        assert!(!out.exists(), "case {k}: an output directory was created");
+    }
+    // A campaign file larger than any input may be, padded with a comment.
+    let big = dir.join("big.toml");
+    let pad = "#".repeat(2 << 20);
+    std::fs::write(&big, format!("name = \"b\"\nruns = 4\nseed = 1\n{pad}\n")).unwrap();
+    let o = reentry().arg("run").arg(&big).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("bytes"), "{err}");
+    // Run options: (extra arguments, what the message names).
+    let c = small_campaign(&dir, 4, "latin_hypercube");
+    let file_out = dir.join("a-file");
+    std::fs::write(&file_out, "not a directory").unwrap();
+    let file_out = file_out.display().to_string();
+    let options: &[(&[&str], &str)] = &[
+        (&["--shard", "0/1000000000000"], "--shard"),
+        (&["--shard", "0/18446744073709551615"], "--shard"),
+        (&["--shard", "0/5"], "exceeds the campaign's 4 runs"),
+        (&["--threads", "10000"], "--threads"),
+        (&["--threads", "18446744073709551615"], "--threads"),
+        (&["--out", &file_out], "not a directory"),
+    ];
+    for (k, (extra, says)) in options.iter().enumerate() {
+        let out = dir.join(format!("opt-out{k}"));
+        let mut cmd = reentry();
+        cmd.arg("run").arg(&c);
+        if !extra.contains(&"--out") {
+            cmd.arg("--out").arg(&out);
+        }
+        let o = cmd.args(*extra).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} was accepted");
+        assert!(err.contains(says), "{extra:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{extra:?}: {err}");
+        assert!(!err.contains("offline reference"), "{extra:?}: {err}");
+        assert!(!out.exists(), "{extra:?}: an output directory was created");
+    }
+    assert_eq!(
+        std::fs::read_to_string(&file_out).unwrap(),
+        "not a directory"
+    );
+}
+
+#[test]
 fn replay_reproduces_a_dispersed_run_exactly_and_reports_a_mismatch() {
     let dir = tmp("replay");
     let c = small_campaign(&dir, 4, "latin_hypercube");

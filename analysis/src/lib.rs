@@ -41,6 +41,10 @@ fn io(path: &Path, e: impl std::fmt::Display) -> AnalysisError {
     }
 }
 
+/// Largest shard count a manifest may name (a campaign's largest run count: `reentry`'s
+/// `campaign::definition::MAX_RUNS`).
+pub const MAX_SHARDS: u64 = 1_000_000;
+
 /// What the manifests say the dataset should hold.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Expected {
@@ -130,7 +134,8 @@ fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
             .split_once('/')
             .and_then(|(k, n)| Some((k.parse::<u64>().ok()?, n.parse::<u64>().ok()?)))
             .ok_or_else(|| io(&p, format!("bad shard {shard}")))?;
-        if k >= n {
+        // The readers walk every shard of the count; a count no campaign can have is damage.
+        if k >= n || n > MAX_SHARDS {
             return Err(io(&p, format!("bad shard {shard}")));
         }
         let e = exp.get_or_insert_with(|| Expected {

@@ -77,6 +77,12 @@ impl Default for SuccessCriteria {
     }
 }
 
+/// Most runs a campaign may have: the Latin-hypercube strata hold one permutation of the runs
+/// per dispersed quantity (8 bytes a run each), planned before the first run.
+pub const MAX_RUNS: u64 = 1_000_000;
+/// Most runs a part file may hold (its rows stay in memory until it is written).
+pub const MAX_PART_RUNS: usize = 100_000;
+
 /// Campaign output settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -176,8 +182,13 @@ impl Campaign {
                 "must be non-empty letters, digits, '_' or '-' (it names the output directory)",
             ));
         }
-        if self.runs == 0 {
-            return Err(Invalid::new("runs", "must be at least 1"));
+        if self.runs == 0 || self.runs > MAX_RUNS {
+            return Err(Invalid::new(
+                "runs",
+                format!(
+                    "must lie within 1…{MAX_RUNS} (shard a larger study into campaigns of other seeds)"
+                ),
+            ));
         }
         self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
         self.mission.validate().map_err(|e| e.within("mission"))?;
@@ -191,8 +202,13 @@ impl Campaign {
         ] {
             require_positive(k, v).map_err(|e| e.within("success"))?;
         }
-        if self.output.part_runs == 0 {
-            return Err(Invalid::new("output.part_runs", "must be at least 1"));
+        if self.output.part_runs == 0 || self.output.part_runs > MAX_PART_RUNS {
+            return Err(Invalid::new(
+                "output.part_runs",
+                format!(
+                    "must lie within 1…{MAX_PART_RUNS} (a part's rows are held in memory until written)"
+                ),
+            ));
         }
         for (name, d) in &self.dispersions {
             let path = format!("dispersions.{name}");

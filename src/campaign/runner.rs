@@ -43,6 +43,12 @@ impl Shard {
         if n == 0 || k >= n {
             return Err(format!("--shard: need 0 ≤ K < N, got `{s}`"));
         }
+        if n > crate::campaign::definition::MAX_RUNS {
+            return Err(format!(
+                "--shard: N may be at most {} (a campaign's largest run count), got `{s}`",
+                crate::campaign::definition::MAX_RUNS
+            ));
+        }
         Ok(Shard { index: k, count: n })
     }
 
@@ -79,6 +85,40 @@ pub enum CampaignError {
     /// Thread pool.
     #[error("thread pool: {0}")]
     Pool(String),
+    /// A run option out of its range.
+    #[error("{0}")]
+    Options(String),
+}
+
+/// Most worker threads a campaign may be given: far above any node's cores (each thread
+/// flies one run at a time and holds its stack), low enough that a typo cannot exhaust the
+/// machine.
+pub const MAX_THREADS: usize = 1024;
+
+impl RunOptions {
+    /// The options' ranges for `campaign`: threads within 0…[`MAX_THREADS`], and a shard
+    /// count no larger than the campaign's runs (a larger one leaves shards without a run).
+    pub fn validate(&self, campaign: &Campaign) -> Result<(), CampaignError> {
+        if self.threads > MAX_THREADS {
+            return Err(CampaignError::Options(format!(
+                "--threads must lie within 0…{MAX_THREADS} (0: one per core), got {}",
+                self.threads
+            )));
+        }
+        let Shard { index, count } = self.shard;
+        if count == 0 || index >= count {
+            return Err(CampaignError::Options(format!(
+                "--shard: need 0 ≤ K < N, got {index}/{count}"
+            )));
+        }
+        if count > campaign.runs {
+            return Err(CampaignError::Options(format!(
+                "--shard {index}/{count}: N exceeds the campaign's {} runs, so some shards would hold no run",
+                campaign.runs
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// What a campaign did.
@@ -379,6 +419,7 @@ pub fn run_campaign(
     text: &str,
     opts: &RunOptions,
 ) -> Result<CampaignSummary, CampaignError> {
+    opts.validate(campaign)?;
     let start = std::time::Instant::now();
     let manifest = Manifest {
         campaign: campaign.name.clone(),
@@ -389,6 +430,8 @@ pub fn run_campaign(
         runs: campaign.runs,
         shard: format!("{}/{}", opts.shard.index, opts.shard.count),
     };
+    // The directory's checks before the offline solve: a wrong --out costs nothing.
+    Dataset::preflight(&opts.out, &manifest, opts.resume)?;
     let t_ref = std::time::Instant::now();
     let plan = campaign
         .mission

@@ -126,15 +126,15 @@ pub struct Dataset {
 }
 
 impl Dataset {
-    /// Open (create, or on `resume` continue) the directory `dir` for `manifest`'s shard.
-    pub fn open(
-        dir: &Path,
-        manifest: &Manifest,
-        campaign_text: &str,
-        resume: bool,
-    ) -> Result<Self, DatasetError> {
+    /// The checks of [`Dataset::open`] that need no writing, for a caller to make before
+    /// anything costly (the offline solve): `dir` is a directory or absent; every manifest in
+    /// it is of the same campaign text and shard count; this shard's manifest exists only on
+    /// `resume`.
+    pub fn preflight(dir: &Path, manifest: &Manifest, resume: bool) -> Result<(), DatasetError> {
+        if dir.exists() && !dir.is_dir() {
+            return Err(io(dir, "exists and is not a directory; give another --out"));
+        }
         let tag = manifest.shard.replace('/', "-of-");
-        let prefix = format!("part-{tag}");
         let mpath = dir.join(format!("manifest-{tag}.json"));
         // Any manifest in the directory must be of the same campaign text.
         if dir.is_dir() {
@@ -161,6 +161,19 @@ impl Dataset {
         if mpath.exists() && !resume {
             return Err(DatasetError::Exists(dir.display().to_string()));
         }
+        Ok(())
+    }
+
+    /// Open (create, or on `resume` continue) the directory `dir` for `manifest`'s shard.
+    pub fn open(
+        dir: &Path,
+        manifest: &Manifest,
+        campaign_text: &str,
+        resume: bool,
+    ) -> Result<Self, DatasetError> {
+        Self::preflight(dir, manifest, resume)?;
+        let tag = manifest.shard.replace('/', "-of-");
+        let prefix = format!("part-{tag}");
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         // One writer per shard: a scheduler that retries a task while the first attempt still
         // runs (or a user starting the same shard twice) must not interleave parts. The lock
