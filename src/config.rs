@@ -95,6 +95,30 @@ pub fn require_finite(path: &str, v: f64) -> Result<(), Invalid> {
     }
 }
 
+/// `v` must lie within `lo…hi` (NaN never does).
+pub fn require_within(path: &str, v: f64, lo: f64, hi: f64) -> Result<(), Invalid> {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(Invalid::new(
+            path,
+            format!("must lie within {lo}…{hi}, got {v}"),
+        ))
+    }
+}
+
+/// A J_GPM2 target point (altitude m, longitude and latitude deg): within the atmosphere the
+/// models cover, and away from the poles, where the spherical states are singular.
+pub fn validate_target(
+    altitude_m: f64,
+    longitude_deg: f64,
+    latitude_deg: f64,
+) -> Result<(), Invalid> {
+    require_within("altitude_m", altitude_m, 0.0, 200_000.0)?;
+    require_within("longitude_deg", longitude_deg, -360.0, 360.0)?;
+    require_within("latitude_deg", latitude_deg, -85.0, 85.0)
+}
+
 /// `v` must be finite and ≥ 0; the error names `path`.
 pub fn require_nonnegative(path: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() && v >= 0.0 {

@@ -367,6 +367,47 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
         ),
         ("[flight.vehicle]\nmass_kg = 900.0\n", "flight.vehicle", 4),
         ("[output]\npart_runs = 0\n", "output.part_runs", 5),
+        // NaN and out-of-range mission and planner numbers, before they reach the planner.
+        (
+            "[mission.cost]\nkind = \"target_miss\"\naltitude_m = 30000.0\nlongitude_deg = 50.0\nlatitude_deg = nan\n",
+            "mission.cost.latitude_deg",
+            8,
+        ),
+        (
+            "[mission.cost]\nkind = \"target_miss\"\naltitude_m = nan\nlongitude_deg = 50.0\nlatitude_deg = 25.0\n",
+            "mission.cost.altitude_m",
+            6,
+        ),
+        (
+            "[mission.guess]\nalpha_deg = nan\n",
+            "mission.guess.alpha_deg",
+            5,
+        ),
+        (
+            "[mission.guess]\nbank_deg = 400.0\n",
+            "mission.guess.bank_deg",
+            5,
+        ),
+        (
+            "[flight.replan.target]\nlatitude_deg = nan\n",
+            "flight.replan.target.latitude_deg",
+            5,
+        ),
+        (
+            "[flight.replan.target]\naltitude_m = -inf\n",
+            "flight.replan.target.altitude_m",
+            5,
+        ),
+        (
+            "[mission.planner]\ncost_tolerance = nan\n",
+            "mission.planner.cost_tolerance",
+            5,
+        ),
+        (
+            "[mission.planner]\nnodes = 100000000\n",
+            "mission.planner.nodes",
+            5,
+        ),
         ("[vehicle]\nmass_kg = -1.0\n", "vehicle.mass_kg", 5),
     ];
     assert!(cases.len() >= 15);

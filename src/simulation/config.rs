@@ -464,13 +464,8 @@ impl FlightConfig {
             .validate()
             .map_err(|e| e.within("replan.planner"))?;
         let t = &self.replan.target;
-        for (name, v) in [
-            ("altitude_m", t.altitude_m),
-            ("longitude_deg", t.longitude_deg),
-            ("latitude_deg", t.latitude_deg),
-        ] {
-            require_finite(name, v).map_err(|e| e.within("replan.target"))?;
-        }
+        crate::config::validate_target(t.altitude_m, t.longitude_deg, t.latitude_deg)
+            .map_err(|e| e.within("replan.target"))?;
         require_nonnegative("history_hz", self.history_hz)?;
         Ok(())
     }

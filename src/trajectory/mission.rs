@@ -117,11 +117,29 @@ impl Mission {
             ));
         }
         self.planner.validate().map_err(|e| e.within("planner"))?;
-        if let ReentryCost::TargetMiss { latitude_deg, .. } = self.cost
-            && latitude_deg.abs() >= 85.0
+        if let ReentryCost::TargetMiss {
+            altitude_m,
+            longitude_deg,
+            latitude_deg,
+        } = self.cost
         {
-            return Err(Invalid::new("cost.latitude_deg", "must lie within ±85°"));
+            crate::config::validate_target(altitude_m, longitude_deg, latitude_deg)
+                .map_err(|e| e.within("cost"))?;
         }
+        // The open-loop guess flies these; outside the vehicle's box it is no guess.
+        let l = &self.vehicle.limits;
+        crate::config::require_within(
+            "guess.alpha_deg",
+            self.guess.alpha_deg,
+            l.alpha_min_deg,
+            l.alpha_max_deg,
+        )?;
+        crate::config::require_within(
+            "guess.bank_deg",
+            self.guess.bank_deg,
+            -l.bank_max_deg,
+            l.bank_max_deg,
+        )?;
         Ok(())
     }
 
