@@ -291,6 +291,29 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
     }
 }
 
+/// `reentry run FILE --out OUT` must fail in one sentence naming the file, `key` and `line`,
+/// and create no output directory.
+fn assert_refused(file: &Path, out: &Path, key: &str, line: usize) {
+    let o = reentry()
+        .arg("run")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    let name = file.file_name().unwrap().to_string_lossy();
+    assert!(!o.status.success(), "{name} was accepted");
+    assert!(err.contains(&*name), "{name}: {err}");
+    assert!(err.contains(key), "{name}: expected key {key}: {err}");
+    assert!(
+        err.contains(&format!("line {line}")),
+        "{name}: expected line {line}: {err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+    assert!(!out.exists(), "{name}: an output directory was created");
+}
+
 #[test]
 fn bad_campaign_files_name_line_and_key_and_write_nothing() {
     let dir = tmp("bad");
@@ -367,6 +390,33 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
         ),
         ("[flight.vehicle]\nmass_kg = 900.0\n", "flight.vehicle", 4),
         ("[output]\npart_runs = 0\n", "output.part_runs", 5),
+        // Correlated groups keep the quantities' range rules.
+        (
+            "[[correlated]]\nquantities = [\"failure_occurs\"]\nmean = [0.5]\ncovariance = [[0.01]]\n",
+            "correlated.0.mean",
+            6,
+        ),
+        (
+            "[[correlated]]\nquantities = [\"eta_d0\", \"nav_position_sigma_m\"]\nmean = [1.0, 10.0]\ncovariance = [[0.01, 0.0], [0.0, 9.0]]\n",
+            "correlated.0.mean",
+            6,
+        ),
+        (
+            "[[correlated]]\nquantities = [\"eta_l0\"]\nmean = [0.3]\ncovariance = [[0.01]]\n",
+            "correlated.0.mean",
+            6,
+        ),
+        // Draws that would overflow to ±inf.
+        (
+            "[dispersions]\ninitial_altitude_m = { dist = \"uniform\", low = -1.7e308, high = 1.7e308 }\n",
+            "dispersions.initial_altitude_m",
+            5,
+        ),
+        (
+            "[dispersions]\ninitial_speed_mps = { dist = \"normal\", mean = 0.0, sigma = 1e308 }\n",
+            "dispersions.initial_speed_mps",
+            5,
+        ),
         // NaN and out-of-range mission and planner numbers, before they reach the planner.
         (
             "[mission.cost]\nkind = \"target_miss\"\naltitude_m = 30000.0\nlongitude_deg = 50.0\nlatitude_deg = nan\n",
@@ -414,24 +464,7 @@ fn bad_campaign_files_name_line_and_key_and_write_nothing() {
     for (k, (body, key, line)) in cases.iter().enumerate() {
         let file = dir.join(format!("bad{k}.toml"));
         std::fs::write(&file, format!("{head}{body}")).unwrap();
-        let out = dir.join(format!("out{k}"));
-        let o = reentry()
-            .arg("run")
-            .arg(&file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "case {k} was accepted");
-        assert!(err.contains(&format!("bad{k}.toml")), "case {k}: {err}");
-        assert!(err.contains(key), "case {k}: expected key {key}: {err}");
-        assert!(
-            err.contains(&format!("line {line}")),
-            "case {k}: expected line {line}: {err}"
-        );
-        assert_eq!(err.trim().lines().count(), 1, "case {k}: {err}");
-        assert!(!out.exists(), "case {k}: an output directory was created");
+        assert_refused(&file, &dir.join(format!("out{k}")), key, *line);
     }
     // Missing required keys and a non-positive run count.
     for (k, text) in ["runs = 3\nseed = 1\n", "name = \"x\"\nruns = 0\nseed = 1\n"]
@@ -473,24 +506,7 @@ fn sizes_and_counts_are_bounded_before_any_work() {
     for (k, (text, key, line)) in files.iter().enumerate() {
         let file = dir.join(format!("size{k}.toml"));
         std::fs::write(&file, text).unwrap();
-        let out = dir.join(format!("size-out{k}"));
-        let o = reentry()
-            .arg("run")
-            .arg(&file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "case {k} was accepted");
-        assert!(
-            err.contains(&format!("size{k}.toml"))
-                && err.contains(&format!("key `{key}`"))
-                && err.contains(&format!("line {line}")),
-            "case {k}: {err}"
-        );
-        assert_eq!(err.trim().lines().count(), 1, "case {k}: {err}");
-        assert!(!out.exists(), "case {k}: an output directory was created");
+        assert_refused(&file, &dir.join(format!("size-out{k}")), key, *line);
     }
     // A campaign file larger than any input may be, padded with a comment.
     let big = dir.join("big.toml");

@@ -225,7 +225,15 @@ impl Campaign {
         for (k, g) in self.correlated.iter().enumerate() {
             let path = format!("correlated.{k}");
             g.factor(&path)?;
-            for q in &g.quantities {
+            for (i, q) in g.quantities.iter().enumerate() {
+                if is_quantity(q) {
+                    check_group_range(
+                        q,
+                        g.mean[i],
+                        g.covariance[i][i].sqrt(),
+                        &format!("{path}.mean"),
+                    )?;
+                }
                 if !is_quantity(q) {
                     return Err(Invalid::new(
                         format!("{path}.quantities"),
@@ -332,35 +340,89 @@ impl Campaign {
     }
 }
 
+/// The range rule of a dispersed quantity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RangeRule {
+    /// A factor: must stay > 0.
+    Positive,
+    /// A noise level: must stay ≥ 0.
+    NonNegative,
+    /// A fraction or a probability-like draw: within [0, 1].
+    Unit,
+    /// An actuator axis: 0, 1 or 2.
+    Axis,
+    /// Anything else (offsets, times).
+    Free,
+}
+
+fn range_rule(name: &str) -> RangeRule {
+    if name.starts_with("eta_") || name == "density_factor" {
+        RangeRule::Positive
+    } else if name.ends_with("_sigma_m")
+        || name.ends_with("_sigma_mps")
+        || name.ends_with("_sigma_deg")
+        || name.ends_with("_sigma_deg_s")
+    {
+        RangeRule::NonNegative
+    } else if matches!(name, "failure_effectiveness" | "failure_occurs") {
+        RangeRule::Unit
+    } else if name == "failure_axis" {
+        RangeRule::Axis
+    } else {
+        RangeRule::Free
+    }
+}
+
 /// Ranges a quantity's distribution must respect (a factor must stay > 0, a noise ≥ 0, a
 /// probability-like value in [0, 1]).
 fn check_range(name: &str, d: &Distribution, path: &str) -> Result<(), Invalid> {
-    let positive = name.starts_with("eta_") || name == "density_factor";
-    let nonneg = name.ends_with("_sigma_m")
-        || name.ends_with("_sigma_mps")
-        || name.ends_with("_sigma_deg")
-        || name.ends_with("_sigma_deg_s");
     let (lo, hi) = support(d);
-    if positive && lo <= 0.0 {
-        return Err(Invalid::new(
+    match range_rule(name) {
+        RangeRule::Positive if lo <= 0.0 => Err(Invalid::new(
             path,
             "a factor must stay > 0: use a truncated_normal, uniform or log_normal bounded above 0",
-        ));
-    }
-    if nonneg && lo < 0.0 {
-        return Err(Invalid::new(
+        )),
+        RangeRule::NonNegative if lo < 0.0 => Err(Invalid::new(
             path,
             "a noise level must stay ≥ 0: use a distribution bounded below by 0",
-        ));
+        )),
+        RangeRule::Unit if lo < 0.0 || hi > 1.0 => {
+            Err(Invalid::new(path, "must stay within [0, 1]"))
+        }
+        RangeRule::Axis if lo < 0.0 || hi > 2.0 => {
+            Err(Invalid::new(path, "axes are 0 (roll), 1 (pitch), 2 (yaw)"))
+        }
+        _ => Ok(()),
     }
-    let unit = matches!(name, "failure_effectiveness" | "failure_occurs");
-    if unit && (lo < 0.0 || hi > 1.0) {
-        return Err(Invalid::new(path, "must stay within [0, 1]"));
-    }
-    if name == "failure_axis" && (lo < 0.0 || hi > 2.0) {
-        return Err(Invalid::new(path, "axes are 0 (roll), 1 (pitch), 2 (yaw)"));
-    }
-    Ok(())
+}
+
+/// Standard deviations a correlated (normal) quantity's mean must keep from a bound: beyond
+/// 6σ a draw falls with probability 1e-9, i.e. never in a campaign of at most a million runs.
+const GROUP_BOUND_SIGMAS: f64 = 6.0;
+
+/// The range rules for quantity `name` drawn by a correlated group, normal with `mean` and
+/// standard deviation `sigma`: a bounded quantity's mean must lie 6σ inside its bounds, and
+/// a discrete draw (a failure's occurrence or axis) is no normal variable at all.
+fn check_group_range(name: &str, mean: f64, sigma: f64, path: &str) -> Result<(), Invalid> {
+    let (lo, hi) = (
+        mean - GROUP_BOUND_SIGMAS * sigma,
+        mean + GROUP_BOUND_SIGMAS * sigma,
+    );
+    let why = match range_rule(name) {
+        RangeRule::Positive if lo <= 0.0 => "a factor must stay > 0: its mean must lie 6σ above 0",
+        RangeRule::NonNegative if lo < 0.0 => {
+            "a noise level must stay ≥ 0: its mean must lie 6σ above 0"
+        }
+        RangeRule::Unit if name == "failure_occurs" => {
+            "is a Bernoulli draw, not a normal one: disperse it alone"
+        }
+        RangeRule::Unit if lo < 0.0 || hi > 1.0 => {
+            "must stay within [0, 1]: its mean must lie 6σ inside"
+        }
+        RangeRule::Axis => "is a choice of axis, not a normal draw: disperse it alone",
+        _ => return Ok(()),
+    };
+    Err(Invalid::new(path, format!("`{name}` {why}")))
 }
 
 /// The support [lo, hi] of a distribution.

@@ -73,6 +73,9 @@ fn std_normal() -> Normal {
     Normal::standard()
 }
 
+/// Beyond any standard normal quantile of a u in (0, 1) at double precision (±8.3).
+const DRAW_SIGMAS: f64 = 9.0;
+
 impl Distribution {
     /// Check the parameters; the error names the field under `path`.
     pub fn validate(&self, path: &str) -> Result<(), Invalid> {
@@ -91,6 +94,10 @@ impl Distribution {
                 finite("sigma", *sigma)?;
                 if *sigma < 0.0 {
                     return bad("sigma", "must be ≥ 0");
+                }
+                // A quantile of a double-precision u lies within ±8.3σ.
+                if !(mean.abs() + DRAW_SIGMAS * sigma).is_finite() {
+                    return bad("sigma", "so large that a draw overflows");
                 }
                 Ok(())
             }
@@ -128,6 +135,9 @@ impl Distribution {
                 if low > high {
                     return bad("low", "must not exceed high");
                 }
+                if !(high - low).is_finite() {
+                    return bad("high", "high − low overflows: the bounds are too far apart");
+                }
                 Ok(())
             }
             Distribution::LogNormal { median, sigma_log } => {
@@ -138,6 +148,9 @@ impl Distribution {
                 }
                 if *sigma_log < 0.0 {
                     return bad("sigma_log", "must be ≥ 0");
+                }
+                if !(median * (DRAW_SIGMAS * sigma_log).exp()).is_finite() {
+                    return bad("sigma_log", "so large that a draw overflows");
                 }
                 Ok(())
             }
