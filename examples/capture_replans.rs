@@ -11,7 +11,7 @@
 //! may list run ids (`ids=75,91,274`).
 
 use rayon::prelude::*;
-use reentry::campaign::runner::fly_run;
+use reentry::campaign::runner::{Faults, fly_run};
 use reentry::campaign::{Campaign, Shard};
 use serde_json::json;
 use std::io::Write;
@@ -56,6 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 &campaign.mission.eta,
                 None,
                 inputs,
+                &Faults::none(),
             );
             let mut out = Vec::new();
             if let Some(o) = row.outcome() {

@@ -111,6 +111,9 @@ enum Command {
         /// Continue an interrupted campaign in OUT (refused if the campaign file changed).
         #[arg(long)]
         resume: bool,
+        /// Test route to the failure paths: `panic:ID,nonfinite:ID,write:PART` (docs/campaigns.md).
+        #[arg(long, hide = true)]
+        inject_faults: Option<String>,
     },
     /// Summarize a campaign's results with polars: success rate with its Wilson interval,
     /// statuses, percentiles of terminal errors and replan time, violations, the ten worst runs
@@ -169,6 +172,9 @@ enum Command {
         /// Skip the PNG figures.
         #[arg(long)]
         no_plots: bool,
+        /// Test route to the failure paths, as for `run`.
+        #[arg(long, hide = true)]
+        inject_faults: Option<String>,
     },
     /// Fly one closed-loop flight (truth 6-DOF, UKF, LQR guidance, sliding-mode attitude
     /// control, online replanning) along the mission's offline reference; writes
@@ -373,14 +379,30 @@ fn run(cli: Cli) -> Result<(), Stop> {
             out,
             history_hz,
             no_plots,
-        } => replay_cmd(&dir, run, out, history_hz, no_plots),
+            inject_faults,
+        } => replay_cmd(
+            &dir,
+            run,
+            out,
+            history_hz,
+            no_plots,
+            &faults(inject_faults.as_deref())?,
+        ),
         Command::Run {
             campaign,
             out,
             threads,
             shard,
             resume,
-        } => run_campaign_cmd(&campaign, out, threads, shard.as_deref(), resume),
+            inject_faults,
+        } => run_campaign_cmd(
+            &campaign,
+            out,
+            threads,
+            shard.as_deref(),
+            resume,
+            faults(inject_faults.as_deref())?,
+        ),
         Command::Fly {
             scenario,
             config,
@@ -651,12 +673,20 @@ fn fly(
     Ok(())
 }
 
+/// The hidden `--inject-faults` option's faults (none without it).
+fn faults(spec: Option<&str>) -> Result<reentry::campaign::runner::Faults, String> {
+    spec.map_or(Ok(reentry::campaign::runner::Faults::none()), |s| {
+        reentry::campaign::runner::Faults::parse(s)
+    })
+}
+
 fn run_campaign_cmd(
     path: &PathBuf,
     out: Option<PathBuf>,
     threads: usize,
     shard: Option<&str>,
     resume: bool,
+    faults: reentry::campaign::runner::Faults,
 ) -> Result<(), Stop> {
     use reentry::campaign::{Campaign, RunOptions, Shard, run_campaign};
     let (name, text) = read(path)?;
@@ -672,6 +702,7 @@ fn run_campaign_cmd(
         shard,
         resume,
         progress: true,
+        faults,
     };
     let s = run_campaign(&c, &text, &opts).map_err(|e| format!("{name}: {e}"))?;
     let rate = if s.flown > 0 {
@@ -895,6 +926,7 @@ fn replay_cmd(
     out: Option<PathBuf>,
     history_hz: f64,
     no_plots: bool,
+    faults: &reentry::campaign::runner::Faults,
 ) -> Result<(), Stop> {
     use reentry::campaign::Campaign;
     use reentry::campaign::runner::{replay_run, rows_table};
@@ -947,6 +979,7 @@ fn replay_cmd(
         &campaign.mission.eta,
         run_id,
         history_hz,
+        faults,
     );
     let table = rows_table(&campaign.quantities(), std::slice::from_ref(&row));
     let meta = [

@@ -100,7 +100,7 @@ fn write(dir: &Path, rows: &[Row], runs: u64, per_part: usize) {
 }
 
 /// Write the rows of shard K/N (run ids ≡ K mod N, taken from `rows` by id) into `dir`.
-fn write_shard(dir: &Path, rows: &[Row], runs: u64, per_part: usize, (k, n): (u64, u64)) {
+fn write_shard(dir: &Path, rows: &[Row], runs: u64, per_part: usize, shard: (u64, u64)) {
     let m = Manifest {
         campaign: "synthetic".into(),
         campaign_hash: "0123456789abcdef".into(),
@@ -108,7 +108,16 @@ fn write_shard(dir: &Path, rows: &[Row], runs: u64, per_part: usize, (k, n): (u6
         crate_version: "test".into(),
         master_seed: 1,
         runs,
+        shard: String::new(),
+    };
+    write_shard_of(dir, rows, per_part, shard, m);
+}
+
+/// [`write_shard`] with the campaign identity of `m` (its shard is set from `(k, n)`).
+fn write_shard_of(dir: &Path, rows: &[Row], per_part: usize, (k, n): (u64, u64), m: Manifest) {
+    let m = Manifest {
         shard: format!("{k}/{n}"),
+        ..m
     };
     let mut ds = Dataset::open(dir, &m, "name = \"synthetic\"", false).unwrap();
     let ids: Vec<u64> = (0..rows.len() as u64).filter(|i| i % n == k).collect();
@@ -528,4 +537,97 @@ fn a_manifest_with_an_impossible_shard_count_is_refused_not_walked() {
         assert!(!o.status.success(), "{args:?}");
         assert!(err.contains("bad shard 0/1000000000000"), "{args:?}: {err}");
     }
+}
+
+#[test]
+fn mixed_campaigns_and_edited_manifests_are_refused_naming_the_files() {
+    let base = Manifest {
+        campaign: "synthetic".into(),
+        campaign_hash: "0123456789abcdef".into(),
+        schema_version: 2,
+        crate_version: "test".into(),
+        master_seed: 1,
+        runs: 20,
+        shard: String::new(),
+    };
+    // Shard 0/2 of one campaign beside shard 1/2 of the same file with another seed (another
+    // text, so another hash), and beside shard 1/2 of another schema version.
+    let cases = [
+        (
+            "seed",
+            Manifest {
+                campaign_hash: "fedcba9876543210".into(),
+                master_seed: 2,
+                ..base.clone()
+            },
+            "campaign_hash fedcba9876543210, schema 2, seed 2",
+        ),
+        (
+            "schema",
+            Manifest {
+                schema_version: 3,
+                ..base.clone()
+            },
+            "campaign_hash 0123456789abcdef, schema 3, seed 1",
+        ),
+    ];
+    for (what, other, says) in cases {
+        // The writer refuses to mix them (tests/campaign.rs); copying files in does not ask.
+        let dir = tmp(&format!("mixed-{what}"));
+        let elsewhere = tmp(&format!("mixed-{what}-other"));
+        write_shard_of(&dir, &twenty(), 6, (0, 2), base.clone());
+        write_shard_of(&elsewhere, &twenty(), 10, (1, 2), other);
+        for f in std::fs::read_dir(&elsewhere).unwrap() {
+            let p = f.unwrap().path();
+            std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+        }
+        for args in [
+            &["summarize"][..],
+            &["check", "--min-success", "0.1"],
+            &["plot"],
+            &["replay", "--run", "1"],
+        ] {
+            let o = reentry(args, &dir);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success(), "{what} {args:?}");
+            assert!(
+                err.contains("mixes the results of different campaigns")
+                    && err.contains("part-1-of-2-00000.parquet")
+                    && err.contains("manifest-1-of-2.json")
+                    && err.contains(says),
+                "{what} {args:?}: {err}"
+            );
+            assert_eq!(err.trim().lines().count(), 1, "{what} {args:?}: {err}");
+        }
+    }
+    // A manifest whose run count was edited below the rows present.
+    let edited = tmp("edited-runs");
+    write(&edited, &twenty(), 20, 6);
+    let m = edited.join("manifest-0-of-1.json");
+    let text = std::fs::read_to_string(&m).unwrap();
+    std::fs::write(&m, text.replace("\"runs\": 20", "\"runs\": 10")).unwrap();
+    let o = reentry(&["check", "--min-success", "0.1"], &edited);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("10 rows hold run ids beyond the 10 runs its manifests name (first: run 10)"),
+        "{err}"
+    );
+    // A manifest listing a part with other rows than the file holds.
+    let relisted = tmp("edited-rows");
+    write(&relisted, &twenty(), 20, 6);
+    let m = relisted.join("manifest-0-of-1.json");
+    let text = std::fs::read_to_string(&m).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let first = v["parts"][0]["file"].as_str().unwrap().to_string();
+    let mut v = v;
+    v["parts"][0]["rows"] = serde_json::json!(5);
+    std::fs::write(&m, serde_json::to_string(&v).unwrap()).unwrap();
+    let o = reentry(&["summarize"], &relisted);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("lists {first} with 5 rows, the file holds 6")),
+        "{err}"
+    );
 }

@@ -260,7 +260,7 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
         .arg(&c)
         .arg("--out")
         .arg(&out)
-        .env("REENTRY_FAULT_INJECT", "panic:1,nonfinite:4")
+        .args(["--inject-faults", "panic:1,nonfinite:4"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -550,6 +550,91 @@ fn sizes_and_counts_are_bounded_before_any_work() {
 }
 
 #[test]
+fn another_campaigns_parts_are_refused_with_or_without_their_manifest() {
+    let dir = tmp("foreign");
+    let a = small_campaign(&dir, 4, "random");
+    let done = dir.join("done");
+    run(&a, &done, &[]);
+    // The same campaign with another seed: another text, another hash.
+    let b = dir.join("other-seed.toml");
+    let text = std::fs::read_to_string(&a).unwrap();
+    std::fs::write(&b, text.replace("seed = 11", "seed = 12")).unwrap();
+    // A copy of the finished directory that lost its manifest and its second part.
+    let lost = dir.join("lost");
+    std::fs::create_dir_all(&lost).unwrap();
+    std::fs::copy(
+        done.join("part-0-of-1-00000.parquet"),
+        lost.join("part-0-of-1-00000.parquet"),
+    )
+    .unwrap();
+    for extra in [&[][..], &["--resume"]] {
+        let o = reentry()
+            .arg("run")
+            .arg(&b)
+            .arg("--out")
+            .arg(&lost)
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?} mixed two campaigns");
+        assert!(
+            err.contains("part-0-of-1-00000.parquet")
+                && err.contains("holds results of a different campaign file"),
+            "{extra:?}: {err}"
+        );
+        assert!(!err.contains("offline reference"), "{extra:?}: {err}");
+    }
+    let names: Vec<String> = std::fs::read_dir(&lost)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(names, ["part-0-of-1-00000.parquet"], "nothing was written");
+    // The same campaign without --resume is refused too (the parts are the data); with it,
+    // the lost runs are flown again and the rows equal the uninterrupted ones.
+    let o = reentry()
+        .arg("run")
+        .arg(&a)
+        .arg("--out")
+        .arg(&lost)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    run(&a, &lost, &["--resume"]);
+    assert_eq!(rows(&lost), rows(&done));
+}
+
+#[test]
+fn a_write_failure_stops_the_campaign_and_keeps_the_complete_parts() {
+    let dir = tmp("write-fault");
+    let c = small_campaign(&dir, 10, "random");
+    let out = dir.join("out");
+    // Parts of 2 runs; the second part's write fails, as on a full disk.
+    let o = reentry()
+        .arg("run")
+        .arg(&c)
+        .arg("--out")
+        .arg(&out)
+        .args(["--threads", "1", "--inject-faults", "write:1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("injected write failure")
+            && err.contains("stopped after 4 of the 10 runs to fly"),
+        "{err}"
+    );
+    assert_eq!(rows(&out).len(), 2, "the first part stays, complete");
+    // Resume flies the rest, and the rows equal an uninterrupted campaign's.
+    run(&c, &out, &["--resume"]);
+    let whole = dir.join("whole");
+    run(&c, &whole, &[]);
+    assert_eq!(rows(&out), rows(&whole));
+}
+
+#[test]
 fn replay_reproduces_a_dispersed_run_exactly_and_reports_a_mismatch() {
     let dir = tmp("replay");
     let c = small_campaign(&dir, 4, "latin_hypercube");
@@ -613,7 +698,7 @@ fn replay_reproduces_a_dispersed_run_exactly_and_reports_a_mismatch() {
         .arg(&out)
         .args(["--run", &id.to_string(), "--no-plots", "--out"])
         .arg(dir.join("bad"))
-        .env("REENTRY_FAULT_INJECT", format!("panic:{id}"))
+        .args(["--inject-faults", &format!("panic:{id}")])
         .output()
         .unwrap();
     assert!(!o.status.success());

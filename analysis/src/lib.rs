@@ -119,11 +119,101 @@ pub fn files_named(dir: &Path, prefix: &str, suffix: &str) -> std::io::Result<Ve
     Ok(v)
 }
 
-fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
+/// What identifies the campaign a file belongs to: the hash of its campaign text, its schema
+/// version and master seed (a part's footer metadata, a manifest's fields).
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+struct Identity {
+    campaign_hash: String,
+    schema_version: String,
+    master_seed: String,
+}
+
+impl std::fmt::Display for Identity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "campaign_hash {}, schema {}, seed {}",
+            self.campaign_hash, self.schema_version, self.master_seed
+        )
+    }
+}
+
+/// Every file with its identity must agree: one directory, one campaign (a copied shard of
+/// another seed, a part written by an older schema). The error names the odd files.
+fn one_identity(dir: &Path, files: &[(PathBuf, Identity)]) -> Result<(), AnalysisError> {
+    let mut groups: std::collections::BTreeMap<&Identity, Vec<&Path>> = Default::default();
+    for (p, id) in files {
+        groups.entry(id).or_default().push(p);
+    }
+    if groups.len() <= 1 {
+        return Ok(());
+    }
+    // The largest group is taken for the campaign; the others are named.
+    let mut by_size: Vec<(&Identity, Vec<&Path>)> = groups.into_iter().collect();
+    by_size.sort_by_key(|(_, v)| std::cmp::Reverse(v.len()));
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default()
+    };
+    let odd: Vec<String> = by_size[1..]
+        .iter()
+        .map(|(id, files)| {
+            let shown: Vec<String> = files.iter().take(3).map(|p| name(p)).collect();
+            let more = files.len().saturating_sub(3);
+            format!(
+                "{}{} ({id})",
+                shown.join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            )
+        })
+        .collect();
+    Err(io(
+        dir,
+        format!(
+            "mixes the results of different campaigns: {} differ from the other {} files ({}); keep one campaign per directory",
+            odd.join("; "),
+            by_size[0].1.len(),
+            by_size[0].0
+        ),
+    ))
+}
+
+/// A manifest's identity and the parts it lists, with their row counts.
+type ManifestParts = (Identity, Vec<(String, u64)>);
+
+/// Every manifest of a directory: what they expect, and each one's file, identity and parts.
+type Manifests = (Option<Expected>, Vec<(PathBuf, ManifestParts)>);
+
+fn manifests(dir: &Path) -> Result<Manifests, AnalysisError> {
     let mut exp: Option<Expected> = None;
+    let mut listed = Vec::new();
     for p in files_named(dir, "manifest-", ".json").map_err(|e| io(dir, e))? {
         let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
         let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
+        let field = |k: &str| match &v[k] {
+            serde_json::Value::String(s) => s.clone(),
+            serde_json::Value::Null => String::new(),
+            other => other.to_string(),
+        };
+        let identity = Identity {
+            campaign_hash: field("campaign_hash"),
+            schema_version: field("schema_version"),
+            master_seed: field("master_seed"),
+        };
+        let parts: Vec<(String, u64)> = v["parts"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|e| Some((e["file"].as_str()?.to_string(), e["rows"].as_u64()?)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        listed.push((p.clone(), (identity, parts)));
         let runs = v["runs"].as_u64().ok_or_else(|| io(&p, "no runs"))?;
         let shard = v["shard"]
             .as_str()
@@ -159,7 +249,7 @@ fn manifests(dir: &Path) -> Result<Option<Expected>, AnalysisError> {
     if let Some(e) = exp.as_mut() {
         e.shards.sort();
     }
-    Ok(exp)
+    Ok((exp, listed))
 }
 
 impl Results {
@@ -173,14 +263,45 @@ impl Results {
             return Err(io(dir, "no such results directory"));
         }
         let mut frame: Option<DataFrame> = None;
+        let (expected, listed) = manifests(dir)?;
+        let mut identities: Vec<(PathBuf, Identity)> = listed
+            .iter()
+            .map(|(p, (id, _))| (p.clone(), id.clone()))
+            .collect();
+        let mut rows_of: std::collections::BTreeMap<String, u64> = Default::default();
         for p in files_named(dir, "part-", ".parquet").map_err(|e| io(dir, e))? {
             let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
-            let df = ParquetReader::new(f)
-                .finish()
-                .map_err(|e| AnalysisError::Polars {
-                    path: p.display().to_string(),
-                    source: e,
-                })?;
+            let pol_p = |e: PolarsError| AnalysisError::Polars {
+                path: p.display().to_string(),
+                source: e,
+            };
+            let mut reader = ParquetReader::new(f);
+            let kv: Vec<(String, String)> = reader
+                .get_metadata()
+                .map_err(pol_p)?
+                .key_value_metadata
+                .iter()
+                .flatten()
+                .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+                .collect();
+            let get = |k: &str| {
+                kv.iter()
+                    .find(|(key, _)| key == k)
+                    .map(|(_, v)| v.clone())
+                    .unwrap_or_default()
+            };
+            identities.push((
+                p.clone(),
+                Identity {
+                    campaign_hash: get("campaign_hash"),
+                    schema_version: get("schema_version"),
+                    master_seed: get("master_seed"),
+                },
+            ));
+            let df = reader.finish().map_err(pol_p)?;
+            if let Some(n) = p.file_name() {
+                rows_of.insert(n.to_string_lossy().to_string(), df.height() as u64);
+            }
             match frame.as_mut() {
                 None => frame = Some(df),
                 Some(all) => {
@@ -206,12 +327,46 @@ impl Results {
             (Some(a), Some(b)) if b > a => names[a + 1..b].to_vec(),
             _ => Vec::new(),
         };
-        Ok(Self {
+        one_identity(dir, &identities)?;
+        // A manifest lists each part it saw written with its rows; a part on disk with other
+        // rows was replaced or edited. (A listed part that is gone is a missing shard's runs,
+        // reported as such; a part the manifest does not list is one written just before a
+        // kill, and is data.)
+        for (m, (_, parts)) in &listed {
+            for (file, rows) in parts {
+                if let Some(&found) = rows_of.get(file)
+                    && found != *rows
+                {
+                    return Err(io(
+                        m,
+                        format!("lists {file} with {rows} rows, the file holds {found}"),
+                    ));
+                }
+            }
+        }
+        let results = Self {
             frame,
-            expected: manifests(dir)?,
+            expected,
             quantities,
             dir: dir.to_path_buf(),
-        })
+        };
+        if let Some(e) = &results.expected
+            && results.frame.height() > 0
+        {
+            let ids = results.run_ids()?;
+            let beyond: Vec<&u64> = ids.iter().filter(|&&id| id >= e.runs).collect();
+            if let Some(first) = beyond.first() {
+                return Err(io(
+                    dir,
+                    format!(
+                        "{} rows hold run ids beyond the {} runs its manifests name (first: run {first})",
+                        beyond.len(),
+                        e.runs
+                    ),
+                ));
+            }
+        }
+        Ok(results)
     }
 
     fn pol(&self, e: PolarsError) -> AnalysisError {

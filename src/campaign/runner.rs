@@ -8,6 +8,7 @@ use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;
 use crate::vehicle::CoeffFactors;
 use rayon::prelude::*;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
@@ -69,6 +70,8 @@ pub struct RunOptions {
     pub shard: Shard,
     /// Continue an interrupted campaign in `out`.
     pub resume: bool,
+    /// Faults to inject (tests of the failure paths; [`Faults::none`] otherwise).
+    pub faults: Faults,
     /// Show a progress bar (it stays quiet when stderr is not a terminal anyway).
     pub progress: bool,
 }
@@ -88,6 +91,18 @@ pub enum CampaignError {
     /// A run option out of its range.
     #[error("{0}")]
     Options(String),
+    /// Writing a part failed: the campaign stopped there.
+    #[error(
+        "{source}; stopped after {flown} of the {to_fly} runs to fly (the complete parts stay; --resume continues from them)"
+    )]
+    Write {
+        /// The write error.
+        source: DatasetError,
+        /// Runs flown before stopping (those of the failed part included).
+        flown: u64,
+        /// Runs this invocation had to fly.
+        to_fly: u64,
+    },
 }
 
 /// Most worker threads a campaign may be given: far above any node's cores (each thread
@@ -177,27 +192,64 @@ pub fn replay_run(
     reference_eta: &CoeffFactors,
     run_id: u64,
     history_hz: f64,
+    faults: &Faults,
 ) -> RunRow {
     let mut inputs = campaign.inputs(run_id, campaign.strata().as_ref());
     inputs.flight.history_hz = history_hz;
-    fly_run(campaign, reference, reference_eta, None, inputs)
+    fly_run(campaign, reference, reference_eta, None, inputs, faults)
 }
 
-/// Test hook: `REENTRY_FAULT_INJECT="panic:3,nonfinite:5"` makes run 3 panic and run 5's
-/// state overflow to non-finite, to exercise the failure paths (docs/campaigns.md).
-fn injected_fault(run_id: u64) -> Option<&'static str> {
-    let spec = std::env::var("REENTRY_FAULT_INJECT").ok()?;
-    for item in spec.split(',') {
-        let (kind, id) = item.split_once(':')?;
-        if id.trim().parse::<u64>().ok() == Some(run_id) {
-            return match kind.trim() {
-                "panic" => Some("panic"),
-                "nonfinite" => Some("nonfinite"),
-                _ => None,
-            };
-        }
+/// Faults to inject, to exercise the failure paths (docs/campaigns.md): an explicit option
+/// of the run API (the CLI's hidden `--inject-faults`), never read from the environment.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Faults {
+    /// Runs that panic inside the flight (an `error` row).
+    pub panic_runs: BTreeSet<u64>,
+    /// Runs whose state overflows to non-finite (an absurd drag factor: an `error` row).
+    pub nonfinite_runs: BTreeSet<u64>,
+    /// Writing part files fails from this part of the invocation on (0: the first), as on a
+    /// full disk.
+    pub fail_writes_from_part: Option<usize>,
+}
+
+impl Faults {
+    /// No fault.
+    pub fn none() -> Self {
+        Self::default()
     }
-    None
+
+    /// Parse `"panic:3,nonfinite:5,write:0"` (run 3 panics, run 5 overflows, writing fails
+    /// from the first part).
+    pub fn parse(spec: &str) -> Result<Self, String> {
+        let mut f = Self::default();
+        for item in spec.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+            let (kind, n) = item
+                .split_once(':')
+                .ok_or_else(|| format!("--inject-faults: expected KIND:N, got `{item}`"))?;
+            let n: u64 = n
+                .trim()
+                .parse()
+                .map_err(|_| format!("--inject-faults: bad number in `{item}`"))?;
+            match kind.trim() {
+                "panic" => {
+                    f.panic_runs.insert(n);
+                }
+                "nonfinite" => {
+                    f.nonfinite_runs.insert(n);
+                }
+                "write" => {
+                    f.fail_writes_from_part =
+                        Some(usize::try_from(n).map_err(|_| format!("--inject-faults: `{item}`"))?);
+                }
+                other => {
+                    return Err(format!(
+                        "--inject-faults: unknown fault `{other}` (panic, nonfinite, write)"
+                    ));
+                }
+            }
+        }
+        Ok(f)
+    }
 }
 
 /// Fly one run; never panics (a panic inside becomes the row's `error`). `shared` is the
@@ -208,16 +260,17 @@ pub fn fly_run(
     reference_eta: &CoeffFactors,
     shared: Option<&SharedGains>,
     inputs: RunInputs,
+    faults: &Faults,
 ) -> RunRow {
-    let fault = injected_fault(inputs.run_id);
     let mut flight = inputs.flight.clone();
-    if fault == Some("nonfinite") {
+    if faults.nonfinite_runs.contains(&inputs.run_id) {
         // A valid but absurd drag factor: the state overflows to non-finite within a step.
         flight.truth_eta.d0 = 1e300;
     }
+    let panics = faults.panic_runs.contains(&inputs.run_id);
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        if fault == Some("panic") {
-            panic!("injected fault (REENTRY_FAULT_INJECT)");
+        if panics {
+            panic!("injected fault (--inject-faults)");
         }
         fly_shared(&flight, reference, reference_eta, shared)
     }));
@@ -482,43 +535,78 @@ pub fn run_campaign(
         )
         .expect("static template"),
     );
+    let n_todo = todo.len() as u64;
     let (tx, rx) = mpsc::channel::<RunRow>();
     let part_runs = campaign.output.part_runs;
     let (mut successes, mut errors, mut flown) = (0u64, 0u64, 0u64);
+    // Set on the first write error: the workers start no further run (the complete parts
+    // stay; `--resume` continues from them).
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let faults = &opts.faults;
+    let mut parts_written = 0usize;
+    let mut write = |dataset: &mut Dataset, rows: &[RunRow]| -> Result<(), DatasetError> {
+        if faults
+            .fail_writes_from_part
+            .is_some_and(|k| parts_written >= k)
+        {
+            return Err(DatasetError::Io {
+                path: opts.out.display().to_string(),
+                message: "injected write failure (--inject-faults)".into(),
+            });
+        }
+        dataset.write_part(&rows_table(&quantities, rows))?;
+        parts_written += 1;
+        Ok(())
+    };
     let write_result = std::thread::scope(|scope| -> Result<(), DatasetError> {
-        let producer = scope.spawn(|| {
+        let stop = &stop;
+        let producer = scope.spawn(move || {
             pool.install(|| {
                 todo.par_iter().for_each_with(tx, |tx, &id| {
+                    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                        return;
+                    }
                     let inputs = campaign.inputs(id, strata.as_ref());
-                    let row = fly_run(campaign, &reference, &eta, shared.as_ref(), inputs);
-                    // The receiver outlives the producers unless writing failed, in which
-                    // case the campaign is stopping anyway.
-                    let _ = tx.send(row);
+                    let row = fly_run(campaign, &reference, &eta, shared.as_ref(), inputs, faults);
+                    // The receiver outlives the producers unless writing failed.
+                    if tx.send(row).is_err() {
+                        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                    }
                 });
             })
         });
         let mut buffer: Vec<RunRow> = Vec::with_capacity(part_runs);
         let mut result = Ok(());
-        for row in rx {
+        for row in rx.iter() {
             flown += 1;
             successes += row.success as u64;
             errors += (row.status == "error") as u64;
             bar.inc(1);
             bar.set_message(format!("{successes} successes"));
             buffer.push(row);
-            if buffer.len() >= part_runs && result.is_ok() {
-                result = dataset.write_part(&rows_table(&quantities, &buffer));
+            if buffer.len() >= part_runs {
+                result = write(&mut dataset, &buffer);
                 buffer.clear();
+                if result.is_err() {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                    break;
+                }
             }
         }
+        // Dropping the receiver makes the runs in flight end their workers' loops.
+        drop(rx);
         if !buffer.is_empty() && result.is_ok() {
-            result = dataset.write_part(&rows_table(&quantities, &buffer));
+            result = write(&mut dataset, &buffer);
         }
         let _ = producer.join();
         result
     });
     bar.finish_and_clear();
-    write_result?;
+    write_result.map_err(|source| CampaignError::Write {
+        source,
+        flown,
+        to_fly: n_todo,
+    })?;
     Ok(CampaignSummary {
         runs_in_shard: in_shard,
         already_done: already,

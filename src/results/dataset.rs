@@ -75,6 +75,18 @@ pub enum DatasetError {
         /// Its N.
         n_found: String,
     },
+    /// A part file of the directory was written by another campaign (file text).
+    #[error(
+        "{file} holds results of a different campaign file ({found} vs {expected}); give another --out"
+    )]
+    Foreign {
+        /// The part file.
+        file: String,
+        /// Its campaign hash.
+        found: String,
+        /// Hash of the campaign given.
+        expected: String,
+    },
     /// Another process is writing this shard into the directory.
     #[error(
         "{dir}: shard {shard} is being written by another process (lock {lock} held); wait for it or cancel it before resuming"
@@ -160,6 +172,32 @@ impl Dataset {
         }
         if mpath.exists() && !resume {
             return Err(DatasetError::Exists(dir.display().to_string()));
+        }
+        if dir.is_dir() {
+            // The parts are the data, manifest or not: a directory whose manifest was lost
+            // still holds another campaign's rows, and resume counts runs from the parts.
+            let prefix = format!("part-{tag}-");
+            for p in files_named(dir, "part-", ".parquet")? {
+                let meta = part_metadata(&p)?;
+                let hash = meta
+                    .iter()
+                    .find(|(k, _)| k == "campaign_hash")
+                    .map(|(_, v)| v.clone())
+                    .unwrap_or_default();
+                if hash != manifest.campaign_hash {
+                    return Err(DatasetError::Foreign {
+                        file: p.display().to_string(),
+                        found: hash,
+                        expected: manifest.campaign_hash.clone(),
+                    });
+                }
+                let mine = p
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with(&prefix));
+                if mine && !resume {
+                    return Err(DatasetError::Exists(dir.display().to_string()));
+                }
+            }
         }
         Ok(())
     }
@@ -325,22 +363,26 @@ pub fn part_with_run(
         if !part_run_ids(&p)?.contains(&run_id) {
             continue;
         }
-        let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
-        let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
-            .map_err(|e| io(&p, e))?;
-        let meta = b
-            .metadata()
-            .file_metadata()
-            .key_value_metadata()
-            .map(|kv| {
-                kv.iter()
-                    .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let meta = part_metadata(&p)?;
         return Ok(Some((p, meta)));
     }
     Ok(None)
+}
+
+/// A part file's key-value metadata (from its footer).
+fn part_metadata(p: &Path) -> Result<PartMetadata, DatasetError> {
+    let f = std::fs::File::open(p).map_err(|e| io(p, e))?;
+    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .map_err(|e| io(p, e))?;
+    Ok(b.metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .map(|kv| {
+            kv.iter()
+                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                .collect()
+        })
+        .unwrap_or_default())
 }
 
 /// Rows of a complete part file (from its footer).
