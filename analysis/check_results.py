@@ -1,5 +1,6 @@
 """Open a campaign's results directory with Python polars and pyarrow and check the schema
-documented in docs/results.md (schema version 2). Exit status 1 on any mismatch.
+documented in docs/results.md (schema version 4), and run the docs' polars, pyarrow and DuckDB
+one-liners on it. Exit status 1 on any mismatch.
 
 Usage: python3 analysis/check_results.py RESULTS_DIR [--runs N]
 """
@@ -54,6 +55,14 @@ REQUIRED = {
 }
 
 
+# docs/results.md's one-liners with DIR for the directory (the docs show results/dispersion).
+ONE_LINERS = [
+    'pl.read_parquet("DIR/part-*.parquet")',
+    'pyarrow.dataset.dataset("DIR", format="parquet", exclude_invalid_files=True)',
+    "duckdb.sql(\"SELECT * FROM read_parquet('DIR/part-*.parquet')\")",
+]
+
+
 def fail(msg):
     print(f"check_results: {msg}", file=sys.stderr)
     sys.exit(1)
@@ -83,16 +92,32 @@ def main():
         fail(f"unexpected statuses {bad}")
     if df.filter(pl.col("success") & (pl.col("status") != "ok")).height:
         fail("a success that is not ok")
-    # pyarrow sees the same rows, and the key-value metadata of docs/results.md.
-    table = ds.dataset(parts, format="parquet").to_table()
-    if table.num_rows != df.height:
-        fail("pyarrow and polars disagree on the row count")
-    meta = pq.read_metadata(parts[0]).metadata
-    for key in [b"campaign", b"campaign_hash", b"schema_version", b"reentry_version", b"master_seed"]:
-        if key not in meta:
-            fail(f"metadata key {key.decode()} missing")
-    if meta[b"schema_version"] != b"4":
-        fail(f"schema version {meta[b'schema_version']!r}")
+    # The one-liners of docs/results.md, verbatim, on the directory itself (manifests and the
+    # lock file beside the parts): polars, pyarrow and DuckDB see the same rows.
+    doc = open(os.path.join(os.path.dirname(__file__), "..", "docs", "results.md")).read()
+    for line in ONE_LINERS:
+        if line.replace("DIR", "results/dispersion") not in doc:
+            fail(f"docs/results.md no longer shows `{line}`")
+    import duckdb
+
+    counts = {
+        "polars": pl.read_parquet(f"{root}/part-*.parquet").height,
+        "pyarrow": ds.dataset(root, format="parquet", exclude_invalid_files=True).to_table().num_rows,
+        "duckdb": len(duckdb.sql(f"SELECT * FROM read_parquet('{root}/part-*.parquet')").fetchall()),
+    }
+    if set(counts.values()) != {df.height}:
+        fail(f"the readers disagree on the row count: {counts}, expected {df.height}")
+    # The key-value metadata of docs/results.md, in the footer and in the Arrow schema.
+    keys = [b"campaign", b"campaign_hash", b"schema_version", b"reentry_version", b"master_seed"]
+    for where, meta in [
+        ("footer", pq.read_metadata(parts[0]).metadata),
+        ("Arrow schema", pq.read_table(parts[0]).schema.metadata),
+    ]:
+        for key in keys:
+            if not meta or key not in meta:
+                fail(f"metadata key {key.decode()} missing from the {where}")
+        if meta[b"schema_version"] != b"4":
+            fail(f"schema version {meta[b'schema_version']!r} in the {where}")
     manifests = glob.glob(os.path.join(root, "manifest-*.json"))
     if not manifests:
         fail("no manifest")

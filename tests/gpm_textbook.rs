@@ -94,11 +94,8 @@ impl OptimalControlProblem<3, 1> for Brachistochrone {
         let (s, c) = u[0].sin_cos();
         [x[2] * s, x[2] * c, c * self.g]
     }
-    fn has_mayer(&self) -> bool {
-        true
-    }
-    fn mayer<T: Real>(&self, _x0: &[T; 3], _xf: &[T; 3], tf: T) -> T {
-        tf
+    fn mayer<T: Real>(&self, _x0: &[T; 3], _xf: &[T; 3], tf: T) -> Option<T> {
+        Some(tf)
     }
 }
 
@@ -222,4 +219,55 @@ fn a_start_beyond_a_path_limit_converges_with_a_recovery_window() {
         0.225 - l
     );
     assert!(excess_inside >= 0.225 - l - 1e-3, "{excess_inside}");
+}
+
+/// The brachistochrone posed in millimetres with no state bounds: the solver scales each
+/// state by its guess (the half range), reports the scales it used, and reaches the same
+/// cycloid time as in metres.
+#[test]
+fn unbounded_states_are_scaled_by_the_guess() {
+    let (xf, yf, g) = (2000.0, 2000.0, 10_000.0);
+    let mut spec = ProblemSpec::<3, 1>::new(
+        0.0,
+        FinalTime::Free {
+            lower: 0.1,
+            upper: 5.0,
+        },
+    );
+    spec.control_bounds = Bounds {
+        lower: [0.0],
+        upper: [std::f64::consts::PI],
+    };
+    spec.initial = [
+        Boundary::Fixed(0.0),
+        Boundary::Fixed(0.0),
+        Boundary::Fixed(0.0),
+    ];
+    spec.terminal = [Boundary::Fixed(xf), Boundary::Fixed(yf), Boundary::Free];
+    let mesh = Mesh::uniform(4, 8);
+    let guess = InitialGuess {
+        times_s: vec![0.0, 1.0],
+        states: vec![[0.0, 0.0, 0.0], [xf, yf, 6000.0]],
+        controls: vec![[1.0], [1.0]],
+    };
+    let solve = |spec: &ProblemSpec<3, 1>| {
+        Gpm::new(spec, &mesh, ScpSettings::default())
+            .unwrap()
+            .solve(&Brachistochrone { g }, spec, &guess)
+            .unwrap()
+    };
+    let sol = solve(&spec);
+    assert_eq!(sol.status, Status::Converged, "{}", sol.message);
+    assert_eq!(sol.state_scale, [1000.0, 1000.0, 3000.0]);
+    assert_eq!(sol.control_scale, [0.5 * std::f64::consts::PI]);
+    let exact = cycloid_time(xf, yf, g);
+    assert!(
+        (sol.tf_s - exact).abs() <= 1e-4 * exact,
+        "tf = {} (cycloid {exact})",
+        sol.tf_s
+    );
+    // At scale 1 (what an unbounded state used to get) the same problem does not converge.
+    spec.state_scale = Some([1.0; 3]);
+    let unscaled = solve(&spec);
+    assert_ne!(unscaled.status, Status::Converged, "{}", unscaled.tf_s);
 }

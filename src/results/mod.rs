@@ -161,7 +161,15 @@ impl Table {
                 }
             })
             .collect();
-        let schema = Arc::new(Schema::new(fields));
+        // The metadata goes both into the footer (parquet readers, `reentry` itself) and into
+        // the embedded Arrow schema (what pyarrow's `read_table(f).schema.metadata` shows).
+        let schema = Arc::new(Schema::new_with_metadata(
+            fields,
+            metadata
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect::<std::collections::HashMap<String, String>>(),
+        ));
         let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(|e| fmt(&e))?;
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::default()))

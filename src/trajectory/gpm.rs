@@ -227,6 +227,12 @@ pub struct Solution<const NX: usize, const NU: usize> {
     pub node_controls: Vec<[f64; NU]>,
     /// Per-iteration log.
     pub history: Vec<IterationLog>,
+    /// The scale each state was solved in: the half range of its bounds, the problem's own
+    /// [`ProblemSpec::state_scale`], or, for a state without both bounds, the guess's half
+    /// range.
+    pub state_scale: [f64; NX],
+    /// The same for the controls.
+    pub control_scale: [f64; NU],
     segs: Vec<Segment>,
 }
 
@@ -590,8 +596,30 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             self.np = problem.path_count();
             self.nlr = problem.lagrange_residual_count();
             self.nmr = problem.mayer_residual_count();
-            self.has_lagrange = problem.has_lagrange();
-            self.has_mayer = problem.has_mayer();
+            // A problem has a term or has not; asked once, at the guess's first point.
+            let (x0g, u0g, t0g) = (
+                guess.states.first().copied().unwrap_or([0.0; NX]),
+                guess.controls.first().copied().unwrap_or([0.0; NU]),
+                guess.times_s.first().copied().unwrap_or(spec.t0_s),
+            );
+            let xfg = guess.states.last().copied().unwrap_or(x0g);
+            let tfg = guess.times_s.last().copied().unwrap_or(t0g);
+            self.has_lagrange = problem.lagrange(&x0g, &u0g, t0g).is_some();
+            self.has_mayer = problem.mayer(&x0g, &xfg, tfg).is_some();
+            // A component without finite bounds or a given scale is scaled by the guess: a
+            // problem posed in feet or in millimetres must not meet the QP solver at scale 1.
+            let bx = &spec.state_bounds;
+            for i in 0..NX {
+                if spec.state_scale.is_none() && !bounded(bx.lower[i], bx.upper[i]) {
+                    (self.sx[i], self.cx[i]) = guess_scale(guess.states.iter().map(|x| x[i]));
+                }
+            }
+            let bu = &spec.control_bounds;
+            for l in 0..NU {
+                if spec.control_scale.is_none() && !bounded(bu.lower[l], bu.upper[l]) {
+                    (self.su[l], self.cu[l]) = guess_scale(guess.controls.iter().map(|u| u[l]));
+                }
+            }
             self.masks = Some(self.detect(problem, guess));
             self.hess_vars = if self.settings.exact_hessian {
                 self.detect_hessian(problem, guess)
@@ -906,6 +934,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             node_states: nodes.iter().map(|n| n.x).collect(),
             node_controls: nodes.iter().map(|n| n.u).collect(),
             history,
+            state_scale: self.sx,
+            control_scale: self.su,
             segs: self.segs.clone(),
         }
     }
@@ -1060,7 +1090,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 }
             }
             if self.has_lagrange {
-                let ld = problem.lagrange(&xd, &ud, td);
+                let ld = problem.lagrange(&xd, &ud, td).unwrap_or(Dual64::from(0.0));
                 e.l = ld.re;
                 put_derivative(c, ld.eps, &mut e.lx, &mut e.lu, &mut e.lt);
             }
@@ -1122,7 +1152,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     Dual64::new(xf[i], if c == NX + i { 1.0 } else { 0.0 })
                 });
                 let td = Dual64::new(tf, if c == 2 * NX { 1.0 } else { 0.0 });
-                let v = problem.mayer(&x0d, &xfd, td);
+                let v = problem.mayer(&x0d, &xfd, td).unwrap_or(Dual64::from(0.0));
                 b.phi = v.re;
                 if c < NX {
                     b.phi_x0[c] = v.eps;
@@ -1741,8 +1771,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                         v += nu[p] * gd[p].eps1eps2;
                     }
                 }
-                if lag_w != 0.0 {
-                    v += lag_w * problem.lagrange(&xd, &ud, td).eps1eps2;
+                if lag_w != 0.0
+                    && let Some(l) = problem.lagrange(&xd, &ud, td)
+                {
+                    v += lag_w * l.eps1eps2;
                 }
                 let v = v * scale(va) * scale(vb);
                 h[a * n + b] = v;
@@ -2084,6 +2116,34 @@ fn with_values(m: &CscMatrix<f64>, v: &[f64]) -> CscMatrix<f64> {
     CscMatrix::new(m.m, m.n, m.colptr.clone(), m.rowval.clone(), v.to_vec())
 }
 
+/// Both bounds finite and apart: the half range scales the component.
+fn bounded(lo: f64, hi: f64) -> bool {
+    lo.is_finite() && hi.is_finite() && hi > lo
+}
+
+/// Scale and centre of a component without bounds, from its guess values: the half range,
+/// or the magnitude where the guess is constant, or 1 where it is zero throughout.
+fn guess_scale(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return (1.0, 0.0);
+    }
+    let half = 0.5 * (hi - lo);
+    let mag = lo.abs().max(hi.abs());
+    let s = if half > 1e-6 * mag {
+        half
+    } else if mag > 0.0 {
+        mag
+    } else {
+        1.0
+    };
+    (s, 0.5 * (hi + lo))
+}
+
 fn scales<const N: usize>(
     lo: &[f64; N],
     hi: &[f64; N],
@@ -2092,7 +2152,7 @@ fn scales<const N: usize>(
     let mut s = [1.0; N];
     let mut c = [0.0; N];
     for i in 0..N {
-        if lo[i].is_finite() && hi[i].is_finite() && hi[i] > lo[i] {
+        if bounded(lo[i], hi[i]) {
             s[i] = 0.5 * (hi[i] - lo[i]);
             c[i] = 0.5 * (hi[i] + lo[i]);
         }

@@ -82,7 +82,8 @@ pub struct ProblemSpec<const NX: usize, const NU: usize> {
     /// Terminal conditions.
     pub terminal: [Boundary; NX],
     /// Optional state scales (the solver works on (x − center)/scale); by default the half
-    /// range of finite bounds, else 1.
+    /// range of finite bounds, else the guess's half range (its magnitude where it is
+    /// constant, 1 where it is zero). The solution reports the scales used.
     pub state_scale: Option<[f64; NX]>,
     /// Optional control scales, as for states.
     pub control_scale: Option<[f64; NU]>,
@@ -135,13 +136,10 @@ pub trait OptimalControlProblem<const NX: usize, const NU: usize> {
     /// Path constraint values into `out` (length `path_count()`).
     fn path<T: Real>(&self, _x: &[T; NX], _u: &[T; NU], _t: T, _out: &mut [T]) {}
 
-    /// True if `mayer` is not identically zero.
-    fn has_mayer(&self) -> bool {
-        false
-    }
-    /// Mayer term φ(x0, xf, tf).
-    fn mayer<T: Real>(&self, _x0: &[T; NX], _xf: &[T; NX], _tf: T) -> T {
-        T::from(0.0)
+    /// Mayer term φ(x0, xf, tf); `None` (the default) for a problem without one. A problem
+    /// returns `Some` for every argument or for none: the solver asks once, at the guess.
+    fn mayer<T: Real>(&self, _x0: &[T; NX], _xf: &[T; NX], _tf: T) -> Option<T> {
+        None
     }
     /// Number of Mayer least-squares residuals.
     fn mayer_residual_count(&self) -> usize {
@@ -150,13 +148,10 @@ pub trait OptimalControlProblem<const NX: usize, const NU: usize> {
     /// Mayer residuals ρ_M(xf, tf) into `out`; they add ½‖ρ_M‖² to the cost.
     fn mayer_residuals<T: Real>(&self, _xf: &[T; NX], _tf: T, _out: &mut [T]) {}
 
-    /// True if `lagrange` is not identically zero.
-    fn has_lagrange(&self) -> bool {
-        false
-    }
-    /// Lagrange integrand ℓ(x, u, t).
-    fn lagrange<T: Real>(&self, _x: &[T; NX], _u: &[T; NU], _t: T) -> T {
-        T::from(0.0)
+    /// Lagrange integrand ℓ(x, u, t); `None` (the default) for a problem without one, with
+    /// the same rule as [`OptimalControlProblem::mayer`].
+    fn lagrange<T: Real>(&self, _x: &[T; NX], _u: &[T; NU], _t: T) -> Option<T> {
+        None
     }
     /// Number of Lagrange least-squares residuals.
     fn lagrange_residual_count(&self) -> usize {

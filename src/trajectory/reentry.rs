@@ -115,14 +115,11 @@ impl OptimalControlProblem<12, 3> for ReentryProblem {
         out[2] = ln_q + c.ln() + (v.s_ref_m2 / (v.mass_kg * v.earth.g0() * l.load_factor_max)).ln();
     }
 
-    fn has_mayer(&self) -> bool {
-        matches!(self.cost, ReentryCost::MaxLatitude)
-    }
-
-    fn mayer<T: Real>(&self, _x0: &[T; 12], xf: &[T; 12], _tf: T) -> T {
+    fn mayer<T: Real>(&self, _x0: &[T; 12], xf: &[T; 12], _tf: T) -> Option<T> {
         match self.cost {
-            ReentryCost::MaxLatitude => -xf[2],
-            ReentryCost::TargetMiss { .. } => T::from(0.0),
+            ReentryCost::MaxLatitude => Some(-xf[2]),
+            // The miss is least squares (the Mayer residuals).
+            ReentryCost::TargetMiss { .. } => None,
         }
     }
 
@@ -416,13 +413,10 @@ impl OptimalControlProblem<6, 2> for PointMassProblem {
         let x12 = [x[0], x[1], x[2], x[3], x[4], x[5], u[0], z, u[1], z, z, z];
         self.as_reentry().path(&x12, &[z; 3], t, out);
     }
-    fn has_mayer(&self) -> bool {
-        matches!(self.cost, ReentryCost::MaxLatitude)
-    }
-    fn mayer<T: Real>(&self, _x0: &[T; 6], xf: &[T; 6], _tf: T) -> T {
+    fn mayer<T: Real>(&self, _x0: &[T; 6], xf: &[T; 6], _tf: T) -> Option<T> {
         match self.cost {
-            ReentryCost::MaxLatitude => -xf[2],
-            ReentryCost::TargetMiss { .. } => T::from(0.0),
+            ReentryCost::MaxLatitude => Some(-xf[2]),
+            ReentryCost::TargetMiss { .. } => None,
         }
     }
     fn mayer_residual_count(&self) -> usize {
