@@ -73,3 +73,83 @@ fn a_non_stabilizable_system_is_an_error() {
     .unwrap_err();
     assert_eq!(err, RiccatiError::RNotPositiveDefinite);
 }
+
+/// A random stabilizable 12-state, 3-input system (as in the residual test).
+fn random_system(rng: &mut ChaCha8Rng) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let mut rnd = |r: usize, c: usize| DMatrix::from_fn(r, c, |_, _| StandardNormal.sample(rng));
+    let a: DMatrix<f64> = rnd(12, 12) * 0.5;
+    let b: DMatrix<f64> = rnd(12, 3);
+    let c: DMatrix<f64> = rnd(12, 12);
+    let q = c.transpose() * &c * 0.1 + DMatrix::identity(12, 12) * 1e-3;
+    (a, b, q)
+}
+
+fn stabilizes(a: &DMatrix<f64>, b: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> bool {
+    let k = r.clone().try_inverse().unwrap() * b.transpose() * p;
+    (a - b * k).complex_eigenvalues().iter().all(|l| l.re < 0.0)
+}
+
+#[test]
+fn small_and_badly_conditioned_r_is_solved_not_called_unstabilizable() {
+    // The sign iteration's change dithers at ~1e-12 here; a fixed 1e-13 rule never stopped
+    // and the system was reported unstabilizable.
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    for (label, diag) in [
+        ("R = 1e-6 I", [1e-6, 1e-6, 1e-6]),
+        ("cond(R) = 1e7", [1.0, 1e-3, 1e-7]),
+        ("cond(R) = 1e10", [1.0, 1e-5, 1e-10]),
+    ] {
+        for trial in 0..5 {
+            let (a, b, q) = random_system(&mut rng);
+            let r = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&diag));
+            match solve_care(&a, &b, &q, &r) {
+                Ok(p) => {
+                    let res = care_residual(&a, &b, &q, &r, &p);
+                    assert!(res <= 1e-8, "{label}, trial {trial}: residual {res:e}");
+                    assert!(stabilizes(&a, &b, &r, &p), "{label}, trial {trial}");
+                }
+                // Lost accuracy is said as such, never as a structural failure.
+                Err(RiccatiError::Inaccurate(res)) => {
+                    eprintln!("{label}, trial {trial}: inaccurate ({res:e})")
+                }
+                Err(e) => panic!("{label}, trial {trial}: {e}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn each_failure_has_its_own_error() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let (a, b, q) = random_system(&mut rng);
+    let r = DMatrix::identity(3, 3);
+    // Non-finite data.
+    let mut bad = a.clone();
+    bad[(3, 4)] = f64::NAN;
+    assert_eq!(
+        solve_care(&bad, &b, &q, &r).unwrap_err(),
+        RiccatiError::NonFinite("A")
+    );
+    let mut bad_r = r.clone();
+    bad_r[(0, 0)] = f64::INFINITY;
+    assert_eq!(
+        solve_care(&a, &b, &q, &bad_r).unwrap_err(),
+        RiccatiError::NonFinite("R")
+    );
+    // An indefinite Q.
+    let mut q_ind = q.clone();
+    q_ind[(0, 0)] = -10.0;
+    assert!(matches!(
+        solve_care(&a, &b, &q_ind, &r).unwrap_err(),
+        RiccatiError::QIndefinite(l) if l < 0.0
+    ));
+    // An undamped oscillator the input cannot reach and Q cannot see: the Hamiltonian has
+    // eigenvalues ±i on the axis.
+    let osc = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0]);
+    let b3 = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+    let q3 = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[0.0, 0.0, 1.0]));
+    let e = solve_care(&osc, &b3, &q3, &DMatrix::identity(1, 1)).unwrap_err();
+    assert!(matches!(e, RiccatiError::ImaginaryAxis(_)), "{e}");
+    assert!(e.is_structural());
+    assert!(!RiccatiError::Inaccurate(1e-3).is_structural());
+}

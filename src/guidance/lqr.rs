@@ -170,7 +170,9 @@ pub fn lqr_gain(
     let r = DMatrix::<f64>::identity(3, 3);
     let (p, kind) = match solve_care(&a_s, &b_s, &q, &r) {
         Ok(p) => (p, GainKind::Care),
-        Err(RiccatiError::NotStabilizable(_)) => {
+        // Only a system without a stabilizing solution is shifted; bad data and lost accuracy
+        // are errors (the schedule counts the shifted knots: `GainSchedule::shifted`).
+        Err(e) if e.is_structural() => {
             let shift = SHIFT_PER_S * DMatrix::<f64>::identity(12, 12);
             (solve_care(&(a_s - shift), &b_s, &q, &r)?, GainKind::Shifted)
         }

@@ -12,14 +12,51 @@ pub enum RiccatiError {
     /// Matrix shapes do not fit.
     #[error("dimension mismatch: {0}")]
     Dimensions(String),
+    /// An entry of A, B, Q or R is NaN or infinite.
+    #[error("{0} has a non-finite entry")]
+    NonFinite(&'static str),
     /// R is not positive definite.
     #[error("R is not positive definite")]
     RNotPositiveDefinite,
-    /// The Hamiltonian has eigenvalues on or near the imaginary axis: (A, B) is not
-    /// stabilizable or (A, Q) not detectable.
+    /// Q (its symmetric part) has a negative eigenvalue.
+    #[error("Q is not positive semidefinite (smallest eigenvalue {0:e})")]
+    QIndefinite(f64),
+    /// The Hamiltonian has an eigenvalue on or next to the imaginary axis: a mode of A on the
+    /// axis that the input cannot reach or Q cannot see (no stabilizing solution exists, or
+    /// none that can be computed).
+    #[error(
+        "no stabilizing solution: the Hamiltonian has an eigenvalue next to the imaginary axis ({0})"
+    )]
+    ImaginaryAxis(String),
+    /// (A, B) is not stabilizable: the solution found does not stabilize A − BR⁻¹BᵀP.
     #[error("no stabilizing solution: (A, B) not stabilizable or (A, Q) not detectable ({0})")]
     NotStabilizable(String),
+    /// A stabilizing P was found but its residual is too large to trust.
+    #[error("the solution's relative residual {0:e} exceeds {RESIDUAL_TOLERANCE:e}")]
+    Inaccurate(f64),
 }
+
+impl RiccatiError {
+    /// Whether the system itself has no stabilizing solution (a structural property: a
+    /// shifted problem may then be posed), rather than bad data or lost accuracy.
+    pub fn is_structural(&self) -> bool {
+        matches!(
+            self,
+            RiccatiError::ImaginaryAxis(_) | RiccatiError::NotStabilizable(_)
+        )
+    }
+}
+
+/// Largest relative residual ([`care_residual`]) of a returned solution.
+pub const RESIDUAL_TOLERANCE: f64 = 1e-8;
+
+/// Relative change of the sign iteration below which it has converged.
+const SIGN_TOLERANCE: f64 = 1e-13;
+
+/// Below this relative change, an iteration that no longer halves the change has reached the
+/// rounding floor (a small or badly conditioned R dithers at ~1e-12): it stops there and the
+/// Newton–Kleinman steps and the residual check decide.
+const SIGN_STAGNATION: f64 = 1e-9;
 
 /// The stabilizing solution P of AᵀP + PA − PBR⁻¹BᵀP + Q = 0 (eq. 26), symmetric, with
 /// A − BR⁻¹BᵀP Hurwitz.
@@ -40,10 +77,26 @@ pub fn solve_care(
             r.shape()
         )));
     }
+    for (name, m) in [("A", a), ("B", b), ("Q", q), ("R", r)] {
+        if !m.iter().all(|v| v.is_finite()) {
+            return Err(RiccatiError::NonFinite(name));
+        }
+    }
     let r_chol = r
         .clone()
         .cholesky()
         .ok_or(RiccatiError::RNotPositiveDefinite)?;
+    {
+        let qs = (q + q.transpose()) * 0.5;
+        let lo = qs
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        if lo < -1e-12 * qs.norm().max(1.0) {
+            return Err(RiccatiError::QIndefinite(lo));
+        }
+    }
     let r_inv_bt = r_chol.solve(&b.transpose());
     let g = b * &r_inv_bt; // B R⁻¹ Bᵀ
     let qs = (q + q.transpose()) * 0.5;
@@ -54,13 +107,27 @@ pub fn solve_care(
     z.view_mut((0, n), (n, n)).copy_from(&(-&g));
     z.view_mut((n, 0), (n, n)).copy_from(&(-&qs));
     z.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    let hamiltonian = z.clone();
+    let axis = |why: &str| {
+        // The nearest eigenvalue to the axis, relative to ‖H‖, says why.
+        let h_norm = hamiltonian.norm().max(f64::MIN_POSITIVE);
+        let near = hamiltonian
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.re.abs() / h_norm)
+            .fold(f64::INFINITY, f64::min);
+        RiccatiError::ImaginaryAxis(format!(
+            "{why}; the nearest eigenvalue has |Re λ| = {near:.1e} ‖H‖"
+        ))
+    };
     let mut converged = false;
+    let mut last_change = f64::INFINITY;
     for _ in 0..100 {
         let lu = z.clone().lu();
         let det = lu.determinant();
         let inv = lu
             .try_inverse()
-            .ok_or_else(|| RiccatiError::NotStabilizable("singular Hamiltonian".into()))?;
+            .ok_or_else(|| axis("singular Hamiltonian iterate"))?;
         let c = if det.is_finite() && det != 0.0 {
             det.abs().powf(-1.0 / (2.0 * n as f64))
         } else {
@@ -72,15 +139,14 @@ pub fn solve_care(
         if !change.is_finite() {
             break;
         }
-        if change < 1e-13 {
+        if change < SIGN_TOLERANCE || (change < SIGN_STAGNATION && change > 0.5 * last_change) {
             converged = true;
             break;
         }
+        last_change = change;
     }
     if !converged {
-        return Err(RiccatiError::NotStabilizable(
-            "the Hamiltonian's sign iteration did not converge".into(),
-        ));
+        return Err(axis("the Hamiltonian's sign iteration did not converge"));
     }
     // (sign(H) + I)[I; P] = 0  ⇒  [W12; W22 + I] P = −[W11 + I; W21].
     let w11 = z.view((0, 0), (n, n)).into_owned();
@@ -120,6 +186,11 @@ pub fn solve_care(
             "closed loop has an eigenvalue with real part {max_re:e}"
         )));
     }
+    let res = care_residual(a, b, q, r, &p);
+    // NaN (a singular R cannot get here) fails too.
+    if res.is_nan() || res > RESIDUAL_TOLERANCE {
+        return Err(RiccatiError::Inaccurate(res));
+    }
     Ok(p)
 }
 
@@ -147,7 +218,8 @@ fn lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiE
     Ok((&x + x.transpose()) * 0.5)
 }
 
-/// Relative residual ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖ / max(‖Q‖, ‖AᵀP + PA‖) (Frobenius).
+/// Relative residual ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖ / max(‖Q‖, ‖AᵀP + PA‖, ‖PBR⁻¹BᵀP‖)
+/// (Frobenius); NaN when R is singular.
 pub fn care_residual(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -155,8 +227,13 @@ pub fn care_residual(
     r: &DMatrix<f64>,
     p: &DMatrix<f64>,
 ) -> f64 {
-    let rinv = r.clone().try_inverse().expect("R invertible");
+    let Some(rinv) = r.clone().try_inverse() else {
+        return f64::NAN;
+    };
     let lin = a.transpose() * p + p * a;
-    let res = &lin - p * b * rinv * b.transpose() * p + q;
-    res.norm() / q.norm().max(lin.norm())
+    let quad = p * b * rinv * b.transpose() * p;
+    let res = &lin - &quad + q;
+    // Relative to the equation's largest term: a P that is large because R is small makes
+    // the quadratic term, not Q, the scale.
+    res.norm() / q.norm().max(lin.norm()).max(quad.norm())
 }
