@@ -52,15 +52,20 @@ fn reentry() -> Command {
     Command::new(env!("CARGO_BIN_EXE_reentry"))
 }
 
-fn run(campaign: &Path, out: &Path, extra: &[&str]) {
-    let o = reentry()
+/// `reentry run CAMPAIGN --out OUT EXTRA…`, its output whatever it is.
+fn run_output(campaign: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    reentry()
         .arg("run")
         .arg(campaign)
         .arg("--out")
         .arg(out)
         .args(extra)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+fn run(campaign: &Path, out: &Path, extra: &[&str]) {
+    let o = run_output(campaign, out, extra);
     assert!(
         o.status.success(),
         "{}\n{}",
@@ -255,14 +260,7 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
     let dir = tmp("faults");
     let c = small_campaign(&dir, 6, "random");
     let out = dir.join("out");
-    let o = reentry()
-        .arg("run")
-        .arg(&c)
-        .arg("--out")
-        .arg(&out)
-        .args(["--inject-faults", "panic:1,nonfinite:4"])
-        .output()
-        .unwrap();
+    let o = run_output(&c, &out, &["--inject-faults", "panic:1,nonfinite:4"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = rows(&out);
     assert_eq!(r.len(), 6);
@@ -294,13 +292,7 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
 /// `reentry run FILE --out OUT` must fail in one sentence naming the file, `key` and `line`,
 /// and create no output directory.
 fn assert_refused(file: &Path, out: &Path, key: &str, line: usize) {
-    let o = reentry()
-        .arg("run")
-        .arg(file)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
+    let o = run_output(file, out, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     let name = file.file_name().unwrap().to_string_lossy();
     assert!(!o.status.success(), "{name} was accepted");
@@ -568,14 +560,7 @@ fn another_campaigns_parts_are_refused_with_or_without_their_manifest() {
     )
     .unwrap();
     for extra in [&[][..], &["--resume"]] {
-        let o = reentry()
-            .arg("run")
-            .arg(&b)
-            .arg("--out")
-            .arg(&lost)
-            .args(extra)
-            .output()
-            .unwrap();
+        let o = run_output(&b, &lost, extra);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{extra:?} mixed two campaigns");
         assert!(
@@ -592,13 +577,7 @@ fn another_campaigns_parts_are_refused_with_or_without_their_manifest() {
     assert_eq!(names, ["part-0-of-1-00000.parquet"], "nothing was written");
     // The same campaign without --resume is refused too (the parts are the data); with it,
     // the lost runs are flown again and the rows equal the uninterrupted ones.
-    let o = reentry()
-        .arg("run")
-        .arg(&a)
-        .arg("--out")
-        .arg(&lost)
-        .output()
-        .unwrap();
+    let o = run_output(&a, &lost, &[]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
     run(&a, &lost, &["--resume"]);
@@ -611,14 +590,7 @@ fn a_write_failure_stops_the_campaign_and_keeps_the_complete_parts() {
     let c = small_campaign(&dir, 10, "random");
     let out = dir.join("out");
     // Parts of 2 runs; the second part's write fails, as on a full disk.
-    let o = reentry()
-        .arg("run")
-        .arg(&c)
-        .arg("--out")
-        .arg(&out)
-        .args(["--threads", "1", "--inject-faults", "write:1"])
-        .output()
-        .unwrap();
+    let o = run_output(&c, &out, &["--threads", "1", "--inject-faults", "write:1"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");
     assert!(

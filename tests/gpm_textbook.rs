@@ -117,9 +117,9 @@ fn cycloid_time(xf: f64, yf: f64, g: f64) -> f64 {
     phi * (r / g).sqrt()
 }
 
-#[test]
-fn brachistochrone_with_free_final_time() {
-    let (xf, yf, g) = (2.0, 2.0, 10.0);
+/// The brachistochrone from rest at the origin to (xf, yf), t_f free in [0.1, 5] s, no state
+/// bounds, θ in [0, π]; a straight-line guess ending at speed `vf`.
+fn brachistochrone_spec(xf: f64, yf: f64, vf: f64) -> (ProblemSpec<3, 1>, InitialGuess<3, 1>) {
     let mut spec = ProblemSpec::<3, 1>::new(
         0.0,
         FinalTime::Free {
@@ -127,10 +127,6 @@ fn brachistochrone_with_free_final_time() {
             upper: 5.0,
         },
     );
-    spec.state_bounds = Bounds {
-        lower: [0.0, 0.0, 0.0],
-        upper: [10.0, 10.0, 10.0],
-    };
     spec.control_bounds = Bounds {
         lower: [0.0],
         upper: [std::f64::consts::PI],
@@ -141,12 +137,23 @@ fn brachistochrone_with_free_final_time() {
         Boundary::Fixed(0.0),
     ];
     spec.terminal = [Boundary::Fixed(xf), Boundary::Fixed(yf), Boundary::Free];
-    let mesh = Mesh::uniform(4, 8);
     let guess = InitialGuess {
         times_s: vec![0.0, 1.0],
-        states: vec![[0.0, 0.0, 0.0], [xf, yf, 6.0]],
+        states: vec![[0.0, 0.0, 0.0], [xf, yf, vf]],
         controls: vec![[1.0], [1.0]],
     };
+    (spec, guess)
+}
+
+#[test]
+fn brachistochrone_with_free_final_time() {
+    let (xf, yf, g) = (2.0, 2.0, 10.0);
+    let (mut spec, guess) = brachistochrone_spec(xf, yf, 6.0);
+    spec.state_bounds = Bounds {
+        lower: [0.0, 0.0, 0.0],
+        upper: [10.0, 10.0, 10.0],
+    };
+    let mesh = Mesh::uniform(4, 8);
     let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
     let sol = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
     for h in &sol.history {
@@ -227,29 +234,8 @@ fn a_start_beyond_a_path_limit_converges_with_a_recovery_window() {
 #[test]
 fn unbounded_states_are_scaled_by_the_guess() {
     let (xf, yf, g) = (2000.0, 2000.0, 10_000.0);
-    let mut spec = ProblemSpec::<3, 1>::new(
-        0.0,
-        FinalTime::Free {
-            lower: 0.1,
-            upper: 5.0,
-        },
-    );
-    spec.control_bounds = Bounds {
-        lower: [0.0],
-        upper: [std::f64::consts::PI],
-    };
-    spec.initial = [
-        Boundary::Fixed(0.0),
-        Boundary::Fixed(0.0),
-        Boundary::Fixed(0.0),
-    ];
-    spec.terminal = [Boundary::Fixed(xf), Boundary::Fixed(yf), Boundary::Free];
+    let (mut spec, guess) = brachistochrone_spec(xf, yf, 6000.0);
     let mesh = Mesh::uniform(4, 8);
-    let guess = InitialGuess {
-        times_s: vec![0.0, 1.0],
-        states: vec![[0.0, 0.0, 0.0], [xf, yf, 6000.0]],
-        controls: vec![[1.0], [1.0]],
-    };
     let solve = |spec: &ProblemSpec<3, 1>| {
         Gpm::new(spec, &mesh, ScpSettings::default())
             .unwrap()

@@ -153,3 +153,134 @@ fn each_failure_has_its_own_error() {
     assert!(e.is_structural());
     assert!(!RiccatiError::Inaccurate(1e-3).is_structural());
 }
+
+/// Independent of `solve_care` (no sign function, no Schur form): AᵀX + XA = C in the n²×n²
+/// Kronecker form, solved by LU.
+fn kron_lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let at = a.transpose();
+    let mut k = DMatrix::<f64>::zeros(n * n, n * n);
+    for j in 0..n {
+        for i in 0..n {
+            for l in 0..n {
+                k[(j * n + i, j * n + l)] += at[(i, l)];
+                k[(j * n + i, l * n + i)] += at[(j, l)];
+            }
+        }
+    }
+    let x = k
+        .lu()
+        .solve(&DMatrix::from_column_slice(n * n, 1, c.as_slice()))
+        .expect("a regular Lyapunov operator");
+    let x = DMatrix::from_column_slice(n, n, x.as_slice());
+    (&x + x.transpose()) * 0.5
+}
+
+/// The stabilizing CARE solution by another method: Newton–Kleinman from Bass's stabilizing
+/// gain K₀ = BᵀZ⁻¹, (A + βI)Z + Z(A + βI)ᵀ = 2BBᵀ with β > max Re λ(A) (Kleinman 1968, Bass
+/// 1961), iterated to a fixed point.
+fn newton_kleinman(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let n = a.nrows();
+    // PBR⁻¹BᵀP = PB̃B̃ᵀP with B̃ = BL⁻ᵀ, R = LLᵀ: the same equation with R = I, whose
+    // Newton steps do not carry R's conditioning.
+    let l = r.clone().cholesky().expect("R positive definite").l();
+    // Bass's gain stabilizes A − BK₀ whatever R is; it is computed from the given B (R's
+    // scales would make Z as badly conditioned as R) and carried to B̃ as K̃₀ = LᵀK₀.
+    let beta = a.norm() + 1.0;
+    let shifted = (a + DMatrix::identity(n, n) * beta).transpose();
+    let z = kron_lyapunov(&shifted, &(b * b.transpose() * 2.0));
+    let k0 = b.transpose() * z.try_inverse().expect("(A, B) controllable");
+    let mut k = l.transpose() * k0;
+    let b = &(b * l.transpose().try_inverse().expect("L regular"));
+    let r = &DMatrix::<f64>::identity(r.nrows(), r.nrows());
+    let rinv = r.clone().try_inverse().unwrap();
+    let mut p = DMatrix::<f64>::zeros(n, n);
+    for _ in 0..60 {
+        let acl = a - b * &k;
+        let next = kron_lyapunov(&acl, &(-(q + k.transpose() * r * &k)));
+        let change = (&next - &p).norm() / next.norm();
+        p = next;
+        k = &rinv * b.transpose() * &p;
+        if change < 1e-15 {
+            break;
+        }
+    }
+    p
+}
+
+/// `solve_care` against Newton–Kleinman: agreement to `tol` (relative, Frobenius), or an
+/// error that says the accuracy was lost.
+fn agrees(
+    label: &str,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    tol: f64,
+) -> f64 {
+    let reference = newton_kleinman(a, b, q, r);
+    match solve_care(a, b, q, r) {
+        Ok(p) => {
+            let rel = (&p - &reference).norm() / reference.norm();
+            assert!(
+                rel <= tol,
+                "{label}: relative difference {rel:e}; residuals {:e} (solve_care), {:e} (Newton–Kleinman)",
+                care_residual(a, b, q, r, &p),
+                care_residual(a, b, q, r, &reference)
+            );
+            rel
+        }
+        Err(RiccatiError::Inaccurate(res)) => {
+            eprintln!("{label}: reported inaccurate ({res:e})");
+            f64::NAN
+        }
+        Err(e) => panic!("{label}: {e}"),
+    }
+}
+
+#[test]
+fn care_agrees_with_newton_kleinman_from_bass_gain() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1961);
+    let mut worst: f64 = 0.0;
+    for trial in 0..20 {
+        let (a, b, q) = random_system(&mut rng);
+        let rr: DMatrix<f64> = DMatrix::from_fn(3, 3, |_, _| StandardNormal.sample(&mut rng));
+        let r = &rr * rr.transpose() + DMatrix::identity(3, 3);
+        worst = worst.max(agrees(&format!("random {trial}"), &a, &b, &q, &r, 1e-9));
+    }
+    eprintln!("20 random 12×3 systems: worst relative difference {worst:.1e}");
+    // Badly conditioned R. (At cond(R) = 1e10 the reference itself fails: its Kronecker-form
+    // Lyapunov solves lose the closed loop's fast modes, residual ~1. There
+    // `small_and_badly_conditioned_r_is_solved_not_called_unstabilizable` checks the residual
+    // and the stability instead.)
+    for (k, cond) in [1e4f64, 1e7].into_iter().enumerate() {
+        let (a, b, q) = random_system(&mut rng);
+        let r = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[
+            1.0,
+            cond.sqrt().recip(),
+            cond.recip(),
+        ]));
+        let d = agrees(&format!("cond(R) = {cond:e}"), &a, &b, &q, &r, 1e-7);
+        eprintln!("cond(R) {cond:e} (case {k}): relative difference {d:.1e}");
+    }
+    // An unstable mode (λ = 0.5) the inputs reach only through a coupling ε.
+    for eps in [1e-2, 1e-3, 1e-4] {
+        let (mut a, mut b, q) = random_system(&mut rng);
+        // Mode 0 is decoupled from the others' dynamics (row 0 of A), so its only way in is B.
+        for j in 0..12 {
+            a[(0, j)] = 0.0;
+        }
+        a[(0, 0)] = 0.5;
+        for l in 0..3 {
+            b[(0, l)] *= eps;
+        }
+        let r = DMatrix::identity(3, 3);
+        let d = agrees(&format!("coupling {eps:e}"), &a, &b, &q, &r, 1e-7);
+        eprintln!("input coupling {eps:e}: relative difference {d:.1e}");
+    }
+}

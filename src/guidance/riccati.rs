@@ -194,27 +194,38 @@ pub fn solve_care(
     Ok(p)
 }
 
-/// Solve AᵀX + XA = C for symmetric X by the Kronecker form (fine for n ≤ 20).
+/// Solve AᵀX + XA = C for symmetric X by Bartels–Stewart on the complex Schur form
+/// A = U T Uᴴ: with Y = UᴴXU and F = UᴴCU the equation is TᴴY + YT = F, which T's
+/// triangularity solves element by element (column by column, each from the top). Unlike the
+/// n²×n² Kronecker form it keeps its accuracy when A has nearly cancelling eigenvalues
+/// (a weakly controllable mode).
 fn lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
+    use nalgebra::Complex;
     let n = a.nrows();
-    let at = a.transpose();
-    let mut k = DMatrix::<f64>::zeros(n * n, n * n);
-    // vec(AᵀX + XA) = (I ⊗ Aᵀ + Aᵀ ⊗ I) vec(X), column-major vec.
+    let (u, t) = a.map(|v| Complex::new(v, 0.0)).schur().unpack();
+    let f = u.adjoint() * c.map(|v| Complex::new(v, 0.0)) * &u;
+    let mut y = DMatrix::<Complex<f64>>::zeros(n, n);
+    let scale = t.norm().max(f64::MIN_POSITIVE);
     for j in 0..n {
         for i in 0..n {
-            let row = j * n + i;
-            for l in 0..n {
-                k[(row, j * n + l)] += at[(i, l)];
-                k[(row, l * n + i)] += at[(j, l)];
+            let mut s = f[(i, j)];
+            for k in 0..i {
+                s -= t[(k, i)].conj() * y[(k, j)];
             }
+            for k in 0..j {
+                s -= y[(i, k)] * t[(k, j)];
+            }
+            // conj(λ_i) + λ_j: zero only if A has eigenvalues symmetric about the axis.
+            let d = t[(i, i)].conj() + t[(j, j)];
+            if d.norm() <= 1e-14 * scale {
+                return Err(RiccatiError::NotStabilizable(
+                    "singular Lyapunov operator".into(),
+                ));
+            }
+            y[(i, j)] = s / d;
         }
     }
-    let rhs = DMatrix::from_column_slice(n * n, 1, c.as_slice());
-    let x = k
-        .lu()
-        .solve(&rhs)
-        .ok_or_else(|| RiccatiError::NotStabilizable("singular Lyapunov operator".into()))?;
-    let x = DMatrix::from_column_slice(n, n, x.as_slice());
+    let x = (&u * y * u.adjoint()).map(|v| v.re);
     Ok((&x + x.transpose()) * 0.5)
 }
 
