@@ -631,3 +631,35 @@ fn mixed_campaigns_and_edited_manifests_are_refused_naming_the_files() {
         "{err}"
     );
 }
+
+#[test]
+fn the_writer_refuses_a_directory_of_another_schema_version() {
+    // The same campaign text written by a reentry of another results schema: resuming into it
+    // would mix two row layouts.
+    let dir = tmp("writer-schema");
+    write(&dir, &twenty(), 20, 6);
+    let m = Manifest {
+        campaign: "synthetic".into(),
+        campaign_hash: "0123456789abcdef".into(),
+        schema_version: 3,
+        crate_version: "test".into(),
+        master_seed: 1,
+        runs: 20,
+        shard: "0/1".into(),
+    };
+    let err = Dataset::open(&dir, &m, "name = \"synthetic\"", true).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("manifest-0-of-1.json") && msg.contains("schema version 2"),
+        "{msg}"
+    );
+    // Without the manifest, the parts say the same.
+    std::fs::remove_file(dir.join("manifest-0-of-1.json")).unwrap();
+    let msg = Dataset::open(&dir, &m, "name = \"synthetic\"", true)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("part-0-of-1-00000.parquet") && msg.contains("schema version 2"),
+        "{msg}"
+    );
+}

@@ -87,6 +87,19 @@ pub enum DatasetError {
         /// Hash of the campaign given.
         expected: String,
     },
+    /// A file of the directory was written with another results schema (another version of
+    /// `reentry`): its rows and this version's cannot be one dataset.
+    #[error(
+        "{file} was written with results schema version {found}, this campaign writes {expected}; give another --out"
+    )]
+    Schema {
+        /// The part file or manifest.
+        file: String,
+        /// Its schema version.
+        found: String,
+        /// This writer's.
+        expected: u32,
+    },
     /// Another process is writing this shard into the directory.
     #[error(
         "{dir}: shard {shard} is being written by another process (lock {lock} held); wait for it or cancel it before resuming"
@@ -160,6 +173,13 @@ impl Dataset {
                         expected: manifest.campaign_hash.clone(),
                     });
                 }
+                if m.manifest.schema_version != manifest.schema_version {
+                    return Err(DatasetError::Schema {
+                        file: p.display().to_string(),
+                        found: m.manifest.schema_version.to_string(),
+                        expected: manifest.schema_version,
+                    });
+                }
                 let count = |s: &str| s.split_once('/').map(|(_, n)| n.to_string());
                 if count(&m.manifest.shard) != count(&manifest.shard) {
                     return Err(DatasetError::ShardCount {
@@ -179,16 +199,26 @@ impl Dataset {
             let prefix = format!("part-{tag}-");
             for p in files_named(dir, "part-", ".parquet")? {
                 let meta = part_metadata(&p)?;
-                let hash = meta
-                    .iter()
-                    .find(|(k, _)| k == "campaign_hash")
-                    .map(|(_, v)| v.clone())
-                    .unwrap_or_default();
+                let get = |key: &str| {
+                    meta.iter()
+                        .find(|(k, _)| k == key)
+                        .map(|(_, v)| v.clone())
+                        .unwrap_or_default()
+                };
+                let hash = get("campaign_hash");
                 if hash != manifest.campaign_hash {
                     return Err(DatasetError::Foreign {
                         file: p.display().to_string(),
                         found: hash,
                         expected: manifest.campaign_hash.clone(),
+                    });
+                }
+                let schema = get("schema_version");
+                if schema != manifest.schema_version.to_string() {
+                    return Err(DatasetError::Schema {
+                        file: p.display().to_string(),
+                        found: schema,
+                        expected: manifest.schema_version,
                     });
                 }
                 let mine = p
