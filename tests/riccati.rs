@@ -108,10 +108,7 @@ fn small_and_badly_conditioned_r_is_solved_not_called_unstabilizable() {
                     assert!(res <= 1e-8, "{label}, trial {trial}: residual {res:e}");
                     assert!(stabilizes(&a, &b, &r, &p), "{label}, trial {trial}");
                 }
-                // Lost accuracy is said as such, never as a structural failure.
-                Err(RiccatiError::Inaccurate(res)) => {
-                    eprintln!("{label}, trial {trial}: inaccurate ({res:e})")
-                }
+                // Every one of these is solved (none comes back `Inaccurate` either).
                 Err(e) => panic!("{label}, trial {trial}: {e}"),
             }
         }
@@ -213,8 +210,8 @@ fn newton_kleinman(
     p
 }
 
-/// `solve_care` against Newton–Kleinman: agreement to `tol` (relative, Frobenius), or an
-/// error that says the accuracy was lost.
+/// `solve_care` against Newton–Kleinman: agreement to `tol` (relative, Frobenius). Every
+/// case below is solved, so an error (`Inaccurate` included) fails the test.
 fn agrees(
     label: &str,
     a: &DMatrix<f64>,
@@ -234,10 +231,6 @@ fn agrees(
                 care_residual(a, b, q, r, &reference)
             );
             rel
-        }
-        Err(RiccatiError::Inaccurate(res)) => {
-            eprintln!("{label}: reported inaccurate ({res:e})");
-            f64::NAN
         }
         Err(e) => panic!("{label}: {e}"),
     }

@@ -744,99 +744,93 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
             ),
         ));
     }
-    let (success, status, ids) = if n == 0 {
-        (Vec::new(), Vec::new(), Vec::new())
-    } else {
-        (r.bools("success")?, r.strs("status")?, r.run_ids()?)
-    };
+    // n > 0 from here on.
+    let (success, status, ids) = (r.bools("success")?, r.strs("status")?, r.run_ids()?);
     let k = success.iter().filter(|s| **s).count();
     let mut status_counts = Vec::new();
     for s in ["ok", "failed", "error"] {
-        status_counts.push((s.to_string(), if n == 0 { 0 } else { r.count_status(s)? }));
+        status_counts.push((s.to_string(), r.count_status(s)?));
     }
     let mut percentiles = Vec::new();
     let mut violation_counts = Vec::new();
     let mut worst = Vec::new();
     let mut drivers = Vec::new();
-    let mut replans = None;
-    if n > 0 {
-        replans = replan_stats(r)?;
-        for c in [
-            "final_altitude_error_m",
-            "final_position_error_m",
-            "final_speed_error_mps",
-            "final_gamma_error_deg",
-            "final_heading_error_deg",
-            "replan_wall_s",
-        ] {
-            let v: Vec<f64> = r.f64s(c)?.into_iter().map(f64::abs).collect();
-            let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
-            percentiles.push(Percentiles {
-                column: c.to_string(),
-                n: v.iter().filter(|x| x.is_finite()).count(),
-                p50: q[0],
-                p90: q[1],
-                p99: q[2],
-                max: q[3],
-            });
-        }
-        for c in [
-            "heat_rate_violation_s",
-            "dynamic_pressure_violation_s",
-            "load_factor_violation_s",
-            "flow_angle_violation_s",
-        ] {
-            let v = r.f64s(c)?;
-            violation_counts.push((c.to_string(), v.iter().filter(|x| **x > 0.0).count()));
-        }
-        let pos = r.f64s("final_position_error_m")?;
-        let inputs: Vec<Vec<f64>> = r
-            .quantities
-            .iter()
-            .map(|q| r.f64s(q))
-            .collect::<Result<_, _>>()?;
-        let mut order: Vec<usize> = (0..n).collect();
-        // Worst first; a run without a position error (it never finished) counts as worst.
-        order.sort_by(|&a, &b| {
-            let key = |x: f64| if x.is_finite() { x } else { f64::INFINITY };
-            key(pos[b])
-                .total_cmp(&key(pos[a]))
-                .then(ids[a].cmp(&ids[b]))
-        });
-        for &i in order.iter().take(10) {
-            worst.push(WorstRun {
-                run_id: ids[i],
-                status: status[i].clone().unwrap_or_default(),
-                final_position_error_m: pos[i],
-                inputs: r
-                    .quantities
-                    .iter()
-                    .zip(&inputs)
-                    .map(|(q, v)| (q.clone(), v[i]))
-                    .collect(),
-            });
-        }
-        let failure: Vec<f64> = success.iter().map(|s| if *s { 0.0 } else { 1.0 }).collect();
-        for (q, v) in r.quantities.iter().zip(&inputs) {
-            drivers.push(Driver {
-                quantity: q.clone(),
-                rank_corr_position_error: stats::spearman(v, &pos),
-                rank_corr_failure: stats::spearman(v, &failure),
-            });
-        }
-        drivers.sort_by(|a, b| {
-            let m = |d: &Driver| {
-                d.rank_corr_position_error
-                    .abs()
-                    .max(d.rank_corr_failure.abs())
-            };
-            let (ma, mb) = (m(a), m(b));
-            let key = |x: f64| if x.is_nan() { -1.0 } else { x };
-            key(mb)
-                .total_cmp(&key(ma))
-                .then(a.quantity.cmp(&b.quantity))
+    let replans = replan_stats(r)?;
+    for c in [
+        "final_altitude_error_m",
+        "final_position_error_m",
+        "final_speed_error_mps",
+        "final_gamma_error_deg",
+        "final_heading_error_deg",
+        "replan_wall_s",
+    ] {
+        let v: Vec<f64> = r.f64s(c)?.into_iter().map(f64::abs).collect();
+        let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
+        percentiles.push(Percentiles {
+            column: c.to_string(),
+            n: v.iter().filter(|x| x.is_finite()).count(),
+            p50: q[0],
+            p90: q[1],
+            p99: q[2],
+            max: q[3],
         });
     }
+    for c in [
+        "heat_rate_violation_s",
+        "dynamic_pressure_violation_s",
+        "load_factor_violation_s",
+        "flow_angle_violation_s",
+    ] {
+        let v = r.f64s(c)?;
+        violation_counts.push((c.to_string(), v.iter().filter(|x| **x > 0.0).count()));
+    }
+    let pos = r.f64s("final_position_error_m")?;
+    let inputs: Vec<Vec<f64>> = r
+        .quantities
+        .iter()
+        .map(|q| r.f64s(q))
+        .collect::<Result<_, _>>()?;
+    let mut order: Vec<usize> = (0..n).collect();
+    // Worst first; a run without a position error (it never finished) counts as worst.
+    order.sort_by(|&a, &b| {
+        let key = |x: f64| if x.is_finite() { x } else { f64::INFINITY };
+        key(pos[b])
+            .total_cmp(&key(pos[a]))
+            .then(ids[a].cmp(&ids[b]))
+    });
+    for &i in order.iter().take(10) {
+        worst.push(WorstRun {
+            run_id: ids[i],
+            status: status[i].clone().unwrap_or_default(),
+            final_position_error_m: pos[i],
+            inputs: r
+                .quantities
+                .iter()
+                .zip(&inputs)
+                .map(|(q, v)| (q.clone(), v[i]))
+                .collect(),
+        });
+    }
+    let failure: Vec<f64> = success.iter().map(|s| if *s { 0.0 } else { 1.0 }).collect();
+    for (q, v) in r.quantities.iter().zip(&inputs) {
+        drivers.push(Driver {
+            quantity: q.clone(),
+            rank_corr_position_error: stats::spearman(v, &pos),
+            rank_corr_failure: stats::spearman(v, &failure),
+        });
+    }
+    drivers.sort_by(|a, b| {
+        let m = |d: &Driver| {
+            d.rank_corr_position_error
+                .abs()
+                .max(d.rank_corr_failure.abs())
+        };
+        let (ma, mb) = (m(a), m(b));
+        let key = |x: f64| if x.is_nan() { -1.0 } else { x };
+        key(mb)
+            .total_cmp(&key(ma))
+            .then(a.quantity.cmp(&b.quantity))
+    });
     Ok(Summary {
         campaign: r
             .expected
