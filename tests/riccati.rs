@@ -247,10 +247,9 @@ fn care_agrees_with_newton_kleinman_from_bass_gain() {
         worst = worst.max(agrees(&format!("random {trial}"), &a, &b, &q, &r, 1e-9));
     }
     eprintln!("20 random 12×3 systems: worst relative difference {worst:.1e}");
-    // Badly conditioned R. (At cond(R) = 1e10 the reference itself fails: its Kronecker-form
+    // Badly conditioned R. (At cond(R) = 1e10 this reference itself fails: its Kronecker-form
     // Lyapunov solves lose the closed loop's fast modes, residual ~1. There
-    // `small_and_badly_conditioned_r_is_solved_not_called_unstabilizable` checks the residual
-    // and the stability instead.)
+    // `care_agrees_with_scipy_refined_to_40_digits` compares against a 40-digit solution.)
     for (k, cond) in [1e4f64, 1e7].into_iter().enumerate() {
         let (a, b, q) = random_system(&mut rng);
         let r = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[
@@ -276,4 +275,68 @@ fn care_agrees_with_newton_kleinman_from_bass_gain() {
         let d = agrees(&format!("coupling {eps:e}"), &a, &b, &q, &r, 1e-7);
         eprintln!("input coupling {eps:e}: relative difference {d:.1e}");
     }
+}
+
+/// One case of tests/data/care_reference.json (written by tests/data/care_reference.py):
+/// matrices row-major as f64 bit patterns, P the 40-digit solution rounded to f64.
+#[derive(serde::Deserialize)]
+struct Reference {
+    label: String,
+    n: usize,
+    m: usize,
+    a: Vec<u64>,
+    b: Vec<u64>,
+    q: Vec<u64>,
+    r: Vec<u64>,
+    p: Vec<u64>,
+    scipy_relative_difference: f64,
+}
+
+fn from_bits(rows: usize, cols: usize, bits: &[u64]) -> DMatrix<f64> {
+    assert_eq!(bits.len(), rows * cols);
+    DMatrix::from_row_iterator(rows, cols, bits.iter().map(|&b| f64::from_bits(b)))
+}
+
+#[test]
+fn care_agrees_with_scipy_refined_to_40_digits() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/care_reference.json"
+    ))
+    .expect("tests/data/care_reference.json");
+    let cases: Vec<Reference> = serde_json::from_str(&text).expect("reference JSON");
+    assert_eq!(cases.len(), 14);
+    let mut worst_well: f64 = 0.0;
+    let mut worst_hard: f64 = 0.0;
+    for c in &cases {
+        let (n, m) = (c.n, c.m);
+        let a = from_bits(n, n, &c.a);
+        let b = from_bits(n, m, &c.b);
+        let q = from_bits(n, n, &c.q);
+        let r = from_bits(m, m, &c.r);
+        let reference = from_bits(n, n, &c.p);
+        // The figures: 1e-9 on well-posed random systems, 1e-7 on cond(R) up to 1e10
+        // and input coupling down to 1e-4.
+        let hard = c.label.starts_with("cond") || c.label.starts_with("coupling");
+        let tol = if hard { 1e-7 } else { 1e-9 };
+        let p = solve_care(&a, &b, &q, &r).unwrap_or_else(|e| panic!("{}: {e}", c.label));
+        let rel = (&p - &reference).norm() / reference.norm();
+        eprintln!(
+            "{:32} relative difference {rel:.1e} (scipy {:.1e}), residual {:.1e}",
+            c.label,
+            c.scipy_relative_difference,
+            care_residual(&a, &b, &q, &r, &p)
+        );
+        assert!(
+            rel <= tol,
+            "{}: relative difference {rel:e} > {tol:e}",
+            c.label
+        );
+        if hard {
+            worst_hard = worst_hard.max(rel);
+        } else {
+            worst_well = worst_well.max(rel);
+        }
+    }
+    eprintln!("worst: {worst_well:.1e} well posed, {worst_hard:.1e} hard");
 }

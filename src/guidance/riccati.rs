@@ -58,6 +58,13 @@ const SIGN_TOLERANCE: f64 = 1e-13;
 /// Newton–Kleinman steps and the residual check decide.
 const SIGN_STAGNATION: f64 = 1e-9;
 
+/// Newton–Kleinman steps after the sign function at most (each one solve of a Lyapunov
+/// equation); from the sign function's P it needs 1–4.
+const MAX_NEWTON_STEPS: usize = 12;
+
+/// Below this relative step, a step that does not lower the residual ends the refinement.
+const NEWTON_FLOOR: f64 = 1e-12;
+
 /// The stabilizing solution P of AᵀP + PA − PBR⁻¹BᵀP + Q = 0 (eq. 26), symmetric, with
 /// A − BR⁻¹BᵀP Hurwitz.
 pub fn solve_care(
@@ -97,8 +104,14 @@ pub fn solve_care(
             return Err(RiccatiError::QIndefinite(lo));
         }
     }
-    let r_inv_bt = r_chol.solve(&b.transpose());
-    let g = b * &r_inv_bt; // B R⁻¹ Bᵀ
+    // B̃ = BL⁻ᵀ with R = LLᵀ, so BR⁻¹Bᵀ = B̃B̃ᵀ: a triangular solve, never R⁻¹, and G
+    // symmetric positive semidefinite by construction however badly conditioned R is.
+    let b_white = r_chol
+        .l()
+        .solve_lower_triangular(&b.transpose())
+        .ok_or(RiccatiError::RNotPositiveDefinite)?
+        .transpose();
+    let g = &b_white * b_white.transpose(); // B R⁻¹ Bᵀ
     let qs = (q + q.transpose()) * 0.5;
 
     // Hamiltonian H = [A, −G; −Q, −Aᵀ] and its sign by scaled Newton iteration.
@@ -166,16 +179,41 @@ pub fn solve_care(
         .map_err(|e| RiccatiError::NotStabilizable(e.to_string()))?;
     let mut p = (&p + p.transpose()) * 0.5;
 
-    // Newton–Kleinman: solve the closed-loop Lyapunov equation for the next P.
-    for _ in 0..3 {
-        let k = r_chol.solve(&(b.transpose() * &p));
-        let acl = a - b * &k;
-        let rhs = -(&qs + k.transpose() * r * &k);
-        p = lyapunov(&acl, &rhs)?;
+    // Newton–Kleinman in correction form: (A − GP)ᵀΔ + Δ(A − GP) = −Res(P), P ← P + Δ.
+    // Solving for the correction rather than for P afresh keeps the residual's own rounding
+    // out of the step; the sign function's P is a few digits short when R is badly
+    // conditioned (cond(R) 1e10 leaves a residual ~1e-3), and Newton recovers them in a few
+    // steps. The iterate with the smallest residual is kept: near the rounding floor a step
+    // can make it worse.
+    let residual_of = |p: &DMatrix<f64>| {
+        let pb = p * &b_white;
+        a.transpose() * p + p * a - &pb * pb.transpose() + &qs
+    };
+    let mut res = residual_of(&p);
+    let mut best = (res.norm(), p.clone());
+    for _ in 0..MAX_NEWTON_STEPS {
+        let acl = a - &g * &p;
+        let delta = lyapunov(&acl, &(-&res))?;
+        let change = delta.norm() / p.norm().max(f64::MIN_POSITIVE);
+        p += delta;
+        p = (&p + p.transpose()) * 0.5;
+        res = residual_of(&p);
+        let norm = res.norm();
+        if !norm.is_finite() {
+            break;
+        }
+        if norm < best.0 {
+            best = (norm, p.clone());
+        } else if change < NEWTON_FLOOR {
+            break;
+        }
+        if change < f64::EPSILON {
+            break;
+        }
     }
+    let p = best.1;
     // The solution must stabilize the closed loop.
-    let k = r_chol.solve(&(b.transpose() * &p));
-    let acl = a - b * &k;
+    let acl = a - &g * &p;
     let max_re = acl
         .complex_eigenvalues()
         .iter()
@@ -230,7 +268,7 @@ fn lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiE
 }
 
 /// Relative residual ‖AᵀP + PA − PBR⁻¹BᵀP + Q‖ / max(‖Q‖, ‖AᵀP + PA‖, ‖PBR⁻¹BᵀP‖)
-/// (Frobenius); NaN when R is singular.
+/// (Frobenius); NaN when R is not positive definite.
 pub fn care_residual(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -238,11 +276,17 @@ pub fn care_residual(
     r: &DMatrix<f64>,
     p: &DMatrix<f64>,
 ) -> f64 {
-    let Some(rinv) = r.clone().try_inverse() else {
+    // PBR⁻¹BᵀP = (PBL⁻ᵀ)(PBL⁻ᵀ)ᵀ with R = LLᵀ: no R⁻¹, whose rounding would dominate the
+    // residual of a badly conditioned R.
+    let Some(pb) = r
+        .clone()
+        .cholesky()
+        .and_then(|c| c.l().solve_lower_triangular(&(b.transpose() * p)))
+    else {
         return f64::NAN;
     };
     let lin = a.transpose() * p + p * a;
-    let quad = p * b * rinv * b.transpose() * p;
+    let quad = pb.transpose() * &pb;
     let res = &lin - &quad + q;
     // Relative to the equation's largest term: a P that is large because R is small makes
     // the quadratic term, not Q, the scale.
