@@ -37,7 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         ids
     } else {
-        let shard = Shard::parse(shard)?;
+        let shard: Shard = shard.parse()?;
         (0..campaign.runs)
             .filter(|&id| shard.contains(id))
             .collect()

@@ -5,7 +5,8 @@
 //! quantities) → [`dynamics`] (equations of motion, actuators, integration) → [`trajectory`]
 //! (GPM reference generation) → [`estimation`] (UKF) → [`guidance`] (LQR) → [`control`]
 //! (sliding-mode attitude control) → [`simulation`] (the closed loop) → [`campaign`]
-//! (definition, dispersions, runner) → [`results`] (Parquet datasets, figures). Equation numbers in
+//! (definition, dispersions, runner) → [`results`] (Parquet tables and datasets, in the
+//! schema of the `reentry-schema` crate). Equation numbers in
 //! doc comments refer to the source paper (`shared/seed/`); `docs/` lists parameters and
 //! conventions.
 
@@ -20,3 +21,6 @@ pub mod scalar;
 pub mod simulation;
 pub mod trajectory;
 pub mod vehicle;
+
+/// The library's version, recorded in every file it writes (`reentry_version`).
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -119,52 +119,6 @@ fn statistics_over_seeds() {
 }
 
 #[test]
-fn the_estimate_command_writes_the_history_to_parquet() {
-    use arrow::array::{Array, Float64Array};
-    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-    let dir = std::env::temp_dir().join(format!("reentry-estimate-{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_reentry"))
-        .args(["estimate", "--seed", "3", "--duration-s", "20", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("run reentry");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let file = std::fs::File::open(dir.join("estimate.parquet")).expect("written");
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
-    let kv = builder
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .cloned()
-        .unwrap_or_default();
-    assert!(
-        kv.iter()
-            .any(|k| k.key == "seed" && k.value.as_deref() == Some("3"))
-    );
-    let mut rows = 0;
-    let mut last_t = 0.0;
-    for batch in builder.build().unwrap() {
-        let batch = batch.unwrap();
-        rows += batch.num_rows();
-        let t = batch
-            .column_by_name("t_s")
-            .unwrap()
-            .as_any()
-            .downcast_ref::<Float64Array>()
-            .unwrap();
-        last_t = t.value(t.len() - 1);
-        assert!(batch.column_by_name("cl_error_pct").is_some());
-    }
-    assert_eq!(rows, 200);
-    assert!((last_t - 20.0).abs() < 1e-9);
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
 fn a_near_singular_covariance_is_repaired_and_a_broken_one_reported() {
     use reentry::dynamics::EntryState;
     use reentry::estimation::{CoefficientEstimator, EstimatorSettings, UkfError};

@@ -1,7 +1,6 @@
 //! Vehicle TOML files: overrides, and errors that name the field (and its line).
 
 use reentry::vehicle::Vehicle;
-use std::process::Command;
 
 fn err(text: &str) -> reentry::config::ConfigError {
     Vehicle::from_toml("bad.toml", text).expect_err("must be rejected")
@@ -64,43 +63,6 @@ fn non_finite_and_bad_array_entries_are_named() {
         "{e}"
     );
     assert_eq!(e.line, Some(2));
-}
-
-#[test]
-fn the_cli_reports_a_bad_vehicle_in_one_sentence_and_fails() {
-    let dir = std::env::temp_dir().join(format!("reentry-vehicle-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("bad_vehicle.toml");
-    std::fs::write(&path, "[limits]\nalpha_min_deg = 40.0\n").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_reentry"))
-        .args(["simulate", "--vehicle"])
-        .arg(&path)
-        .output()
-        .expect("run reentry");
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("bad_vehicle.toml, line 2, key `limits.alpha_min_deg`"),
-        "{stderr}"
-    );
-    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
-fn the_cli_flies_the_open_loop_example() {
-    let out = Command::new(env!("CARGO_BIN_EXE_reentry"))
-        .args(["simulate", "--alpha-deg", "15", "--bank-deg", "0"])
-        .output()
-        .expect("run reentry");
-    assert!(out.status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("reached 24000 m after"), "{stdout}");
-    // On the equator heading east nothing turns the vehicle off the equator.
-    assert!(
-        stdout.contains("final latitude") && stdout.contains(" 0.0000 deg"),
-        "{stdout}"
-    );
 }
 
 #[test]

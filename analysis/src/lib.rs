@@ -2,13 +2,18 @@
 //! shard), summarize it (success rate with its confidence interval, error statistics,
 //! violations, worst runs, what drives the misses) and gate CI on it.
 //!
-//! The simulation library does not depend on polars; the `reentry` binary brings the two
-//! together. Columns are those of docs/results.md.
+//! Reads what the simulation library writes through the schema both share
+//! (`reentry-schema`: column names, manifest, shards, statuses, schema version); it depends on
+//! neither the simulation library nor the command line, which brings the two together.
 
+pub mod flight_plot;
 pub mod plot;
 pub mod stats;
 
 use polars::prelude::*;
+use reentry_schema::run as cols;
+use reentry_schema::status::split_list;
+use reentry_schema::{ManifestFile, ReplanStatus, RunStatus, layout, meta};
 use serde::Serialize;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -24,6 +29,9 @@ pub enum AnalysisError {
         /// What happened.
         message: String,
     },
+    /// A file of another results schema version.
+    #[error(transparent)]
+    Schema(#[from] reentry_schema::SchemaError),
     /// Polars refused the data.
     #[error("{path}: {source}")]
     Polars {
@@ -41,9 +49,8 @@ fn io(path: &Path, e: impl std::fmt::Display) -> AnalysisError {
     }
 }
 
-/// Largest shard count a manifest may name (a campaign's largest run count: `reentry`'s
-/// `campaign::definition::MAX_RUNS`).
-pub const MAX_SHARDS: u64 = 1_000_000;
+/// Largest shard count a manifest may name: a campaign's largest run count.
+pub const MAX_SHARDS: u64 = reentry_schema::MAX_RUNS;
 
 /// What the manifests say the dataset should hold.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -95,28 +102,15 @@ pub struct Results {
     pub frame: DataFrame,
     /// The manifests' expectations (None without a manifest).
     pub expected: Option<Expected>,
-    /// Dispersed-quantity columns (docs/results.md: between `reason` and `failure_applied`).
+    /// Dispersed-quantity columns: every column the schema does not fix.
     pub quantities: Vec<String>,
     /// The directory.
     pub dir: PathBuf,
 }
 
-/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted: the part
-/// files, manifests and leftovers of a results directory (the writer, `reentry`'s
-/// `results::dataset`, lists them with this too).
-pub fn files_named(dir: &Path, prefix: &str, suffix: &str) -> std::io::Result<Vec<PathBuf>> {
-    let mut v = Vec::new();
-    for e in std::fs::read_dir(dir)? {
-        let p = e?.path();
-        if p.file_name()
-            .map(|n| n.to_string_lossy())
-            .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
-        {
-            v.push(p);
-        }
-    }
-    v.sort();
-    Ok(v)
+/// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted.
+fn files_named(dir: &Path, prefix: &str, suffix: &str) -> std::io::Result<Vec<PathBuf>> {
+    layout::files_named(dir, prefix, suffix)
 }
 
 /// What identifies the campaign a file belongs to: the hash of its campaign text, its schema
@@ -192,42 +186,27 @@ type Manifests = (Option<Expected>, Vec<(PathBuf, ManifestParts)>);
 fn manifests(dir: &Path) -> Result<Manifests, AnalysisError> {
     let mut exp: Option<Expected> = None;
     let mut listed = Vec::new();
-    for p in files_named(dir, "manifest-", ".json").map_err(|e| io(dir, e))? {
+    for p in files_named(dir, layout::MANIFEST_PREFIX, layout::MANIFEST_SUFFIX)
+        .map_err(|e| io(dir, e))?
+    {
         let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
-        let field = |k: &str| match &v[k] {
-            serde_json::Value::String(s) => s.clone(),
-            serde_json::Value::Null => String::new(),
-            other => other.to_string(),
-        };
+        // The shard is checked as it is parsed (0 ≤ K < N ≤ MAX_RUNS: the readers walk every
+        // shard of the count, and a count no campaign can have is damage).
+        let file = ManifestFile::parse(&text).map_err(|e| io(&p, e))?;
+        let m = &file.manifest;
         let identity = Identity {
-            campaign_hash: field("campaign_hash"),
-            schema_version: field("schema_version"),
-            master_seed: field("master_seed"),
+            campaign_hash: m.campaign_hash.clone(),
+            schema_version: m.schema_version.to_string(),
+            master_seed: m.master_seed.to_string(),
         };
-        let parts: Vec<(String, u64)> = v["parts"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|e| Some((e["file"].as_str()?.to_string(), e["rows"].as_u64()?)))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let parts: Vec<(String, u64)> = file
+            .parts
+            .iter()
+            .map(|e| (e.file.clone(), e.rows as u64))
+            .collect();
         listed.push((p.clone(), (identity, parts)));
-        let runs = v["runs"].as_u64().ok_or_else(|| io(&p, "no runs"))?;
-        let shard = v["shard"]
-            .as_str()
-            .ok_or_else(|| io(&p, "no shard"))?
-            .to_string();
-        let campaign = v["campaign"].as_str().unwrap_or_default().to_string();
-        let (k, n) = shard
-            .split_once('/')
-            .and_then(|(k, n)| Some((k.parse::<u64>().ok()?, n.parse::<u64>().ok()?)))
-            .ok_or_else(|| io(&p, format!("bad shard {shard}")))?;
-        // The readers walk every shard of the count; a count no campaign can have is damage.
-        if k >= n || n > MAX_SHARDS {
-            return Err(io(&p, format!("bad shard {shard}")));
-        }
+        let (runs, campaign, shard) = (m.runs, m.campaign.clone(), m.shard);
+        let n = shard.count;
         let e = exp.get_or_insert_with(|| Expected {
             campaign: campaign.clone(),
             runs,
@@ -243,7 +222,7 @@ fn manifests(dir: &Path) -> Result<Manifests, AnalysisError> {
                 ),
             ));
         }
-        e.shards.push(shard);
+        e.shards.push(shard.to_string());
         e.shard_counts.insert(n);
     }
     if let Some(e) = exp.as_mut() {
@@ -269,7 +248,9 @@ impl Results {
             .map(|(p, (id, _))| (p.clone(), id.clone()))
             .collect();
         let mut rows_of: std::collections::BTreeMap<String, u64> = Default::default();
-        for p in files_named(dir, "part-", ".parquet").map_err(|e| io(dir, e))? {
+        for p in
+            files_named(dir, layout::PART_PREFIX, layout::PART_SUFFIX).map_err(|e| io(dir, e))?
+        {
             let f = std::fs::File::open(&p).map_err(|e| io(&p, e))?;
             let pol_p = |e: PolarsError| AnalysisError::Polars {
                 path: p.display().to_string(),
@@ -293,9 +274,9 @@ impl Results {
             identities.push((
                 p.clone(),
                 Identity {
-                    campaign_hash: get("campaign_hash"),
-                    schema_version: get("schema_version"),
-                    master_seed: get("master_seed"),
+                    campaign_hash: get(meta::CAMPAIGN_HASH),
+                    schema_version: get(meta::SCHEMA_VERSION),
+                    master_seed: get(meta::MASTER_SEED),
                 },
             ));
             let df = reader.finish().map_err(pol_p)?;
@@ -311,7 +292,7 @@ impl Results {
         }
         let frame = match frame {
             Some(f) => f
-                .sort(["run_id"], SortMultipleOptions::default())
+                .sort([cols::RUN_ID.name], SortMultipleOptions::default())
                 .map_err(pol)?,
             None => DataFrame::empty(),
         };
@@ -320,14 +301,13 @@ impl Results {
             .iter()
             .map(|s| s.to_string())
             .collect();
-        let quantities = match (
-            names.iter().position(|n| n == "reason"),
-            names.iter().position(|n| n == "failure_applied"),
-        ) {
-            (Some(a), Some(b)) if b > a => names[a + 1..b].to_vec(),
-            _ => Vec::new(),
-        };
+        let quantities = cols::dispersed(names.iter().map(String::as_str));
         one_identity(dir, &identities)?;
+        // One identity, so one version: it must be this schema's (another reentry's rows are
+        // laid out otherwise).
+        if let Some((p, id)) = identities.first() {
+            reentry_schema::check_version(&p.display().to_string(), &id.schema_version)?;
+        }
         // A manifest lists each part it saw written with its rows; a part on disk with other
         // rows was replaced or edited. (A listed part that is gone is a missing shard's runs,
         // reported as such; a part the manifest does not list is one written just before a
@@ -403,7 +383,10 @@ impl Results {
         if self.frame.height() == 0 {
             return Ok(Vec::new());
         }
-        let ca = self.series("run_id")?.u64().map_err(|e| self.pol(e))?;
+        let ca = self
+            .series(cols::RUN_ID.name)?
+            .u64()
+            .map_err(|e| self.pol(e))?;
         Ok(ca.iter().map(|v| v.unwrap_or(u64::MAX)).collect())
     }
 
@@ -416,7 +399,7 @@ impl Results {
     }
 
     /// Rows whose `status` is `status` (a polars filter).
-    pub fn count_status(&self, status: &str) -> Result<usize, AnalysisError> {
+    pub fn count_status(&self, status: RunStatus) -> Result<usize, AnalysisError> {
         if self.frame.height() == 0 {
             return Ok(0);
         }
@@ -424,32 +407,10 @@ impl Results {
             .frame
             .clone()
             .lazy()
-            .filter(col("status").eq(lit(status)))
+            .filter(col(cols::STATUS.name).eq(lit(status.as_str())))
             .collect()
             .map_err(|e| self.pol(e))?;
         Ok(df.height())
-    }
-
-    /// The stored row of run `run_id`, every column by name (None if no part holds it).
-    pub fn row(&self, run_id: u64) -> Result<Option<Vec<(String, Cell)>>, AnalysisError> {
-        let Some(i) = self.run_ids()?.iter().position(|id| *id == run_id) else {
-            return Ok(None);
-        };
-        let mut row = Vec::new();
-        for c in self.frame.columns() {
-            let v = c.get(i).map_err(|e| self.pol(e))?;
-            let cell = match v {
-                AnyValue::Float64(x) => Cell::F64(x),
-                AnyValue::UInt64(x) => Cell::U64(x),
-                AnyValue::Boolean(x) => Cell::Bool(x),
-                AnyValue::String(x) => Cell::Str(Some(x.to_string())),
-                AnyValue::StringOwned(x) => Cell::Str(Some(x.to_string())),
-                AnyValue::Null => Cell::Str(None),
-                other => Cell::Str(Some(other.to_string())),
-            };
-            row.push((c.name().to_string(), cell));
-        }
-        Ok(Some(row))
     }
 
     fn present(&self) -> Result<BTreeSet<u64>, AnalysisError> {
@@ -503,86 +464,6 @@ impl Results {
         d.dedup();
         Ok(d)
     }
-}
-
-/// One stored value of the run table.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Cell {
-    /// A float.
-    F64(f64),
-    /// An unsigned integer.
-    U64(u64),
-    /// A boolean.
-    Bool(bool),
-    /// A string (None for null).
-    Str(Option<String>),
-}
-
-impl Cell {
-    /// Equal as stored: floats bit for bit, with any NaN equal to any NaN.
-    pub fn same(&self, other: &Cell) -> bool {
-        match (self, other) {
-            (Cell::F64(a), Cell::F64(b)) => {
-                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
-            }
-            _ => self == other,
-        }
-    }
-}
-
-impl std::fmt::Display for Cell {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            // Shortest representation that round-trips, so a one-ulp difference shows.
-            Cell::F64(v) => write!(f, "{v:?}"),
-            Cell::U64(v) => write!(f, "{v}"),
-            Cell::Bool(v) => write!(f, "{v}"),
-            Cell::Str(Some(v)) => write!(f, "{v}"),
-            Cell::Str(None) => write!(f, "null"),
-        }
-    }
-}
-
-/// A column whose replayed value differs from the stored one.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mismatch {
-    /// Column.
-    pub column: String,
-    /// Stored value (None: the dataset has no such column).
-    pub stored: Option<Cell>,
-    /// Replayed value (None: the replay has no such column).
-    pub replayed: Option<Cell>,
-}
-
-/// Compare a replayed row with the stored one, column by column, skipping `ignore` (the
-/// wall-time columns, which no replay reproduces).
-pub fn compare_rows(
-    stored: &[(String, Cell)],
-    replayed: &[(String, Cell)],
-    ignore: &[&str],
-) -> Vec<Mismatch> {
-    let find = |row: &[(String, Cell)], name: &str| {
-        row.iter().find(|(n, _)| n == name).map(|(_, c)| c.clone())
-    };
-    let mut names: Vec<&str> = stored.iter().map(|(n, _)| n.as_str()).collect();
-    for (n, _) in replayed {
-        if !names.contains(&n.as_str()) {
-            names.push(n);
-        }
-    }
-    names
-        .into_iter()
-        .filter(|n| !ignore.contains(n))
-        .filter_map(|n| {
-            let (s, r) = (find(stored, n), find(replayed, n));
-            let same = matches!((&s, &r), (Some(a), Some(b)) if a.same(b));
-            (!same).then(|| Mismatch {
-                column: n.to_string(),
-                stored: s,
-                replayed: r,
-            })
-        })
-        .collect()
 }
 
 /// Percentiles of one quantity.
@@ -646,30 +527,30 @@ pub struct ReplanStats {
 fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
     // Datasets written by hand (tests, other tools) may lack the per-replan columns.
     let has = |c: &str| r.frame.column(c).is_ok();
-    if !has("replan_status") || !has("replan_each_wall_s") {
+    if !has(cols::REPLAN_STATUS.name) || !has(cols::REPLAN_EACH_WALL_S.name) {
         return Ok(None);
     }
-    let status = r.strs("replan_status")?;
-    let walls = r.strs("replan_each_wall_s")?;
+    let status = r.strs(cols::REPLAN_STATUS.name)?;
+    let walls = r.strs(cols::REPLAN_EACH_WALL_S.name)?;
     let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
     let mut asked_walls = Vec::new();
     let (mut asked, mut converged, mut skipped) = (0, 0, 0);
     for (st, w) in status.iter().zip(&walls) {
         let Some(st) = st else { continue };
-        let ws: Vec<f64> = w
-            .as_deref()
-            .unwrap_or("")
-            .split(',')
-            .map(|x| x.trim().parse::<f64>().unwrap_or(f64::NAN))
+        let ws: Vec<f64> = split_list(w.as_deref())
+            .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
             .collect();
-        for (k, one) in st.split(',').enumerate() {
+        for (k, one) in split_list(Some(st)).enumerate() {
             *counts.entry(one.to_string()).or_default() += 1;
-            if one == "skipped" {
+            // An entry this schema does not name is counted under its own name, not as
+            // converged or skipped.
+            let parsed = one.parse::<ReplanStatus>().ok();
+            if parsed == Some(ReplanStatus::Skipped) {
                 skipped += 1;
                 continue;
             }
             asked += 1;
-            if one == "converged" {
+            if parsed == Some(ReplanStatus::Converged) {
                 converged += 1;
             }
             asked_walls.push(ws.get(k).copied().unwrap_or(f64::NAN));
@@ -745,11 +626,15 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         ));
     }
     // n > 0 from here on.
-    let (success, status, ids) = (r.bools("success")?, r.strs("status")?, r.run_ids()?);
+    let (success, status, ids) = (
+        r.bools(cols::SUCCESS.name)?,
+        r.strs(cols::STATUS.name)?,
+        r.run_ids()?,
+    );
     let k = success.iter().filter(|s| **s).count();
     let mut status_counts = Vec::new();
-    for s in ["ok", "failed", "error"] {
-        status_counts.push((s.to_string(), r.count_status(s)?));
+    for s in RunStatus::ALL {
+        status_counts.push((s.as_str().to_string(), r.count_status(*s)?));
     }
     let mut percentiles = Vec::new();
     let mut violation_counts = Vec::new();
@@ -757,12 +642,12 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
     let mut drivers = Vec::new();
     let replans = replan_stats(r)?;
     for c in [
-        "final_altitude_error_m",
-        "final_position_error_m",
-        "final_speed_error_mps",
-        "final_gamma_error_deg",
-        "final_heading_error_deg",
-        "replan_wall_s",
+        cols::FINAL_ALTITUDE_ERROR_M.name,
+        cols::FINAL_POSITION_ERROR_M.name,
+        cols::FINAL_SPEED_ERROR_MPS.name,
+        cols::FINAL_GAMMA_ERROR_DEG.name,
+        cols::FINAL_HEADING_ERROR_DEG.name,
+        cols::REPLAN_WALL_S.name,
     ] {
         let v: Vec<f64> = r.f64s(c)?.into_iter().map(f64::abs).collect();
         let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
@@ -776,15 +661,15 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         });
     }
     for c in [
-        "heat_rate_violation_s",
-        "dynamic_pressure_violation_s",
-        "load_factor_violation_s",
-        "flow_angle_violation_s",
+        cols::HEAT_RATE_VIOLATION_S.name,
+        cols::DYNAMIC_PRESSURE_VIOLATION_S.name,
+        cols::LOAD_FACTOR_VIOLATION_S.name,
+        cols::FLOW_ANGLE_VIOLATION_S.name,
     ] {
         let v = r.f64s(c)?;
         violation_counts.push((c.to_string(), v.iter().filter(|x| **x > 0.0).count()));
     }
-    let pos = r.f64s("final_position_error_m")?;
+    let pos = r.f64s(cols::FINAL_POSITION_ERROR_M.name)?;
     let inputs: Vec<Vec<f64>> = r
         .quantities
         .iter()
@@ -905,7 +790,7 @@ pub fn check(
             dup[0]
         )));
     }
-    let errors = r.count_status("error")?;
+    let errors = r.count_status(RunStatus::Error)?;
     if errors > 0 {
         return Ok(Some(format!(
             "{errors} of {n} runs ended with status error"

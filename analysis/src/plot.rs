@@ -17,9 +17,12 @@ use crate::{AnalysisError, Results, Summary, stats};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
+use reentry_schema::RunStatus;
+use reentry_schema::run as cols;
 use std::path::{Path, PathBuf};
 
-fn font() {
+/// Registers the bundled font once (every figure of the crate draws with it).
+pub(crate) fn font() {
     static FONT: std::sync::Once = std::sync::Once::new();
     // Registration fails only on unparsable bytes, which the figure tests would catch.
     FONT.call_once(|| {
@@ -259,31 +262,35 @@ struct Quantity {
 
 const TERMINAL: [(&str, &str, &str); 6] = [
     (
-        "final_altitude_error_m",
+        cols::FINAL_ALTITUDE_ERROR_M.name,
         "altitude error",
         "truth − reference (m)",
     ),
     (
-        "final_position_error_m",
+        cols::FINAL_POSITION_ERROR_M.name,
         "position error (great circle)",
         "distance (m)",
     ),
     (
-        "final_speed_error_mps",
+        cols::FINAL_SPEED_ERROR_MPS.name,
         "speed error",
         "truth − reference (m/s)",
     ),
     (
-        "final_gamma_error_deg",
+        cols::FINAL_GAMMA_ERROR_DEG.name,
         "flight-path-angle error",
         "truth − reference (deg)",
     ),
     (
-        "final_heading_error_deg",
+        cols::FINAL_HEADING_ERROR_DEG.name,
         "heading error",
         "truth − reference (deg)",
     ),
-    ("target_miss_m", "miss of the replan target", "distance (m)"),
+    (
+        cols::TARGET_MISS_M.name,
+        "miss of the replan target",
+        "distance (m)",
+    ),
 ];
 
 /// Histogram bins: Freedman–Diaconis width, 5 to 60 bins. Returns (edges, counts).
@@ -605,7 +612,10 @@ pub fn campaign_figures(
             message: "no runs to plot".into(),
         });
     }
-    for c in ["final_east_error_m", "final_north_error_m"] {
+    for c in [
+        cols::FINAL_EAST_ERROR_M.name,
+        cols::FINAL_NORTH_ERROR_M.name,
+    ] {
         if r.frame.column(c).is_err() {
             return Err(AnalysisError::Io {
                 path: r.dir.display().to_string(),
@@ -615,14 +625,16 @@ pub fn campaign_figures(
             });
         }
     }
-    let status = r.strs("status")?;
-    let success = r.bools("success")?;
-    let east = r.f64s("final_east_error_m")?;
-    let north = r.f64s("final_north_error_m")?;
+    let status = r.strs(cols::STATUS.name)?;
+    let success = r.bools(cols::SUCCESS.name)?;
+    let east = r.f64s(cols::FINAL_EAST_ERROR_M.name)?;
+    let north = r.f64s(cols::FINAL_NORTH_ERROR_M.name)?;
     let completed: Vec<bool> = status
         .iter()
         .zip(east.iter().zip(&north))
-        .map(|(s, (e, n))| s.as_deref() == Some("ok") && e.is_finite() && n.is_finite())
+        .map(|(s, (e, n))| {
+            s.as_deref() == Some(RunStatus::Ok.as_str()) && e.is_finite() && n.is_finite()
+        })
         .collect();
     let pick = |want: bool| -> Vec<(f64, f64)> {
         (0..n)
@@ -651,7 +663,7 @@ pub fn campaign_figures(
             .map(|(v, _)| v)
             .collect();
         // The target miss exists only where a replan set a target.
-        if column == "target_miss_m" && values.iter().all(|v| !v.is_finite()) {
+        if column == cols::TARGET_MISS_M.name && values.iter().all(|v| !v.is_finite()) {
             continue;
         }
         terminal.push(Quantity {
@@ -677,8 +689,8 @@ pub fn campaign_figures(
         (1500, 900),
     )?);
 
-    let count = r.f64s("replan_count")?;
-    let wall = r.f64s("replan_wall_s")?;
+    let count = r.f64s(cols::REPLAN_COUNT.name)?;
+    let wall = r.f64s(cols::REPLAN_WALL_S.name)?;
     files.extend(write_both(
         &ReplanTimes {
             values: (0..n)

@@ -77,9 +77,10 @@ impl Default for SuccessCriteria {
     }
 }
 
-/// Most runs a campaign may have: the Latin-hypercube strata hold one permutation of the runs
-/// per dispersed quantity (8 bytes a run each), planned before the first run.
-pub const MAX_RUNS: u64 = 1_000_000;
+/// Most runs a campaign may have (the schema's bound, which readers walk shards by): the
+/// Latin-hypercube strata hold one permutation of the runs per dispersed quantity (8 bytes a
+/// run each), planned before the first run.
+pub use reentry_schema::MAX_RUNS;
 /// Most runs a part file may hold (its rows stay in memory until it is written).
 pub const MAX_PART_RUNS: usize = 100_000;
 

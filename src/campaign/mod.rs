@@ -3,8 +3,12 @@
 
 pub mod definition;
 pub mod dispersion;
+pub mod replay;
 pub mod runner;
 
 pub use definition::{Campaign, RunInputs, Sampling, SuccessCriteria};
 pub use dispersion::Distribution;
-pub use runner::{CampaignError, CampaignSummary, RunOptions, Shard, run_campaign};
+pub use runner::{
+    CampaignError, CampaignSummary, Progress, RunOptions, Shard, run_campaign,
+    run_campaign_observed,
+};

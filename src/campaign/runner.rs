@@ -12,52 +12,9 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
-/// Schema version of the run table (docs/results.md).
-pub const SCHEMA_VERSION: u32 = 4;
-
-/// A shard K/N: the runs with id ≡ K (mod N).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// K, 0-based.
-    pub index: u64,
-    /// N.
-    pub count: u64,
-}
-
-impl Shard {
-    /// The whole campaign.
-    pub const ALL: Shard = Shard { index: 0, count: 1 };
-
-    /// Parse "K/N".
-    pub fn parse(s: &str) -> Result<Self, String> {
-        let (k, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("--shard: expected K/N, got `{s}`"))?;
-        let k: u64 = k
-            .trim()
-            .parse()
-            .map_err(|_| format!("--shard: bad K in `{s}`"))?;
-        let n: u64 = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("--shard: bad N in `{s}`"))?;
-        if n == 0 || k >= n {
-            return Err(format!("--shard: need 0 ≤ K < N, got `{s}`"));
-        }
-        if n > crate::campaign::definition::MAX_RUNS {
-            return Err(format!(
-                "--shard: N may be at most {} (a campaign's largest run count), got `{s}`",
-                crate::campaign::definition::MAX_RUNS
-            ));
-        }
-        Ok(Shard { index: k, count: n })
-    }
-
-    /// Whether run `id` belongs to this shard.
-    pub fn contains(&self, id: u64) -> bool {
-        id % self.count == self.index
-    }
-}
+use reentry_schema::RunStatus;
+use reentry_schema::run as col;
+pub use reentry_schema::{SCHEMA_VERSION, Shard};
 
 /// How to run.
 #[derive(Debug, Clone)]
@@ -72,8 +29,17 @@ pub struct RunOptions {
     pub resume: bool,
     /// Faults to inject (tests of the failure paths; [`Faults::none`] otherwise).
     pub faults: Faults,
-    /// Show a progress bar (it stays quiet when stderr is not a terminal anyway).
-    pub progress: bool,
+}
+
+/// Where a campaign stands, after each run it flew ([`run_campaign_observed`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    /// Runs flown so far by this invocation.
+    pub flown: u64,
+    /// Runs this invocation has to fly.
+    pub to_fly: u64,
+    /// Successes among those flown.
+    pub successes: u64,
 }
 
 /// Errors that stop a campaign (a run's own failure never does).
@@ -121,11 +87,7 @@ impl RunOptions {
             )));
         }
         let Shard { index, count } = self.shard;
-        if count == 0 || index >= count {
-            return Err(CampaignError::Options(format!(
-                "--shard: need 0 ≤ K < N, got {index}/{count}"
-            )));
-        }
+        Shard::new(index, count).map_err(|e| CampaignError::Options(format!("--shard: {e}")))?;
         if count > campaign.runs {
             return Err(CampaignError::Options(format!(
                 "--shard {index}/{count}: N exceeds the campaign's {} runs, so some shards would hold no run",
@@ -159,7 +121,7 @@ pub struct CampaignSummary {
 #[derive(Debug, Clone)]
 pub struct RunRow {
     inputs: RunInputs,
-    status: &'static str,
+    status: RunStatus,
     success: bool,
     reason: Option<String>,
     outcome: Option<FlightOutcome>,
@@ -171,8 +133,8 @@ impl RunRow {
         self.outcome.as_ref()
     }
 
-    /// `ok`, `failed` or `error` (docs/results.md).
-    pub fn status(&self) -> &'static str {
+    /// How the run ended (docs/results.md).
+    pub fn status(&self) -> RunStatus {
         self.status
     }
 
@@ -180,23 +142,6 @@ impl RunRow {
     pub fn success(&self) -> bool {
         self.success
     }
-}
-
-/// Re-fly run `run_id` of `campaign` exactly as the campaign flew it (same inputs, seed and
-/// reference), recording its time history at `history_hz` (recording only reads the state,
-/// so the flight is the same). The gain table is computed afresh, so a replay also checks the
-/// campaign's shared table.
-pub fn replay_run(
-    campaign: &Campaign,
-    reference: &Solution<12, 3>,
-    reference_eta: &CoeffFactors,
-    run_id: u64,
-    history_hz: f64,
-    faults: &Faults,
-) -> RunRow {
-    let mut inputs = campaign.inputs(run_id, campaign.strata().as_ref());
-    inputs.flight.history_hz = history_hz;
-    fly_run(campaign, reference, reference_eta, None, inputs, faults)
 }
 
 /// Faults to inject, to exercise the failure paths (docs/campaigns.md): an explicit option
@@ -281,27 +226,27 @@ pub fn fly_run(
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "panic".into());
-            ("error", false, Some(format!("panic: {msg}")), None)
+            (RunStatus::Error, false, Some(format!("panic: {msg}")), None)
         }
         Ok(Err(invalid)) => (
-            "error",
+            RunStatus::Error,
             false,
             Some(format!("invalid run inputs: {invalid}")),
             None,
         ),
         Ok(Ok(o)) => {
             let (status, reason) = match &o.status {
-                FlightStatus::Completed => ("ok", None),
+                FlightStatus::Completed => (RunStatus::Ok, None),
                 FlightStatus::LeftEnvelope(r) => {
-                    ("failed", Some(format!("left the envelope: {r}")))
+                    (RunStatus::Failed, Some(format!("left the envelope: {r}")))
                 }
                 other => (
-                    "error",
+                    RunStatus::Error,
                     Some(format!("{}: {}", other.as_str(), other.reason())),
                 ),
             };
             let verdict = judge(campaign, &o);
-            let success = status == "ok" && verdict.is_none();
+            let success = status == RunStatus::Ok && verdict.is_none();
             let reason = reason.or(verdict);
             (status, success, reason, Some(o))
         }
@@ -369,87 +314,128 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
             .map(|r| r.outcome.as_ref().map_or(f64::NAN, g))
             .collect()
     };
-    t.u64("run_id", rows.iter().map(|r| r.inputs.run_id).collect());
-    t.u64("seed", rows.iter().map(|r| r.inputs.seed).collect());
-    t.str(
-        "status",
-        rows.iter().map(|r| r.status.to_string()).collect(),
+    t.u64(
+        col::RUN_ID.name,
+        rows.iter().map(|r| r.inputs.run_id).collect(),
     );
-    t.bool("success", rows.iter().map(|r| r.success).collect());
-    t.opt_str("reason", rows.iter().map(|r| r.reason.clone()).collect());
+    t.u64(col::SEED.name, rows.iter().map(|r| r.inputs.seed).collect());
+    t.str(
+        col::STATUS.name,
+        rows.iter().map(|r| r.status.as_str().to_string()).collect(),
+    );
+    t.bool(col::SUCCESS.name, rows.iter().map(|r| r.success).collect());
+    t.opt_str(
+        col::REASON.name,
+        rows.iter().map(|r| r.reason.clone()).collect(),
+    );
     for (i, q) in quantities.iter().enumerate() {
         t.f64(q, rows.iter().map(|r| r.inputs.values[i]).collect());
     }
     t.bool(
-        "failure_applied",
+        col::FAILURE_APPLIED.name,
         rows.iter()
             .map(|r| r.inputs.flight.failure.is_some())
             .collect(),
     );
-    t.f64("final_time_s", f(&|o| o.end_time_s));
-    t.f64("final_altitude_error_m", f(&|o| o.terminal.altitude_m));
-    t.f64("final_position_error_m", f(&|o| o.terminal.position_m));
-    t.f64("final_east_error_m", f(&|o| o.terminal.east_m));
-    t.f64("final_north_error_m", f(&|o| o.terminal.north_m));
-    t.f64("final_speed_error_mps", f(&|o| o.terminal.speed_mps));
-    t.f64("final_gamma_error_deg", f(&|o| o.terminal.flight_path_deg));
-    t.f64("final_heading_error_deg", f(&|o| o.terminal.heading_deg));
-    t.f64("target_miss_m", f(&|o| o.target_miss_m));
-    t.f64("max_heat_rate_w_m2", f(&|o| o.path.heat_rate_max_w_m2));
+    t.f64(col::FINAL_TIME_S.name, f(&|o| o.end_time_s));
     t.f64(
-        "max_dynamic_pressure_pa",
+        col::FINAL_ALTITUDE_ERROR_M.name,
+        f(&|o| o.terminal.altitude_m),
+    );
+    t.f64(
+        col::FINAL_POSITION_ERROR_M.name,
+        f(&|o| o.terminal.position_m),
+    );
+    t.f64(col::FINAL_EAST_ERROR_M.name, f(&|o| o.terminal.east_m));
+    t.f64(col::FINAL_NORTH_ERROR_M.name, f(&|o| o.terminal.north_m));
+    t.f64(
+        col::FINAL_SPEED_ERROR_MPS.name,
+        f(&|o| o.terminal.speed_mps),
+    );
+    t.f64(
+        col::FINAL_GAMMA_ERROR_DEG.name,
+        f(&|o| o.terminal.flight_path_deg),
+    );
+    t.f64(
+        col::FINAL_HEADING_ERROR_DEG.name,
+        f(&|o| o.terminal.heading_deg),
+    );
+    t.f64(col::TARGET_MISS_M.name, f(&|o| o.target_miss_m));
+    t.f64(
+        col::MAX_HEAT_RATE_W_M2.name,
+        f(&|o| o.path.heat_rate_max_w_m2),
+    );
+    t.f64(
+        col::MAX_DYNAMIC_PRESSURE_PA.name,
         f(&|o| o.path.dynamic_pressure_max_pa),
     );
-    t.f64("max_load_factor", f(&|o| o.path.load_factor_max));
-    t.f64("heat_rate_violation_s", f(&|o| o.path.heat_rate_over_s));
+    t.f64(col::MAX_LOAD_FACTOR.name, f(&|o| o.path.load_factor_max));
     t.f64(
-        "dynamic_pressure_violation_s",
+        col::HEAT_RATE_VIOLATION_S.name,
+        f(&|o| o.path.heat_rate_over_s),
+    );
+    t.f64(
+        col::DYNAMIC_PRESSURE_VIOLATION_S.name,
         f(&|o| o.path.dynamic_pressure_over_s),
     );
-    t.f64("load_factor_violation_s", f(&|o| o.path.load_factor_over_s));
     t.f64(
-        "flow_angle_violation_s",
+        col::LOAD_FACTOR_VIOLATION_S.name,
+        f(&|o| o.path.load_factor_over_s),
+    );
+    t.f64(
+        col::FLOW_ANGLE_VIOLATION_S.name,
         f(&|o| o.path.alpha_over_s + o.path.beta_over_s + o.path.bank_over_s),
     );
-    t.f64("alpha_min_deg", f(&|o| o.path.alpha_min_rad.to_degrees()));
-    t.f64("alpha_max_deg", f(&|o| o.path.alpha_max_rad.to_degrees()));
     t.f64(
-        "bank_max_abs_deg",
+        col::ALPHA_MIN_DEG.name,
+        f(&|o| o.path.alpha_min_rad.to_degrees()),
+    );
+    t.f64(
+        col::ALPHA_MAX_DEG.name,
+        f(&|o| o.path.alpha_max_rad.to_degrees()),
+    );
+    t.f64(
+        col::BANK_MAX_ABS_DEG.name,
         f(&|o| o.path.bank_max_abs_rad.to_degrees()),
     );
     t.f64(
-        "attitude_error_std_deg",
+        col::ATTITUDE_ERROR_STD_DEG.name,
         f(&|o| o.attitude_error_std_max_deg()),
     );
-    t.f64("replan_count", f(&|o| o.replans.len() as f64));
-    t.f64("replan_wall_s", f(&|o| o.replan_wall_s()));
+    t.f64(col::REPLAN_COUNT.name, f(&|o| o.replans.len() as f64));
+    t.f64(col::REPLAN_WALL_S.name, f(&|o| o.replan_wall_s()));
     t.f64(
-        "replan_iterations",
+        col::REPLAN_ITERATIONS.name,
         f(&|o| o.replans.iter().map(|r| r.iterations as f64).sum()),
     );
     // Per-replan values as comma-separated lists in replan order (null without replans).
     let per_replan = |f: &dyn Fn(&crate::simulation::ReplanRecord) -> String| {
         rows.iter()
             .map(|r| {
-                r.outcome.as_ref().and_then(|o| {
-                    (!o.replans.is_empty())
-                        .then(|| o.replans.iter().map(f).collect::<Vec<_>>().join(","))
-                })
+                r.outcome
+                    .as_ref()
+                    .and_then(|o| reentry_schema::status::join_list(o.replans.iter().map(f)))
             })
             .collect::<Vec<_>>()
     };
-    t.opt_str("replan_status", per_replan(&|x| x.status.clone()));
-    t.opt_str("replan_path", per_replan(&|x| x.path.as_str().to_string()));
     t.opt_str(
-        "replan_each_wall_s",
+        col::REPLAN_STATUS.name,
+        per_replan(&|x| x.status.as_str().to_string()),
+    );
+    t.opt_str(
+        col::REPLAN_PATH.name,
+        per_replan(&|x| x.path.as_str().to_string()),
+    );
+    t.opt_str(
+        col::REPLAN_EACH_WALL_S.name,
         per_replan(&|x| format!("{:.4}", x.wall_s)),
     );
     t.f64(
-        "replan_max_wall_s",
+        col::REPLAN_MAX_WALL_S.name,
         f(&|o| o.replans.iter().map(|r| r.wall_s).fold(0.0, f64::max)),
     );
     t.f64(
-        "replan_start_excess_max_pct",
+        col::REPLAN_START_EXCESS_MAX_PCT.name,
         f(&|o| {
             o.replans
                 .iter()
@@ -457,9 +443,9 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
                 .fold(f64::NAN, f64::max)
         }),
     );
-    t.f64("ukf_cl_error_pct_100s", f(&|o| o.cl_error_100s_pct));
-    t.f64("ukf_cd_error_pct_100s", f(&|o| o.cd_error_100s_pct));
-    t.f64("run_wall_s", f(&|o| o.wall_s));
+    t.f64(col::UKF_CL_ERROR_PCT_100S.name, f(&|o| o.cl_error_100s_pct));
+    t.f64(col::UKF_CD_ERROR_PCT_100S.name, f(&|o| o.cd_error_100s_pct));
+    t.f64(col::RUN_WALL_S.name, f(&|o| o.wall_s));
     t
 }
 
@@ -472,30 +458,35 @@ pub fn run_campaign(
     text: &str,
     opts: &RunOptions,
 ) -> Result<CampaignSummary, CampaignError> {
+    run_campaign_observed(campaign, text, opts, &mut |_| {})
+}
+
+/// [`run_campaign`], calling `on_run` on the calling thread after each run is flown (a
+/// progress display; the library draws none itself).
+pub fn run_campaign_observed(
+    campaign: &Campaign,
+    text: &str,
+    opts: &RunOptions,
+    on_run: &mut dyn FnMut(Progress),
+) -> Result<CampaignSummary, CampaignError> {
     opts.validate(campaign)?;
     let start = std::time::Instant::now();
     let manifest = Manifest {
         campaign: campaign.name.clone(),
         campaign_hash: Campaign::text_hash(text),
         schema_version: SCHEMA_VERSION,
-        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        crate_version: crate::VERSION.to_string(),
         master_seed: campaign.seed,
         runs: campaign.runs,
-        shard: format!("{}/{}", opts.shard.index, opts.shard.count),
+        shard: opts.shard,
     };
     // The directory's checks before the offline solve: a wrong --out costs nothing.
     Dataset::preflight(&opts.out, &manifest, opts.resume)?;
     let t_ref = std::time::Instant::now();
     let plan = campaign
         .mission
-        .plan()
+        .reference()
         .map_err(|e| CampaignError::Reference(e.to_string()))?;
-    if plan.reference.status != crate::trajectory::Status::Converged {
-        return Err(CampaignError::Reference(format!(
-            "the planner did not converge ({})",
-            plan.reference.message
-        )));
-    }
     let reference_wall_s = t_ref.elapsed().as_secs_f64();
     let reference = plan.reference;
     let eta = campaign.mission.eta;
@@ -524,17 +515,6 @@ pub fn run_campaign(
         }
         b.build().map_err(|e| CampaignError::Pool(e.to_string()))?
     };
-    let bar = if opts.progress {
-        indicatif::ProgressBar::new(todo.len() as u64)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}",
-        )
-        .expect("static template"),
-    );
     let n_todo = todo.len() as u64;
     let (tx, rx) = mpsc::channel::<RunRow>();
     let part_runs = campaign.output.part_runs;
@@ -580,9 +560,12 @@ pub fn run_campaign(
         for row in rx.iter() {
             flown += 1;
             successes += row.success as u64;
-            errors += (row.status == "error") as u64;
-            bar.inc(1);
-            bar.set_message(format!("{successes} successes"));
+            errors += (row.status == RunStatus::Error) as u64;
+            on_run(Progress {
+                flown,
+                to_fly: n_todo,
+                successes,
+            });
             buffer.push(row);
             if buffer.len() >= part_runs {
                 result = write(&mut dataset, &buffer);
@@ -601,7 +584,6 @@ pub fn run_campaign(
         let _ = producer.join();
         result
     });
-    bar.finish_and_clear();
     write_result.map_err(|source| CampaignError::Write {
         source,
         flown,

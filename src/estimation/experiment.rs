@@ -214,9 +214,9 @@ pub fn history_table(rec: &[EstimateRecord]) -> crate::results::Table {
     let mut t = crate::results::Table::default();
     t.f64("t_s", col(&|r| r.t_s));
     t.f64("alpha_deg", col(&|r| r.alpha_rad.to_degrees()));
-    for (i, name) in ["d0", "d1", "d2", "l0", "l1", "l2"].iter().enumerate() {
-        t.f64(&format!("eta_{name}"), col(&|r| r.eta[i]));
-        t.f64(&format!("eta_{name}_std"), col(&|r| r.eta_std[i]));
+    for (i, name) in CoeffFactors::NAMES.iter().enumerate() {
+        t.f64(name, col(&|r| r.eta[i]));
+        t.f64(&format!("{name}_std"), col(&|r| r.eta_std[i]));
     }
     t.f64("cl_est", col(&|r| r.cl_est));
     t.f64("cl_true", col(&|r| r.cl_true));
@@ -229,4 +229,44 @@ pub fn history_table(rec: &[EstimateRecord]) -> crate::results::Table {
     t.f64("nis", col(&|r| r.nis));
     t.bool("rejected", rec.iter().map(|r| r.rejected).collect());
     t
+}
+
+/// What the paper reads off an estimate history (section 4.3): the C_L and C_D errors at
+/// given times, and the worst of each once the filter has settled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateSummary {
+    /// (t, C_L error %, C_D error %) at each asked time the history has a sample at.
+    pub at: Vec<(f64, f64, f64)>,
+    /// The settling time the worst errors are taken after, s.
+    pub settled_s: f64,
+    /// Largest |C_L error| after `settled_s`, %.
+    pub worst_cl_pct: f64,
+    /// Largest |C_D error| after `settled_s`, %.
+    pub worst_cd_pct: f64,
+}
+
+/// The paper's figures of `rec`: the errors at `at_s` and the worst after `settled_s` (the
+/// paper: at 70 s and 100 s, worst after 70 s).
+pub fn summarize(rec: &[EstimateRecord], settled_s: f64, at_s: &[f64]) -> EstimateSummary {
+    let (worst_cl_pct, worst_cd_pct) = rec
+        .iter()
+        .filter(|r| r.t_s >= settled_s)
+        .fold((0.0f64, 0.0f64), |a, r| {
+            (a.0.max(r.cl_error_pct()), a.1.max(r.cd_error_pct()))
+        });
+    let at = at_s
+        .iter()
+        .filter_map(|&t| {
+            // Samples lie on the filter's period: a time within rounding of one is that one.
+            rec.iter()
+                .find(|r| (r.t_s - t).abs() < 1e-6)
+                .map(|r| (t, r.cl_error_pct(), r.cd_error_pct()))
+        })
+        .collect();
+    EstimateSummary {
+        at,
+        settled_s,
+        worst_cl_pct,
+        worst_cd_pct,
+    }
 }

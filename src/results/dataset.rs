@@ -7,41 +7,11 @@
 //! set of run ids found in the complete parts, never by a count.
 
 use super::{ResultsError, Table};
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-/// What identifies a campaign's results.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Manifest {
-    /// Campaign name.
-    pub campaign: String,
-    /// FNV-1a hash of the campaign text.
-    pub campaign_hash: String,
-    /// Schema version of the run table.
-    pub schema_version: u32,
-    /// Crate version that wrote it.
-    pub crate_version: String,
-    /// Master seed.
-    pub master_seed: u64,
-    /// Runs in the whole campaign.
-    pub runs: u64,
-    /// Shard "K/N".
-    pub shard: String,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct ManifestFile {
-    #[serde(flatten)]
-    manifest: Manifest,
-    parts: Vec<PartEntry>,
-}
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct PartEntry {
-    file: String,
-    rows: usize,
-}
+pub use reentry_schema::{Manifest, ManifestFile, PartEntry};
+use reentry_schema::{Shard, layout, meta};
 
 /// Errors of the results directory.
 #[derive(Debug, thiserror::Error)]
@@ -133,9 +103,9 @@ fn io(path: &Path, e: impl std::fmt::Display) -> DatasetError {
 }
 
 /// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted (the
-/// listing the analysis side reads the directory with).
+/// schema's listing, the readers' too).
 fn files_named(dir: &Path, prefix: &str, suffix: &str) -> Result<Vec<PathBuf>, DatasetError> {
-    reentry_analysis::files_named(dir, prefix, suffix).map_err(|e| io(dir, e))
+    layout::files_named(dir, prefix, suffix).map_err(|e| io(dir, e))
 }
 
 /// An open results directory for one shard.
@@ -145,6 +115,7 @@ pub struct Dataset {
     _lock: std::fs::File,
     dir: PathBuf,
     prefix: String,
+    shard: Shard,
     file: ManifestFile,
     next_part: usize,
     metadata: Vec<(String, String)>,
@@ -159,13 +130,12 @@ impl Dataset {
         if dir.exists() && !dir.is_dir() {
             return Err(io(dir, "exists and is not a directory; give another --out"));
         }
-        let tag = manifest.shard.replace('/', "-of-");
-        let mpath = dir.join(format!("manifest-{tag}.json"));
+        let mpath = dir.join(layout::manifest_file_name(manifest.shard));
         // Any manifest in the directory must be of the same campaign text.
         if dir.is_dir() {
-            for p in files_named(dir, "manifest-", ".json")? {
+            for p in files_named(dir, layout::MANIFEST_PREFIX, layout::MANIFEST_SUFFIX)? {
                 let text = std::fs::read_to_string(&p).map_err(|e| io(&p, e))?;
-                let m: ManifestFile = serde_json::from_str(&text).map_err(|e| io(&p, e))?;
+                let m = ManifestFile::parse(&text).map_err(|e| io(&p, e))?;
                 if m.manifest.campaign_hash != manifest.campaign_hash {
                     return Err(DatasetError::Changed {
                         dir: dir.display().to_string(),
@@ -180,12 +150,11 @@ impl Dataset {
                         expected: manifest.schema_version,
                     });
                 }
-                let count = |s: &str| s.split_once('/').map(|(_, n)| n.to_string());
-                if count(&m.manifest.shard) != count(&manifest.shard) {
+                if m.manifest.shard.count != manifest.shard.count {
                     return Err(DatasetError::ShardCount {
                         dir: dir.display().to_string(),
-                        n_found: count(&m.manifest.shard).unwrap_or_default(),
-                        found: m.manifest.shard,
+                        n_found: m.manifest.shard.count.to_string(),
+                        found: m.manifest.shard.to_string(),
                     });
                 }
             }
@@ -196,8 +165,8 @@ impl Dataset {
         if dir.is_dir() {
             // The parts are the data, manifest or not: a directory whose manifest was lost
             // still holds another campaign's rows, and resume counts runs from the parts.
-            let prefix = format!("part-{tag}-");
-            for p in files_named(dir, "part-", ".parquet")? {
+            let prefix = layout::part_prefix(manifest.shard);
+            for p in files_named(dir, layout::PART_PREFIX, layout::PART_SUFFIX)? {
                 let meta = part_metadata(&p)?;
                 let get = |key: &str| {
                     meta.iter()
@@ -205,7 +174,7 @@ impl Dataset {
                         .map(|(_, v)| v.clone())
                         .unwrap_or_default()
                 };
-                let hash = get("campaign_hash");
+                let hash = get(meta::CAMPAIGN_HASH);
                 if hash != manifest.campaign_hash {
                     return Err(DatasetError::Foreign {
                         file: p.display().to_string(),
@@ -213,7 +182,7 @@ impl Dataset {
                         expected: manifest.campaign_hash.clone(),
                     });
                 }
-                let schema = get("schema_version");
+                let schema = get(meta::SCHEMA_VERSION);
                 if schema != manifest.schema_version.to_string() {
                     return Err(DatasetError::Schema {
                         file: p.display().to_string(),
@@ -240,13 +209,12 @@ impl Dataset {
         resume: bool,
     ) -> Result<Self, DatasetError> {
         Self::preflight(dir, manifest, resume)?;
-        let tag = manifest.shard.replace('/', "-of-");
-        let prefix = format!("part-{tag}");
+        let prefix = layout::part_prefix(manifest.shard);
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         // One writer per shard: a scheduler that retries a task while the first attempt still
         // runs (or a user starting the same shard twice) must not interleave parts. The lock
         // is advisory (flock) and dies with the process, so a killed task leaves none behind.
-        let lock_path = dir.join(format!(".lock-{tag}"));
+        let lock_path = dir.join(layout::lock_file_name(manifest.shard));
         let lock = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -258,14 +226,14 @@ impl Dataset {
             Err(std::fs::TryLockError::WouldBlock) => {
                 return Err(DatasetError::Locked {
                     dir: dir.display().to_string(),
-                    shard: manifest.shard.clone(),
+                    shard: manifest.shard.to_string(),
                     lock: lock_path.display().to_string(),
                 });
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(io(&lock_path, e)),
         }
         // Leftovers of an interrupted write are not data.
-        for p in files_named(dir, &prefix, ".tmp")? {
+        for p in files_named(dir, &prefix, layout::TMP_SUFFIX)? {
             std::fs::remove_file(&p).map_err(|e| io(&p, e))?;
         }
         let mut ds = Self {
@@ -277,13 +245,17 @@ impl Dataset {
                 parts: Vec::new(),
             },
             next_part: 0,
+            shard: manifest.shard,
             metadata: vec![
-                ("campaign".into(), campaign_text.to_string()),
-                ("campaign_hash".into(), manifest.campaign_hash.clone()),
-                ("schema_version".into(), manifest.schema_version.to_string()),
-                ("reentry_version".into(), manifest.crate_version.clone()),
-                ("master_seed".into(), manifest.master_seed.to_string()),
-                ("shard".into(), manifest.shard.clone()),
+                (meta::CAMPAIGN.into(), campaign_text.to_string()),
+                (meta::CAMPAIGN_HASH.into(), manifest.campaign_hash.clone()),
+                (
+                    meta::SCHEMA_VERSION.into(),
+                    manifest.schema_version.to_string(),
+                ),
+                (meta::REENTRY_VERSION.into(), manifest.crate_version.clone()),
+                (meta::MASTER_SEED.into(), manifest.master_seed.to_string()),
+                (meta::SHARD.into(), manifest.shard.to_string()),
             ],
         };
         // The parts on disk are the truth (a kill between a rename and the manifest update
@@ -291,14 +263,7 @@ impl Dataset {
         let parts = ds.part_files()?;
         ds.next_part = parts
             .iter()
-            .filter_map(|p| {
-                p.file_stem()?
-                    .to_string_lossy()
-                    .rsplit('-')
-                    .next()?
-                    .parse::<usize>()
-                    .ok()
-            })
+            .filter_map(|p| layout::part_sequence(&p.file_name()?.to_string_lossy()))
             .max()
             .map_or(0, |m| m + 1);
         ds.file.parts = parts
@@ -319,7 +284,7 @@ impl Dataset {
     }
 
     fn part_files(&self) -> Result<Vec<PathBuf>, DatasetError> {
-        files_named(&self.dir, &self.prefix, ".parquet")
+        files_named(&self.dir, &self.prefix, layout::PART_SUFFIX)
     }
 
     /// Run ids in the complete part files of this shard.
@@ -333,7 +298,7 @@ impl Dataset {
 
     /// Write `table` as the next part (temporary name, then rename), then the manifest.
     pub fn write_part(&mut self, table: &Table) -> Result<(), DatasetError> {
-        let name = format!("{}-{:05}.parquet", self.prefix, self.next_part);
+        let name = layout::part_file_name(self.shard, self.next_part);
         let path = self.dir.join(&name);
         let meta: Vec<(&str, String)> = self
             .metadata
@@ -350,11 +315,11 @@ impl Dataset {
     }
 
     fn write_manifest(&self) -> Result<(), DatasetError> {
-        let shard = self.file.manifest.shard.replace('/', "-of-");
-        let path = self.dir.join(format!("manifest-{shard}.json"));
-        let tmp = self.dir.join(format!("manifest-{shard}.json.tmp"));
-        let text = serde_json::to_string_pretty(&self.file).map_err(|e| io(&path, e))?;
-        std::fs::write(&tmp, text + "\n").map_err(|e| io(&tmp, e))?;
+        let name = layout::manifest_file_name(self.shard);
+        let path = self.dir.join(&name);
+        let tmp = self.dir.join(name + layout::TMP_SUFFIX);
+        let text = self.file.to_text().map_err(|e| io(&path, e))?;
+        std::fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
         std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))
     }
 }
@@ -371,7 +336,7 @@ fn part_run_ids(p: &Path) -> Result<BTreeSet<u64>, DatasetError> {
     for batch in reader {
         let batch = batch.map_err(|e| io(p, e))?;
         let col = batch
-            .column_by_name("run_id")
+            .column_by_name(reentry_schema::run::RUN_ID.name)
             .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
             .ok_or_else(|| io(p, "no run_id column"))?;
         ids.extend(col.values().iter().copied());
@@ -388,7 +353,7 @@ pub fn part_with_run(
     dir: &Path,
     run_id: u64,
 ) -> Result<Option<(PathBuf, PartMetadata)>, DatasetError> {
-    let parts = files_named(dir, "part-", ".parquet")?;
+    let parts = files_named(dir, layout::PART_PREFIX, layout::PART_SUFFIX)?;
     for p in parts {
         if !part_run_ids(&p)?.contains(&run_id) {
             continue;

@@ -4,7 +4,6 @@
 //! complete, so a reader never sees a partial file under the final name.
 
 pub mod dataset;
-pub mod plot;
 
 use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt64Array};
 use arrow::datatypes::{DataType, Field, Schema};
@@ -191,5 +190,219 @@ impl Table {
         w.close().map_err(|e| fmt(&e))?;
         std::fs::rename(&tmp, path).map_err(io)?;
         Ok(())
+    }
+}
+
+/// One stored value of a table row.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    /// A float.
+    F64(f64),
+    /// An unsigned integer.
+    U64(u64),
+    /// A boolean.
+    Bool(bool),
+    /// A string (None for null).
+    Str(Option<String>),
+}
+
+impl Value {
+    /// Equal as stored: floats bit for bit, with any NaN equal to any NaN.
+    pub fn same(&self, other: &Value) -> bool {
+        match (self, other) {
+            (Value::F64(a), Value::F64(b)) => {
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+            }
+            _ => self == other,
+        }
+    }
+}
+
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            // Shortest representation that round-trips, so a one-ulp difference shows.
+            Value::F64(v) => write!(f, "{v:?}"),
+            Value::U64(v) => write!(f, "{v}"),
+            Value::Bool(v) => write!(f, "{v}"),
+            Value::Str(Some(v)) => write!(f, "{v}"),
+            Value::Str(None) => write!(f, "null"),
+        }
+    }
+}
+
+/// A column whose values differ between two rows ([`compare_rows`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mismatch {
+    /// Column.
+    pub column: String,
+    /// The first row's value (None: it has no such column).
+    pub stored: Option<Value>,
+    /// The second row's value (None: it has no such column).
+    pub replayed: Option<Value>,
+}
+
+/// Compare two rows column by column (every column of either), skipping `ignore`.
+pub fn compare_rows(
+    stored: &[(String, Value)],
+    replayed: &[(String, Value)],
+    ignore: &[&str],
+) -> Vec<Mismatch> {
+    let find = |row: &[(String, Value)], name: &str| {
+        row.iter().find(|(n, _)| n == name).map(|(_, c)| c.clone())
+    };
+    let mut names: Vec<&str> = stored.iter().map(|(n, _)| n.as_str()).collect();
+    for (n, _) in replayed {
+        if !names.contains(&n.as_str()) {
+            names.push(n);
+        }
+    }
+    names
+        .into_iter()
+        .filter(|n| !ignore.contains(n))
+        .filter_map(|n| {
+            let (s, r) = (find(stored, n), find(replayed, n));
+            let same = matches!((&s, &r), (Some(a), Some(b)) if a.same(b));
+            (!same).then(|| Mismatch {
+                column: n.to_string(),
+                stored: s,
+                replayed: r,
+            })
+        })
+        .collect()
+}
+
+impl Table {
+    /// An unsigned integer column by name.
+    pub fn u64_column(&self, name: &str) -> Option<&[u64]> {
+        self.columns.iter().find_map(|(n, c)| match c {
+            Column::U64(v) if n == name => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// Row `i`, every column by name (None past the end).
+    pub fn row(&self, i: usize) -> Option<Vec<(String, Value)>> {
+        if i >= self.rows() {
+            return None;
+        }
+        Some(
+            self.columns
+                .iter()
+                .map(|(n, c)| {
+                    let v = match c {
+                        Column::F64(v) => Value::F64(v[i]),
+                        Column::U64(v) => Value::U64(v[i]),
+                        Column::Bool(v) => Value::Bool(v[i]),
+                        Column::Str(v) => Value::Str(Some(v[i].clone())),
+                        Column::OptStr(v) => Value::Str(v[i].clone()),
+                    };
+                    (n.clone(), v)
+                })
+                .collect(),
+        )
+    }
+
+    /// Read a Parquet file of the types this module writes (f64, u64, bool, strings; a
+    /// nullable string column as [`Column::OptStr`]).
+    pub fn read_parquet(path: &Path) -> Result<Table, ResultsError> {
+        use arrow::array::Array;
+        use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+        let name = path.display().to_string();
+        let fmt = |e: &dyn std::fmt::Display| ResultsError::Format {
+            path: name.clone(),
+            message: e.to_string(),
+        };
+        let file = std::fs::File::open(path).map_err(|e| ResultsError::Io {
+            path: name.clone(),
+            source: e,
+        })?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt(&e))?;
+        let schema = builder.schema().clone();
+        let mut t = Table::default();
+        for f in schema.fields() {
+            let empty = match f.data_type() {
+                DataType::Float64 => Column::F64(Vec::new()),
+                DataType::UInt64 => Column::U64(Vec::new()),
+                DataType::Boolean => Column::Bool(Vec::new()),
+                DataType::Utf8 if f.is_nullable() => Column::OptStr(Vec::new()),
+                DataType::Utf8 => Column::Str(Vec::new()),
+                other => return Err(fmt(&format!("column {}: unread type {other}", f.name()))),
+            };
+            t.columns.push((f.name().clone(), empty));
+        }
+        for batch in builder.build().map_err(|e| fmt(&e))? {
+            let batch = batch.map_err(|e| fmt(&e))?;
+            for (k, (n, col)) in t.columns.iter_mut().enumerate() {
+                let a = batch.column(k).as_any();
+                let bad = || fmt(&format!("column {n}: not of its schema type"));
+                match col {
+                    Column::F64(v) => v.extend(
+                        a.downcast_ref::<Float64Array>()
+                            .ok_or_else(bad)?
+                            .values()
+                            .iter(),
+                    ),
+                    Column::U64(v) => v.extend(
+                        a.downcast_ref::<UInt64Array>()
+                            .ok_or_else(bad)?
+                            .values()
+                            .iter(),
+                    ),
+                    Column::Bool(v) => {
+                        let b = a.downcast_ref::<BooleanArray>().ok_or_else(bad)?;
+                        v.extend((0..b.len()).map(|i| b.value(i)));
+                    }
+                    Column::Str(v) => {
+                        let s = a.downcast_ref::<StringArray>().ok_or_else(bad)?;
+                        v.extend((0..s.len()).map(|i| s.value(i).to_string()));
+                    }
+                    Column::OptStr(v) => {
+                        let s = a.downcast_ref::<StringArray>().ok_or_else(bad)?;
+                        v.extend(
+                            (0..s.len()).map(|i| (!s.is_null(i)).then(|| s.value(i).to_string())),
+                        );
+                    }
+                }
+            }
+        }
+        Ok(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_reads_back_as_written_and_rows_compare_bit_for_bit() {
+        let dir = std::env::temp_dir().join(format!("reentry-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut t = Table::default();
+        t.u64("id", vec![3, 4])
+            .f64("x", vec![f64::NAN, -0.0])
+            .bool("ok", vec![true, false])
+            .str("s", vec!["a".into(), "b".into()])
+            .opt_str("o", vec![None, Some("c".into())]);
+        let p = dir.join("t.parquet");
+        t.write_parquet(&p, &[("k", "v".into())]).unwrap();
+        let back = Table::read_parquet(&p).unwrap();
+        assert_eq!(back.rows(), 2);
+        assert_eq!(back.u64_column("id"), Some(&[3u64, 4][..]));
+        let (a, b) = (t.row(0).unwrap(), back.row(0).unwrap());
+        assert!(compare_rows(&a, &b, &[]).is_empty(), "NaN equals NaN");
+        assert_eq!(b[4].1, Value::Str(None));
+        // -0.0 and 0.0 differ bit for bit; a missing column is a mismatch too.
+        let mut c = back.row(1).unwrap();
+        c[1].1 = Value::F64(0.0);
+        c.pop();
+        let m = compare_rows(&t.row(1).unwrap(), &c, &["s"]);
+        assert_eq!(
+            m.iter().map(|m| m.column.as_str()).collect::<Vec<_>>(),
+            ["x", "o"]
+        );
+        assert!(m[1].replayed.is_none());
+        assert!(t.row(2).is_none());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -372,6 +372,19 @@ impl FlightConfig {
         x
     }
 
+    /// The vehicle flown must be the one the reference was planned for: a campaign gives it
+    /// once (its top-level `[vehicle]`), a flight file beside a mission file must agree.
+    pub fn check_vehicle(
+        &self,
+        mission: &crate::trajectory::mission::Mission,
+    ) -> Result<(), VehicleMismatch> {
+        if self.vehicle == mission.vehicle {
+            Ok(())
+        } else {
+            Err(VehicleMismatch)
+        }
+    }
+
     /// Check everything before a run; the error names the field by its dotted path.
     pub fn validate(&self) -> Result<(), Invalid> {
         self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
@@ -548,3 +561,8 @@ impl PaperScenario {
         c
     }
 }
+
+/// A flight's vehicle differs from its mission's ([`FlightConfig::check_vehicle`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("its vehicle differs from the mission's; give both the same vehicle")]
+pub struct VehicleMismatch;

@@ -11,7 +11,8 @@
 use super::config::FlightConfig;
 use super::config::GainMode;
 use super::outcome::{
-    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
+    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, ReplanStatus, RunningStats,
+    TerminalErrors,
 };
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, rk4_step};
@@ -343,7 +344,8 @@ impl<'a> Loop<'a> {
             start_s: t,
             wall_s: 0.0,
             iterations: 0,
-            status: String::new(),
+            // Until the solve says otherwise: a record is only pushed once it has.
+            status: ReplanStatus::Error,
             accepted: false,
             switch_s: f64::NAN,
             delay_s: f64::NAN,
@@ -355,7 +357,7 @@ impl<'a> Loop<'a> {
             note: String::new(),
         };
         let out = if let Some(outside) = problem.outside_domain() {
-            rec.status = "skipped".into();
+            rec.status = ReplanStatus::Skipped;
             rec.path = ReplanPath::Skipped;
             rec.note = outside.to_string();
             None
@@ -367,7 +369,7 @@ impl<'a> Loop<'a> {
             match result {
                 Ok(Replanned { plan, recovery }) => {
                     rec.iterations = plan.iterations();
-                    rec.status = plan.reference.status.as_str().to_string();
+                    rec.status = plan.reference.status.into();
                     rec.final_time_s = plan.reference.tf_s;
                     rec.planned_miss_m = target_miss_m(&self.v, &plan.reference.final_state(), rs);
                     rec.recovery = Some(recovery);
@@ -387,7 +389,7 @@ impl<'a> Loop<'a> {
                     }
                 }
                 Err(e) => {
-                    rec.status = "error".into();
+                    rec.status = ReplanStatus::Error;
                     rec.note = e.to_string();
                     None
                 }

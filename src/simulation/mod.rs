@@ -11,4 +11,6 @@ pub use config::{
     InitialOffset, LoopRates, PaperScenario, ReplanSettings, ScheduledReplan, Target,
 };
 pub use flight::{SharedGains, fly, fly_shared};
-pub use outcome::{FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, TerminalErrors};
+pub use outcome::{
+    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, ReplanStatus, TerminalErrors,
+};

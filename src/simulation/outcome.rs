@@ -195,8 +195,8 @@ pub struct ReplanRecord {
     pub wall_s: f64,
     /// SQP iterations (both stages).
     pub iterations: usize,
-    /// Solver status (or the error).
-    pub status: String,
+    /// How the solve ended (`Error`: it could not be posed or solved; the note says why).
+    pub status: ReplanStatus,
     /// Whether the new reference was accepted (converged).
     pub accepted: bool,
     /// Time the guidance switched to it, s (NaN if it never did).
@@ -218,28 +218,7 @@ pub struct ReplanRecord {
     pub note: String,
 }
 
-/// What became of one replan.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ReplanPath {
-    /// Solved and converged: the flight switches to the new reference.
-    Switched,
-    /// Solved but not converged (or no gains for it): the flight keeps the active reference.
-    Kept,
-    /// Not asked: the start lies outside the planner's domain (its state bounds), where the
-    /// problem is infeasible by construction; the flight keeps the active reference.
-    Skipped,
-}
-
-impl ReplanPath {
-    /// The name stored in the results.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ReplanPath::Switched => "switched",
-            ReplanPath::Kept => "kept",
-            ReplanPath::Skipped => "skipped",
-        }
-    }
-}
+pub use reentry_schema::{ReplanPath, ReplanStatus};
 
 /// The outcome of one flight.
 #[derive(Debug, Clone)]
@@ -419,7 +398,10 @@ impl FlightOutcome {
         t.f64("wall_s", col(&|x| x.wall_s));
         t.f64("iterations", col(&|x| x.iterations as f64));
         t.bool("accepted", r.iter().map(|x| x.accepted).collect());
-        t.str("status", r.iter().map(|x| x.status.clone()).collect());
+        t.str(
+            "status",
+            r.iter().map(|x| x.status.as_str().to_string()).collect(),
+        );
         t.f64("switch_s", col(&|x| x.switch_s));
         t.f64("delay_s", col(&|x| x.delay_s));
         t.f64("planned_miss_m", col(&|x| x.planned_miss_m));

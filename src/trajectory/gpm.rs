@@ -167,6 +167,20 @@ impl Status {
     }
 }
 
+impl From<Status> for reentry_schema::ReplanStatus {
+    fn from(s: Status) -> Self {
+        use reentry_schema::ReplanStatus as R;
+        match s {
+            Status::Converged => R::Converged,
+            Status::IterationLimit => R::IterationLimit,
+            Status::Infeasible => R::Infeasible,
+            Status::NumericalFailure => R::NumericalFailure,
+            Status::TimeLimit => R::TimeLimit,
+            Status::Stalled => R::Stalled,
+        }
+    }
+}
+
 /// One SCP iteration, for diagnostics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationLog {

@@ -179,6 +179,38 @@ impl Mission {
     }
 }
 
+/// Why a mission has no reference to fly.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceError {
+    /// The problem could not be posed or solved.
+    #[error(transparent)]
+    Planner(#[from] GpmError),
+    /// The planner ended without converging: its solution is no reference.
+    #[error("the planner did not converge ({status}: {message})")]
+    NotConverged {
+        /// The planner's status.
+        status: &'static str,
+        /// Its message.
+        message: String,
+    },
+}
+
+impl Mission {
+    /// [`Mission::plan`], and only a converged plan: the reference a flight or a campaign
+    /// may fly.
+    pub fn reference(&self) -> Result<Plan, ReferenceError> {
+        let plan = self.plan()?;
+        if plan.reference.status == super::gpm::Status::Converged {
+            Ok(plan)
+        } else {
+            Err(ReferenceError::NotConverged {
+                status: plan.reference.status.as_str(),
+                message: plan.reference.message.clone(),
+            })
+        }
+    }
+}
+
 /// Summary of a plan, as written to `plan.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanSummary {

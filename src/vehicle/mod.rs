@@ -35,6 +35,11 @@ impl Default for CoeffFactors {
 }
 
 impl CoeffFactors {
+    /// The factors' names in [`CoeffFactors::to_array`] order: the one spelling of files,
+    /// columns and campaign keys (`eta_d0`, …).
+    pub const NAMES: [&'static str; 6] =
+        ["eta_d0", "eta_d1", "eta_d2", "eta_l0", "eta_l1", "eta_l2"];
+
     /// The nominal vehicle, η = 1.
     pub const NOMINAL: Self = Self {
         d0: 1.0,

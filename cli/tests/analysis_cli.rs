@@ -3,6 +3,7 @@
 
 use reentry::results::Table;
 use reentry::results::dataset::{Dataset, Manifest};
+use reentry_schema::{SCHEMA_VERSION, Shard};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -104,11 +105,11 @@ fn write_shard(dir: &Path, rows: &[Row], runs: u64, per_part: usize, shard: (u64
     let m = Manifest {
         campaign: "synthetic".into(),
         campaign_hash: "0123456789abcdef".into(),
-        schema_version: 2,
+        schema_version: SCHEMA_VERSION,
         crate_version: "test".into(),
         master_seed: 1,
         runs,
-        shard: String::new(),
+        shard: Shard::ALL,
     };
     write_shard_of(dir, rows, per_part, shard, m);
 }
@@ -116,7 +117,7 @@ fn write_shard(dir: &Path, rows: &[Row], runs: u64, per_part: usize, shard: (u64
 /// [`write_shard`] with the campaign identity of `m` (its shard is set from `(k, n)`).
 fn write_shard_of(dir: &Path, rows: &[Row], per_part: usize, (k, n): (u64, u64), m: Manifest) {
     let m = Manifest {
-        shard: format!("{k}/{n}"),
+        shard: Shard::new(k, n).unwrap(),
         ..m
     };
     let mut ds = Dataset::open(dir, &m, "name = \"synthetic\"", false).unwrap();
@@ -529,13 +530,22 @@ fn a_closed_standard_output_ends_every_command_quietly() {
 #[test]
 fn a_manifest_with_an_impossible_shard_count_is_refused_not_walked() {
     // Walking 10^12 shards to list the missing ones would hang summarize and check.
+    // The writer cannot pose such a shard (`Shard::new`), so the manifest is damaged by hand.
     let dir = tmp("shard-count");
-    write_shard(&dir, &twenty(), 20, 6, (0, 1_000_000_000_000));
+    write_shard(&dir, &twenty(), 20, 6, (0, 1));
+    let m = dir.join("manifest-0-of-1.json");
+    let text = std::fs::read_to_string(&m).unwrap();
+    assert!(text.contains("\"shard\": \"0/1\""), "{text}");
+    std::fs::write(&m, text.replace("\"0/1\"", "\"0/1000000000000\"")).unwrap();
     for args in [&["summarize"][..], &["check", "--min-success", "0.1"]] {
         let o = reentry(args, &dir);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?}");
-        assert!(err.contains("bad shard 0/1000000000000"), "{args:?}: {err}");
+        assert!(
+            err.contains("manifest-0-of-1.json")
+                && err.contains("shard 0/1000000000000: N may be at most 1000000"),
+            "{args:?}: {err}"
+        );
     }
 }
 
@@ -544,11 +554,11 @@ fn mixed_campaigns_and_edited_manifests_are_refused_naming_the_files() {
     let base = Manifest {
         campaign: "synthetic".into(),
         campaign_hash: "0123456789abcdef".into(),
-        schema_version: 2,
+        schema_version: SCHEMA_VERSION,
         crate_version: "test".into(),
         master_seed: 1,
         runs: 20,
-        shard: String::new(),
+        shard: Shard::ALL,
     };
     // Shard 0/2 of one campaign beside shard 1/2 of the same file with another seed (another
     // text, so another hash), and beside shard 1/2 of another schema version.
@@ -560,15 +570,18 @@ fn mixed_campaigns_and_edited_manifests_are_refused_naming_the_files() {
                 master_seed: 2,
                 ..base.clone()
             },
-            "campaign_hash fedcba9876543210, schema 2, seed 2",
+            format!("campaign_hash fedcba9876543210, schema {SCHEMA_VERSION}, seed 2"),
         ),
         (
             "schema",
             Manifest {
-                schema_version: 3,
+                schema_version: SCHEMA_VERSION + 1,
                 ..base.clone()
             },
-            "campaign_hash 0123456789abcdef, schema 3, seed 1",
+            format!(
+                "campaign_hash 0123456789abcdef, schema {}, seed 1",
+                SCHEMA_VERSION + 1
+            ),
         ),
     ];
     for (what, other, says) in cases {
@@ -594,7 +607,7 @@ fn mixed_campaigns_and_edited_manifests_are_refused_naming_the_files() {
                 err.contains("mixes the results of different campaigns")
                     && err.contains("part-1-of-2-00000.parquet")
                     && err.contains("manifest-1-of-2.json")
-                    && err.contains(says),
+                    && err.contains(&says),
                 "{what} {args:?}: {err}"
             );
             assert_eq!(err.trim().lines().count(), 1, "{what} {args:?}: {err}");
@@ -641,16 +654,17 @@ fn the_writer_refuses_a_directory_of_another_schema_version() {
     let m = Manifest {
         campaign: "synthetic".into(),
         campaign_hash: "0123456789abcdef".into(),
-        schema_version: 3,
+        schema_version: SCHEMA_VERSION + 1,
         crate_version: "test".into(),
         master_seed: 1,
         runs: 20,
-        shard: "0/1".into(),
+        shard: Shard::ALL,
     };
     let err = Dataset::open(&dir, &m, "name = \"synthetic\"", true).unwrap_err();
     let msg = err.to_string();
     assert!(
-        msg.contains("manifest-0-of-1.json") && msg.contains("schema version 2"),
+        msg.contains("manifest-0-of-1.json")
+            && msg.contains(&format!("schema version {SCHEMA_VERSION}")),
         "{msg}"
     );
     // Without the manifest, the parts say the same.
@@ -659,7 +673,41 @@ fn the_writer_refuses_a_directory_of_another_schema_version() {
         .unwrap_err()
         .to_string();
     assert!(
-        msg.contains("part-0-of-1-00000.parquet") && msg.contains("schema version 2"),
+        msg.contains("part-0-of-1-00000.parquet")
+            && msg.contains(&format!("schema version {SCHEMA_VERSION}")),
         "{msg}"
     );
+}
+
+#[test]
+fn a_dataset_of_another_schema_version_is_refused_by_every_reader() {
+    // A whole directory written by a reentry of the next schema: consistent in itself, but
+    // laid out otherwise than this reader knows.
+    let dir = tmp("future-schema");
+    let m = Manifest {
+        campaign: "synthetic".into(),
+        campaign_hash: "0123456789abcdef".into(),
+        schema_version: SCHEMA_VERSION + 1,
+        crate_version: "test".into(),
+        master_seed: 1,
+        runs: 20,
+        shard: Shard::ALL,
+    };
+    write_shard_of(&dir, &twenty(), 6, (0, 1), m);
+    let says = format!(
+        "results schema version {}, but this reentry reads version {SCHEMA_VERSION} only",
+        SCHEMA_VERSION + 1
+    );
+    for args in [
+        &["summarize"][..],
+        &["check", "--min-success", "0.1"],
+        &["plot"],
+        &["replay", "--run", "1"],
+    ] {
+        let o = reentry(args, &dir);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(err.contains(&says), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    }
 }

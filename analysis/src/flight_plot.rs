@@ -1,27 +1,12 @@
 //! PNG figures of one flight, after the paper's Figures 3, 4 and 8 (position, velocity, path
 //! and heading errors over time) and Figure 9 (AOA and bank of guidance, control and
-//! reference). Drawn with plotters into bitmaps; the text font (DejaVu Sans, bundled under
-//! `assets/fonts` with its licence) is compiled in so figures need no system fonts.
+//! reference). Drawn with plotters into bitmaps, with the campaign figures' font
+//! ([`crate::plot`]).
 
-use super::ResultsError;
+use crate::AnalysisError;
+use crate::plot::font;
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 use std::path::{Path, PathBuf};
-use std::sync::Once;
-
-static FONT: Once = Once::new();
-
-fn font() {
-    FONT.call_once(|| {
-        // The bytes are a valid TrueType font compiled in; registration can only fail on
-        // unparsable data, which a test would catch.
-        let _ = register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
-        );
-    });
-}
 
 /// One curve: label, colour, samples.
 pub struct Curve<'a> {
@@ -43,8 +28,8 @@ pub struct Panel<'a> {
     pub curves: Vec<Curve<'a>>,
 }
 
-fn err(path: &Path, e: impl std::fmt::Display) -> ResultsError {
-    ResultsError::Format {
+fn err(path: &Path, e: impl std::fmt::Display) -> AnalysisError {
+    AnalysisError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
     }
@@ -57,7 +42,7 @@ pub fn draw_panels(
     t_s: &[f64],
     panels: &[Panel],
     cols: usize,
-) -> Result<(), ResultsError> {
+) -> Result<(), AnalysisError> {
     font();
     let rows = panels.len().div_ceil(cols.max(1));
     let size = (700 * cols as u32, 320 * rows as u32 + 40);
@@ -125,17 +110,18 @@ pub fn draw_panels(
     Ok(())
 }
 
-/// The two figures of a flight's history (columns of docs/simulation.md): `errors.png`
-/// (Figures 3/4/8) and `attitude.png` (Figure 9), in `dir`. Returns their paths.
+/// The two figures of a flight's history (its float columns by name, docs/simulation.md):
+/// `errors.png` (Figures 3/4/8) and `attitude.png` (Figure 9), in `dir`. Returns their paths.
 pub fn flight_figures(
-    history: &crate::results::Table,
+    history: &[(&str, &[f64])],
     dir: &Path,
     title: &str,
-) -> Result<Vec<PathBuf>, ResultsError> {
-    let col = |name: &str| -> Result<&[f64], ResultsError> {
+) -> Result<Vec<PathBuf>, AnalysisError> {
+    let col = |name: &str| -> Result<&[f64], AnalysisError> {
         history
-            .f64_column(name)
-            .ok_or_else(|| ResultsError::Format {
+            .iter()
+            .find_map(|(n, v)| (*n == name).then_some(*v))
+            .ok_or_else(|| AnalysisError::Io {
                 path: dir.display().to_string(),
                 message: format!("history has no column {name}"),
             })
@@ -178,7 +164,7 @@ pub fn flight_figures(
         ),
         one("heading error", "deg", col("heading_error_deg")?),
     ];
-    let three = |title, y_label, g, c, r| -> Result<Panel, ResultsError> {
+    let three = |title, y_label, g, c, r| -> Result<Panel, AnalysisError> {
         Ok(Panel {
             title,
             y_label,
