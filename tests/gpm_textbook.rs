@@ -257,3 +257,69 @@ fn unbounded_states_are_scaled_by_the_guess() {
     let unscaled = solve(&spec);
     assert_ne!(unscaled.status, Status::Converged, "{}", unscaled.tf_s);
 }
+
+#[test]
+fn the_observer_sees_every_trial_and_changes_nothing() {
+    use reentry::trajectory::ScpEvent;
+    use std::sync::{Arc, Mutex};
+    let (xf, yf, g) = (2.0, 2.0, 10.0);
+    let (mut spec, guess) = brachistochrone_spec(xf, yf, 6.0);
+    spec.state_bounds = Bounds {
+        lower: [0.0, 0.0, 0.0],
+        upper: [10.0, 10.0, 10.0],
+    };
+    let mesh = Mesh::uniform(4, 8);
+    let plain = Gpm::new(&spec, &mesh, ScpSettings::default())
+        .unwrap()
+        .solve(&Brachistochrone { g }, &spec, &guess)
+        .unwrap();
+    let events = Arc::new(Mutex::new(Vec::new()));
+    let seen = events.clone();
+    let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
+    gpm.set_observer(move |e: &ScpEvent| seen.lock().unwrap().push(*e));
+    let observed = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
+    assert_eq!(observed.status, Status::Converged);
+    // The same iterates to the bit (the QP wall times aside).
+    assert_eq!(observed.tf_s.to_bits(), plain.tf_s.to_bits());
+    let key = |h: &reentry::trajectory::IterationLog| {
+        (
+            h.cost.to_bits(),
+            h.max_defect.to_bits(),
+            h.step.to_bits(),
+            h.ratio.to_bits(),
+            h.qp_iterations,
+            h.accepted,
+        )
+    };
+    assert_eq!(
+        observed.history.iter().map(key).collect::<Vec<_>>(),
+        plain.history.iter().map(key).collect::<Vec<_>>()
+    );
+    let events = events.lock().unwrap();
+    let qp = events
+        .iter()
+        .filter(|e| matches!(e, ScpEvent::QpStructure { .. }))
+        .count();
+    assert_eq!(qp, 1, "the QP is built once");
+    // One trial per logged iteration, numbered in order, each with the merit of its log.
+    let trials: Vec<(usize, f64)> = events
+        .iter()
+        .filter_map(|e| match e {
+            ScpEvent::Trial {
+                iteration,
+                trial_merit,
+                ..
+            } => Some((*iteration, *trial_merit)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(trials.len(), observed.history.len());
+    assert!(trials.iter().enumerate().all(|(k, (it, _))| *it == k));
+    assert!(trials.iter().all(|(_, m)| m.is_finite()));
+    let accepted = observed.history.iter().filter(|h| h.accepted).count();
+    let duals = events
+        .iter()
+        .filter(|e| matches!(e, ScpEvent::Duals { .. }))
+        .count();
+    assert_eq!(duals, accepted, "multipliers reported for each accepted step");
+}

@@ -11,6 +11,6 @@ pub mod reentry;
 pub mod replan;
 pub mod sparse;
 
-pub use gpm::{Gpm, GpmError, IterationLog, ScpSettings, Solution, Status};
+pub use gpm::{Gpm, GpmError, IterationLog, ScpEvent, ScpSettings, Solution, Status};
 pub use mesh::Mesh;
 pub use problem::{Boundary, Bounds, FinalTime, InitialGuess, OptimalControlProblem, ProblemSpec};

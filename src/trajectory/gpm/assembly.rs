@@ -1,0 +1,561 @@
+//! The transcription's assembly: the linearized constraint matrix A and the quadratic
+//! model P of each subproblem (Gauss–Newton and exact second derivatives), written through
+//! one traversal for the sparsity pattern and the values.
+
+#![allow(clippy::needless_range_loop)]
+
+use super::*;
+
+impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
+    /// Assemble A and b (and count rows) at iterate z̄ into `sink`.
+    pub(super) fn assemble_a<S: Sink>(
+        &self,
+        problem_bounds: &[(f64, f64)],
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        sink: &mut S,
+        b: &mut Vec<f64>,
+        path_rows: &mut Vec<(Option<usize>, Option<usize>)>,
+    ) -> usize {
+        let m = self.masks.as_ref().expect("masks detected");
+        path_rows.clear();
+        let span = self.tf_of(z) - self.spec.t0_s;
+        let vt = self.vt();
+        let zt = z[vt];
+        b.clear();
+        // Collocation rows.
+        for (k, seg) in self.segs.iter().enumerate() {
+            let n = seg.tau.len();
+            for j in 0..n {
+                let g = seg.first + j;
+                let e = &nodes[g];
+                let sj = seg.s_of(j);
+                for i in 0..NX {
+                    let row = g * NX + i;
+                    let c = seg.half / self.sx[i];
+                    sink.put(row, self.vb(k, i), seg.d[j][0]);
+                    for mm in 1..=n {
+                        sink.put(row, self.vx(seg.first + mm - 1, i), seg.d[j][mm]);
+                    }
+                    let mut rhs = c * span * e.f[i];
+                    for l in 0..NX {
+                        if m.fx[i][l] {
+                            let a = c * span * e.fx[i][l] * self.sx[l];
+                            sink.put(row, self.vx(g, l), -a);
+                            rhs -= a * z[self.vx(g, l)];
+                        }
+                    }
+                    for l in 0..NU {
+                        if m.fu[i][l] {
+                            let a = c * span * e.fu[i][l] * self.su[l];
+                            sink.put(row, self.vu(g, l), -a);
+                            rhs -= a * z[self.vu(g, l)];
+                        }
+                    }
+                    let at = c * (e.f[i] + span * e.ft[i] * sj) * self.st;
+                    sink.put(row, vt, -at);
+                    rhs -= at * zt;
+                    sink.put(row, self.vnu_plus(row), -1.0);
+                    sink.put(row, self.vnu_minus(row), 1.0);
+                    b.push(rhs);
+                }
+            }
+        }
+        // End-point rows: X_end = X_start + Σ_j w_j (D X)_j, the Gauss quadrature of the
+        // collocated derivative. Equal to the GPM's X_end = X_start + (Δs/2)·T·Σ w_j f_j
+        // wherever the collocation rows hold, but linear and local to the state values, so it
+        // needs no Jacobians and no virtual control.
+        for (k, seg) in self.segs.iter().enumerate() {
+            let n = seg.tau.len();
+            for i in 0..NX {
+                let row = self.n_nodes * NX + k * NX + i;
+                sink.put(row, self.vb(k + 1, i), 1.0);
+                for m in 0..=n {
+                    let c: f64 = (0..n).map(|j| seg.w[j] * seg.d[j][m]).sum();
+                    if m == 0 {
+                        sink.put(row, self.vb(k, i), -1.0 - c);
+                    } else {
+                        sink.put(row, self.vx(seg.first + m - 1, i), -c);
+                    }
+                }
+                b.push(0.0);
+            }
+        }
+        // Fixed boundary conditions and fixed final time.
+        let mut row = self.n_dyn;
+        for (k, bc) in [(0, &self.spec.initial), (self.n_seg, &self.spec.terminal)] {
+            for i in 0..NX {
+                if let Boundary::Fixed(v) = bc[i] {
+                    sink.put(row, self.vb(k, i), 1.0);
+                    b.push((v - self.cx[i]) / self.sx[i]);
+                    row += 1;
+                }
+            }
+        }
+        if let FinalTime::Fixed(tf) = self.spec.final_time {
+            sink.put(row, vt, 1.0);
+            b.push((tf - self.ct) / self.st);
+            row += 1;
+        }
+        debug_assert_eq!(row, b.len());
+        // Inequalities (A z ≤ b): bounds.
+        let bound =
+            |sink: &mut S, b: &mut Vec<f64>, row: &mut usize, var: usize, lo: f64, hi: f64| {
+                if hi.is_finite() {
+                    sink.put(*row, var, 1.0);
+                    b.push(hi);
+                    *row += 1;
+                }
+                if lo.is_finite() {
+                    sink.put(*row, var, -1.0);
+                    b.push(-lo);
+                    *row += 1;
+                }
+            };
+        let sb = &self.spec.state_bounds;
+        for k in 0..=self.n_seg {
+            let bc = if k == 0 {
+                Some(&self.spec.initial)
+            } else if k == self.n_seg {
+                Some(&self.spec.terminal)
+            } else {
+                None
+            };
+            for i in 0..NX {
+                let (mut lo, mut hi) = (sb.lower[i], sb.upper[i]);
+                match bc.map(|bc| bc[i]) {
+                    Some(Boundary::Fixed(_)) => continue,
+                    Some(Boundary::Bounded { lower, upper }) => {
+                        lo = lo.max(lower);
+                        hi = hi.min(upper);
+                    }
+                    _ => {}
+                }
+                let (s, c) = (self.sx[i], self.cx[i]);
+                bound(sink, b, &mut row, self.vb(k, i), (lo - c) / s, (hi - c) / s);
+            }
+        }
+        for g in 0..self.n_nodes {
+            for i in 0..NX {
+                let (s, c) = (self.sx[i], self.cx[i]);
+                bound(
+                    sink,
+                    b,
+                    &mut row,
+                    self.vx(g, i),
+                    (sb.lower[i] - c) / s,
+                    (sb.upper[i] - c) / s,
+                );
+            }
+            for l in 0..NU {
+                let cb = &self.spec.control_bounds;
+                let (s, c) = (self.su[l], self.cu[l]);
+                bound(
+                    sink,
+                    b,
+                    &mut row,
+                    self.vu(g, l),
+                    (cb.lower[l] - c) / s,
+                    (cb.upper[l] - c) / s,
+                );
+            }
+        }
+        if let FinalTime::Free { lower, upper } = self.spec.final_time {
+            bound(
+                sink,
+                b,
+                &mut row,
+                vt,
+                (lower - self.ct) / self.st,
+                (upper - self.ct) / self.st,
+            );
+        }
+        // Linearized path constraints with slack.
+        for (g, e) in nodes.iter().enumerate() {
+            for p in 0..self.np {
+                let (lo, hi) = problem_bounds[p];
+                let mut lin = e.g[p];
+                let mut coeffs: Vec<(usize, f64)> = Vec::with_capacity(NX + NU + 1);
+                for l in 0..NX {
+                    if m.gx[p][l] {
+                        let a = e.gx[p][l] * self.sx[l];
+                        coeffs.push((self.vx(g, l), a));
+                        lin -= a * z[self.vx(g, l)];
+                    }
+                }
+                for l in 0..NU {
+                    if m.gu[p][l] {
+                        let a = e.gu[p][l] * self.su[l];
+                        coeffs.push((self.vu(g, l), a));
+                        lin -= a * z[self.vu(g, l)];
+                    }
+                }
+                if m.gt[p] {
+                    let seg = self.segs.iter().rposition(|s| s.first <= g).unwrap_or(0);
+                    let sj = self.segs[seg].s_of(g - self.segs[seg].first);
+                    let a = e.gt[p] * sj * self.st;
+                    coeffs.push((vt, a));
+                    lin -= a * zt;
+                }
+                let slack = self.vslack(g, p);
+                let mut rows = (None, None);
+                if hi.is_finite() {
+                    for &(v, a) in &coeffs {
+                        sink.put(row, v, a);
+                    }
+                    sink.put(row, slack, -1.0);
+                    b.push(hi - lin);
+                    rows.0 = Some(row);
+                    row += 1;
+                }
+                if lo.is_finite() {
+                    for &(v, a) in &coeffs {
+                        sink.put(row, v, -a);
+                    }
+                    sink.put(row, slack, -1.0);
+                    b.push(lin - lo);
+                    rows.1 = Some(row);
+                    row += 1;
+                }
+                path_rows.push(rows);
+            }
+        }
+        // Nonnegativity of virtual controls and slacks.
+        for v in self.n_core..self.n_var {
+            sink.put(row, v, -1.0);
+            b.push(0.0);
+            row += 1;
+        }
+        row
+    }
+
+    /// Assemble the upper triangle of P and the vector q at z̄.
+    pub(super) fn assemble_p<P: OptimalControlProblem<NX, NU>, S: Sink>(
+        &self,
+        problem: &P,
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        bnd: &BoundaryEval<NX>,
+        sink: &mut S,
+        q: &mut Vec<f64>,
+    ) {
+        let m = self.masks.as_ref().expect("masks detected");
+        let w_tr = self.trust_weight;
+        let wc = 1.0 / self.spec.cost_scale;
+        let span = self.tf_of(z) - self.spec.t0_s;
+        let vt = self.vt();
+        q.clear();
+        q.resize(self.n_var, 0.0);
+        for v in 0..self.n_core {
+            sink.put(v, v, 2.0 * w_tr);
+            q[v] = -2.0 * w_tr * z[v];
+        }
+        for r in 0..2 * self.n_vc {
+            q[self.n_core + r] = self.row_penalty[r % self.n_vc];
+        }
+        for (g, n) in nodes.iter().enumerate() {
+            let w = self.slack_weight_at(n.t);
+            for p in 0..self.np {
+                q[self.vslack(g, p)] = w;
+            }
+        }
+        // Mayer: linear part and Gauss–Newton on residuals.
+        if self.has_mayer {
+            for i in 0..NX {
+                q[self.vb(0, i)] += wc * bnd.phi_x0[i] * self.sx[i];
+                q[self.vb(self.n_seg, i)] += wc * bnd.phi_xf[i] * self.sx[i];
+            }
+            q[vt] += wc * bnd.phi_tf * self.st;
+        }
+        if self.nmr > 0 {
+            let mut vars: Vec<usize> = (0..NX)
+                .filter(|&i| m.mx[i])
+                .map(|i| self.vb(self.n_seg, i))
+                .collect();
+            vars.push(vt);
+            let jac = |r: usize, v: usize| -> f64 {
+                if v == vt {
+                    bnd.rt[r] * self.st
+                } else {
+                    let i = v - self.vb(self.n_seg, 0);
+                    bnd.rx[r][i] * self.sx[i]
+                }
+            };
+            self.gauss_newton(&vars, self.nmr, &|r| bnd.r[r], &jac, z, wc, sink, q);
+        }
+        // Lagrange terms and Lagrangian Hessians at every node.
+        for seg in &self.segs {
+            for j in 0..seg.tau.len() {
+                let g = seg.first + j;
+                let e = &nodes[g];
+                let sj = seg.s_of(j);
+                let w = seg.half * seg.w[j];
+                if self.has_lagrange {
+                    for l in 0..NX {
+                        q[self.vx(g, l)] += wc * w * span * e.lx[l] * self.sx[l];
+                    }
+                    for l in 0..NU {
+                        q[self.vu(g, l)] += wc * w * span * e.lu[l] * self.su[l];
+                    }
+                    q[vt] += wc * w * (e.l + span * e.lt * sj) * self.st;
+                }
+                if self.nlr > 0 {
+                    let mut vars: Vec<usize> = (0..NX)
+                        .filter(|&i| m.rx[i])
+                        .map(|i| self.vx(g, i))
+                        .collect();
+                    vars.extend((0..NU).filter(|&l| m.ru[l]).map(|l| self.vu(g, l)));
+                    if m.rt {
+                        vars.push(vt);
+                    }
+                    // ρ̂ = √(w T) ρ(x, u, t_j) with t_j = t0 + s_j T.
+                    let sq = (w * span).sqrt();
+                    let jac = |r: usize, v: usize| -> f64 {
+                        if v == vt {
+                            (0.5 * (w / span).sqrt() * e.r[r] + sq * e.rt[r] * sj) * self.st
+                        } else if v >= self.vu(g, 0) && v < self.vu(g, 0) + NU {
+                            let l = v - self.vu(g, 0);
+                            sq * e.ru[r][l] * self.su[l]
+                        } else {
+                            let i = v - self.vx(g, 0);
+                            sq * e.rx[r][i] * self.sx[i]
+                        }
+                    };
+                    self.gauss_newton(&vars, self.nlr, &|r| sq * e.r[r], &jac, z, wc, sink, q);
+                }
+                if !self.hess_vars.is_empty() {
+                    let h = match &self.duals {
+                        Some(y) => {
+                            let mu: [f64; NX] =
+                                std::array::from_fn(|i| -(seg.half / self.sx[i]) * y[g * NX + i]);
+                            let nu: Vec<f64> = (0..self.np)
+                                .map(|p| {
+                                    let (up, lo) = self.path_rows[g * self.np + p];
+                                    up.map_or(0.0, |r| y[r]) - lo.map_or(0.0, |r| y[r])
+                                })
+                                .collect();
+                            let lag_w = if self.has_lagrange {
+                                wc * w * span
+                            } else {
+                                0.0
+                            };
+                            self.node_hessian(problem, e, span, &mu, &nu, lag_w)
+                        }
+                        None => vec![0.0; self.hess_vars.len().pow(2)],
+                    };
+                    let nh = self.hess_vars.len();
+                    let var = |a: usize| {
+                        let v = self.hess_vars[a];
+                        if v < NX {
+                            self.vx(g, v)
+                        } else {
+                            self.vu(g, v - NX)
+                        }
+                    };
+                    // ½(z − z̄)ᵀH(z − z̄): H into P, −H z̄ into q.
+                    for a in 0..nh {
+                        for bb in a..nh {
+                            sink.put(var(a), var(bb), h[a * nh + bb]);
+                        }
+                        let hz: f64 = (0..nh).map(|bb| h[a * nh + bb] * z[var(bb)]).sum();
+                        q[var(a)] -= hz;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Active variables of the node Hessians, from second derivatives at sample points.
+    pub(super) fn detect_hessian<P: OptimalControlProblem<NX, NU>>(
+        &self,
+        problem: &P,
+        guess: &InitialGuess<NX, NU>,
+    ) -> Vec<usize> {
+        let all: Vec<usize> = (0..NX + NU).collect();
+        let mut active = vec![false; NX + NU];
+        let t0 = guess.times_s[0];
+        let span = guess.final_time_s() - t0;
+        for frac in [0.21, 0.58, 0.87] {
+            let (x0, u0) = guess.at(t0 + frac * span);
+            let x: [f64; NX] =
+                std::array::from_fn(|i| x0[i] + 0.01 * self.sx[i] * (0.3 + 0.1 * i as f64));
+            let u: [f64; NU] =
+                std::array::from_fn(|l| u0[l] + 0.01 * self.su[l] * (0.2 + 0.1 * l as f64));
+            let e = self.eval_node(problem, x, u, t0 + frac * span);
+            let mu = [1.0; NX];
+            let nu = vec![1.0; self.np];
+            let h = self.raw_hessian(problem, &e, 1.0, &mu, &nu, 1.0, &all);
+            let n = all.len();
+            for a in 0..n {
+                for b in 0..n {
+                    if h[a * n + b] != 0.0 {
+                        active[a] = true;
+                        active[b] = true;
+                    }
+                }
+            }
+        }
+        (0..NX + NU).filter(|&v| active[v]).collect()
+    }
+
+    /// Hessian over `vars` (scaled variables) of
+    /// h = span·Σ μ_i f_i + Σ ν_p g_p + lag_w·ℓ at the node, dense row-major.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn raw_hessian<P: OptimalControlProblem<NX, NU>>(
+        &self,
+        problem: &P,
+        e: &NodeEval<NX, NU>,
+        span: f64,
+        mu: &[f64; NX],
+        nu: &[f64],
+        lag_w: f64,
+        vars: &[usize],
+    ) -> Vec<f64> {
+        use num_dual::HyperDual64;
+        let n = vars.len();
+        let mut h = vec![0.0; n * n];
+        let mut gd = vec![HyperDual64::from(0.0); self.np];
+        let scale = |v: usize| if v < NX { self.sx[v] } else { self.su[v - NX] };
+        for a in 0..n {
+            for b in a..n {
+                let (va, vb) = (vars[a], vars[b]);
+                let seed = |v: usize, val: f64| {
+                    HyperDual64::new(
+                        val,
+                        if v == va { 1.0 } else { 0.0 },
+                        if v == vb { 1.0 } else { 0.0 },
+                        0.0,
+                    )
+                };
+                let xd: [HyperDual64; NX] = std::array::from_fn(|i| seed(i, e.x[i]));
+                let ud: [HyperDual64; NU] = std::array::from_fn(|l| seed(NX + l, e.u[l]));
+                let td = HyperDual64::from(e.t);
+                let f = problem.dynamics(&xd, &ud, td);
+                let mut v = 0.0;
+                for i in 0..NX {
+                    v += span * mu[i] * f[i].eps1eps2;
+                }
+                if self.np > 0 {
+                    problem.path(&xd, &ud, td, &mut gd);
+                    for p in 0..self.np {
+                        v += nu[p] * gd[p].eps1eps2;
+                    }
+                }
+                if lag_w != 0.0
+                    && let Some(l) = problem.lagrange(&xd, &ud, td)
+                {
+                    v += lag_w * l.eps1eps2;
+                }
+                let v = v * scale(va) * scale(vb);
+                h[a * n + b] = v;
+                h[b * n + a] = v;
+            }
+        }
+        h
+    }
+
+    /// The node's Lagrangian Hessian over the active variables, projected on the PSD cone.
+    pub(super) fn node_hessian<P: OptimalControlProblem<NX, NU>>(
+        &self,
+        problem: &P,
+        e: &NodeEval<NX, NU>,
+        span: f64,
+        mu: &[f64; NX],
+        nu: &[f64],
+        lag_w: f64,
+    ) -> Vec<f64> {
+        let n = self.hess_vars.len();
+        let h = self.raw_hessian(problem, e, span, mu, nu, lag_w, &self.hess_vars);
+        let m = nalgebra::DMatrix::from_row_slice(n, n, &h);
+        let eig = m.symmetric_eigen();
+        let lam = eig.eigenvalues.map(|l| l.max(0.0));
+        let p = &eig.eigenvectors
+            * nalgebra::DMatrix::from_diagonal(&lam)
+            * eig.eigenvectors.transpose();
+        let mut out = vec![0.0; n * n];
+        for a in 0..n {
+            for b in 0..n {
+                out[a * n + b] = 0.5 * (p[(a, b)] + p[(b, a)]);
+            }
+        }
+        out
+    }
+
+    /// Add wc·½‖ρ + J(z − z̄)‖² over variables `vars` to P (upper triangle) and q.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn gauss_newton<S: Sink>(
+        &self,
+        vars: &[usize],
+        n_res: usize,
+        res: &dyn Fn(usize) -> f64,
+        jac: &dyn Fn(usize, usize) -> f64,
+        z: &[f64],
+        wc: f64,
+        sink: &mut S,
+        q: &mut [f64],
+    ) {
+        let nv = vars.len();
+        let mut jm = vec![0.0; n_res * nv];
+        for r in 0..n_res {
+            for (a, &v) in vars.iter().enumerate() {
+                jm[r * nv + a] = jac(r, v);
+            }
+        }
+        for a in 0..nv {
+            for bb in 0..nv {
+                let (va, vb) = (vars[a], vars[bb]);
+                if va > vb {
+                    continue;
+                }
+                let mut s = 0.0;
+                for r in 0..n_res {
+                    s += jm[r * nv + a] * jm[r * nv + bb];
+                }
+                sink.put(va, vb, wc * s);
+            }
+        }
+        // q += Jᵀ(ρ − J z̄)
+        for r in 0..n_res {
+            let mut jz = 0.0;
+            for (a, &v) in vars.iter().enumerate() {
+                jz += jm[r * nv + a] * z[v];
+            }
+            let c = res(r) - jz;
+            for (a, &v) in vars.iter().enumerate() {
+                q[v] += wc * jm[r * nv + a] * c;
+            }
+        }
+    }
+}
+
+/// Mark the entries of a (∂/∂x, ∂/∂u) row that are nonzero.
+pub(super) fn mark_nonzero<const NX: usize, const NU: usize>(
+    mx: &mut [bool; NX],
+    mu: &mut [bool; NU],
+    dx: &[f64; NX],
+    du: &[f64; NU],
+) {
+    for l in 0..NX {
+        mx[l] |= dx[l] != 0.0;
+    }
+    for l in 0..NU {
+        mu[l] |= du[l] != 0.0;
+    }
+}
+
+/// Store the derivative along seed direction `c` of the stacked (x, u, t) into its part.
+pub(super) fn put_derivative<const NX: usize, const NU: usize>(
+    c: usize,
+    d: f64,
+    dx: &mut [f64; NX],
+    du: &mut [f64; NU],
+    dt: &mut f64,
+) {
+    if c < NX {
+        dx[c] = d;
+    } else if c < NX + NU {
+        du[c - NX] = d;
+    } else {
+        *dt = d;
+    }
+}
