@@ -6,7 +6,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use reentry::guidance::lqr::GainTable;
 use reentry::simulation::{PaperScenario, fly};
-use reentry::trajectory::reentry::{paper_offline, plan};
+use reentry::trajectory::planner::{paper_offline, plan};
 use reentry::vehicle::CoeffFactors;
 use std::time::Duration;
 

@@ -4,7 +4,7 @@
 //! printed; then criterion on the set's slowest problem.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use reentry::trajectory::reentry::PlannerSettings;
+use reentry::trajectory::planner::PlannerSettings;
 use reentry::trajectory::replan::ReplanProblem;
 use std::time::{Duration, Instant};
 

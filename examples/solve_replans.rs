@@ -7,7 +7,7 @@
 //! cargo run --release --example solve_replans -- tests/data/replan_problems.jsonl 'recovery_s = 30.0'
 //! ```
 
-use reentry::trajectory::reentry::PlannerSettings;
+use reentry::trajectory::planner::PlannerSettings;
 use reentry::trajectory::replan::ReplanProblem;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -80,7 +80,7 @@ fn planner_settings_out_of_range_are_named() {
 /// A replan planner table that sets one key keeps the online values of the others.
 #[test]
 fn a_partial_replan_planner_table_keeps_the_online_settings() {
-    use reentry::trajectory::reentry::PlannerSettings;
+    use reentry::trajectory::planner::PlannerSettings;
     let text = "name = \"x\"\nruns = 1\nseed = 1\n[flight.replan.planner]\nrecovery_s = 30.0\n";
     let c = Campaign::from_toml("c.toml", text).unwrap_or_else(|e| panic!("{e}"));
     let expected = PlannerSettings {

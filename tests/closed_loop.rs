@@ -4,7 +4,7 @@
 
 use reentry::simulation::{FlightOutcome, FlightStatus, PaperScenario, fly};
 use reentry::trajectory::Status;
-use reentry::trajectory::reentry::{Plan, paper_offline, plan};
+use reentry::trajectory::planner::{Plan, paper_offline, plan};
 use reentry::vehicle::CoeffFactors;
 use std::sync::OnceLock;
 

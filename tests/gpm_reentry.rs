@@ -5,9 +5,10 @@
 
 use nalgebra::SVector;
 use reentry::dynamics::{rk4_step, six_dof_rhs};
+use reentry::trajectory::planner::{Plan, PlannerSettings, paper_offline, plan};
 use reentry::trajectory::reentry::{
-    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference,
-    online_spec, paper_offline, plan, reentry_bounds,
+    ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference, online_spec,
+    reentry_bounds,
 };
 use reentry::trajectory::{OptimalControlProblem, Solution, Status};
 use reentry::vehicle::{CoeffFactors, Vehicle};

@@ -321,5 +321,8 @@ fn the_observer_sees_every_trial_and_changes_nothing() {
         .iter()
         .filter(|e| matches!(e, ScpEvent::Duals { .. }))
         .count();
-    assert_eq!(duals, accepted, "multipliers reported for each accepted step");
+    assert_eq!(
+        duals, accepted,
+        "multipliers reported for each accepted step"
+    );
 }

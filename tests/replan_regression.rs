@@ -6,7 +6,7 @@
 
 use rayon::prelude::*;
 use reentry::trajectory::Status;
-use reentry::trajectory::reentry::{PlannerSettings, Stages};
+use reentry::trajectory::planner::{PlannerSettings, Stages};
 use reentry::trajectory::replan::ReplanProblem;
 
 fn problems() -> Vec<(String, ReplanProblem)> {

@@ -4,7 +4,7 @@ use crate::outln;
 use crate::output::{Outcome, Stop, create_dir, float_columns, metadata, read, write_table};
 use reentry::simulation::{FlightConfig, FlightOutcome, FlightStatus, PaperScenario, fly};
 use reentry::trajectory::mission::{Mission, reference_table};
-use reentry::trajectory::reentry::Plan;
+use reentry::trajectory::planner::Plan;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]

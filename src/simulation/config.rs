@@ -6,7 +6,8 @@ use crate::config::{Invalid, require_finite, require_nonnegative, require_positi
 use crate::control::SmcGains;
 use crate::estimation::EstimatorSettings;
 use crate::guidance::LqrWeights;
-use crate::trajectory::reentry::{PlannerSettings, TerminalConditions};
+use crate::trajectory::planner::PlannerSettings;
+use crate::trajectory::reentry::TerminalConditions;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +37,12 @@ pub struct FlightConfig {
     pub failure: Option<ActuatorFailure>,
     /// Online trajectory regeneration.
     pub replan: ReplanSettings,
+    /// Where a flight is over: the truth below or above these altitudes or slower than this.
+    pub envelope: Envelope,
+    /// Time of the estimator snapshot, s: the outcome's C_L and C_D errors then (the run
+    /// table's `ukf_cl_error_pct_100s` and `ukf_cd_error_pct_100s`, after the paper's
+    /// section 4.3, at 100 s by default).
+    pub estimate_snapshot_s: f64,
     /// Time-history sampling rate, Hz (0: no history).
     pub history_hz: f64,
     /// Seed of the sensor noise.
@@ -59,9 +66,34 @@ impl Default for FlightConfig {
             control: SmcGains::default(),
             failure: None,
             replan: ReplanSettings::default(),
+            envelope: Envelope::default(),
+            estimate_snapshot_s: 100.0,
             history_hz: 1.0,
             record_replan_problems: false,
             seed: 1,
+        }
+    }
+}
+
+/// The flight envelope: outside it the vehicle has left any meaningful flight and the run is
+/// over (`failed`, "left the envelope").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Envelope {
+    /// Lowest altitude, m.
+    pub altitude_min_m: f64,
+    /// Highest altitude, m.
+    pub altitude_max_m: f64,
+    /// Lowest speed, m/s.
+    pub speed_min_mps: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Self {
+            altitude_min_m: 5_000.0,
+            altitude_max_m: 150_000.0,
+            speed_min_mps: 100.0,
         }
     }
 }
@@ -403,6 +435,22 @@ impl FlightConfig {
         ] {
             require_finite(name, v).map_err(|e| e.within("initial_offset"))?;
         }
+        let env = &self.envelope;
+        require_nonnegative("altitude_min_m", env.altitude_min_m)
+            .map_err(|e| e.within("envelope"))?;
+        require_finite("altitude_max_m", env.altitude_max_m).map_err(|e| e.within("envelope"))?;
+        if env.altitude_max_m <= env.altitude_min_m {
+            return Err(Invalid::new(
+                "envelope.altitude_max_m",
+                format!(
+                    "must exceed altitude_min_m ({} m), got {} m",
+                    env.altitude_min_m, env.altitude_max_m
+                ),
+            ));
+        }
+        require_nonnegative("speed_min_mps", env.speed_min_mps)
+            .map_err(|e| e.within("envelope"))?;
+        require_nonnegative("estimate_snapshot_s", self.estimate_snapshot_s)?;
         let r = &self.rates;
         require_positive("control_hz", r.control_hz).map_err(|e| e.within("rates"))?;
         require_positive("guidance_hz", r.guidance_hz).map_err(|e| e.within("rates"))?;

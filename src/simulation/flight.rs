@@ -8,23 +8,21 @@
 //! synchronously, but the flight computer is taken to have spent its wall time on it: the new
 //! reference becomes usable `wall_s` after the state it started from.
 
+use super::TICK_S;
 use super::config::FlightConfig;
-use super::config::GainMode;
+use super::gains::{Gains, SharedGains, gains_for};
 use super::outcome::{
-    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, ReplanStatus, RunningStats,
-    TerminalErrors,
+    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
 };
+use super::replan_policy::{Pending, ReplanPolicy, coefficient_drift};
+use super::replanning::{replan, target_miss_m};
 use crate::control::{SlidingModeController, deflection_commands};
-use crate::dynamics::{SecondOrderActuator, SixDofTerms, rk4_step};
+use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::navigation_measurement;
 use crate::estimation::coefficients::{FlowInput, StepOutcome};
-use crate::guidance::lqr::GainTable;
-use crate::guidance::{CommandModel, GainSchedule, RiccatiError, state_error, wrap_pi};
+use crate::guidance::{CommandModel, state_error, wrap_pi};
 use crate::trajectory::Solution;
-use crate::trajectory::Status;
-use crate::trajectory::reentry::ReentryCost;
-use crate::trajectory::replan::{ReplanGuess, ReplanProblem, Replanned};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::SVector;
 use rand::SeedableRng;
@@ -37,122 +35,6 @@ struct Active {
     reference: Solution<12, 3>,
     eta: CoeffFactors,
     gains: Gains,
-}
-
-/// The gains of the active reference.
-enum Gains {
-    Frozen(GainSchedule),
-    FiniteHorizon(GainTable),
-}
-
-impl Gains {
-    fn gain(
-        &mut self,
-        t: f64,
-        v: &Vehicle,
-        eta: &CoeffFactors,
-        reference: &Solution<12, 3>,
-    ) -> Result<nalgebra::SMatrix<f64, 3, 12>, RiccatiError> {
-        match self {
-            Gains::Frozen(s) => s.gain(t, v, eta, reference),
-            Gains::FiniteHorizon(g) => Ok(g.gain(t)),
-        }
-    }
-
-    fn counts(&self) -> (usize, usize) {
-        match self {
-            Gains::Frozen(s) => (s.solved, s.shifted),
-            Gains::FiniteHorizon(_) => (0, 0),
-        }
-    }
-}
-
-/// The finite-horizon gain table of an offline reference (eq. 26 integrated backward with the
-/// nominal factors), computed once and shared by every run of a campaign that flies that
-/// reference with the same vehicle model and guidance settings: it depends on nothing else,
-/// and it is about a tenth of a flight's cost. Frozen-gain guidance has nothing to share (its
-/// schedule fills lazily with each run's estimates).
-#[derive(Debug, Clone)]
-pub struct SharedGains {
-    table: GainTable,
-    vehicle: Vehicle,
-    guidance: super::config::GuidanceSettings,
-    reference: [u64; 4],
-}
-
-/// The guidance gains of `reference` for flights of `cfg`, linearized with the factors `eta`.
-fn gains_for(
-    cfg: &FlightConfig,
-    reference: &Solution<12, 3>,
-    eta: &CoeffFactors,
-) -> Result<Gains, RiccatiError> {
-    let g = cfg.guidance;
-    Ok(match g.gain_mode {
-        GainMode::Frozen => {
-            Gains::Frozen(GainSchedule::new(reference, &g.weights, g.knot_spacing_s))
-        }
-        GainMode::FiniteHorizon => Gains::FiniteHorizon(GainTable::finite_horizon(
-            &cfg.vehicle,
-            eta,
-            reference,
-            &g.weights,
-            &g.terminal_weights,
-            g.knot_spacing_s,
-        )?),
-    })
-}
-
-/// A cheap identity of a reference: final time, node count and final state bits (a guard
-/// against sharing a table across references, not a proof).
-fn fingerprint(r: &Solution<12, 3>) -> [u64; 4] {
-    let xf = r.final_state();
-    [
-        r.tf_s.to_bits(),
-        r.node_times_s.len() as u64,
-        xf[0].to_bits(),
-        xf[2].to_bits(),
-    ]
-}
-
-impl SharedGains {
-    /// The table for flights of `config` along `reference`; None for frozen-gain guidance.
-    pub fn new(
-        config: &FlightConfig,
-        reference: &Solution<12, 3>,
-    ) -> Result<Option<Self>, RiccatiError> {
-        Ok(
-            match gains_for(config, reference, &CoeffFactors::NOMINAL)? {
-                Gains::FiniteHorizon(table) => Some(Self {
-                    table,
-                    vehicle: config.vehicle,
-                    guidance: config.guidance,
-                    reference: fingerprint(reference),
-                }),
-                Gains::Frozen(_) => None,
-            },
-        )
-    }
-
-    /// Whether this table is the one a flight of `config` along `reference` would compute.
-    fn fits(&self, config: &FlightConfig, reference: &Solution<12, 3>) -> bool {
-        self.vehicle == config.vehicle
-            && self.guidance == config.guidance
-            && self.reference == fingerprint(reference)
-    }
-}
-
-/// Samples of the active reference that seed a replan: the guess is interpolated linearly
-/// onto at most ~100 collocation points, so 120 samples (15 s apart on a 1800 s remainder)
-/// lose nothing.
-const GUESS_SAMPLES: usize = 120;
-
-/// A solved replan waiting for its switch time.
-struct Pending {
-    reference: Solution<12, 3>,
-    eta: CoeffFactors,
-    available_s: f64,
-    switch_s: f64,
-    record: usize,
 }
 
 /// Truth state: the 12 states of eq. 9 then (δ, δ̇) of the three actuators.
@@ -293,115 +175,8 @@ impl<'a> Loop<'a> {
         e
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn replan(
-        &self,
-        t: f64,
-        x0: &[f64; 12],
-        eta: &CoeffFactors,
-        active: &Active,
-        switch_s: f64,
-        records: &mut Vec<ReplanRecord>,
-    ) -> Option<Pending> {
-        let rs = &self.cfg.replan;
-        let p = &rs.planner;
-        // The replan starts at `t` in every case (its record, its wall time from `t`); with
-        // `plan_from_switch` the problem starts at the switch, from the predicted state.
-        let (t_plan, x_plan) = if rs.plan_from_switch && switch_s > t {
-            let (now, then) = (
-                active.reference.state_at(t),
-                active.reference.state_at(switch_s),
-            );
-            (
-                switch_s,
-                std::array::from_fn(|i| x0[i] + (then[i] - now[i])),
-            )
-        } else {
-            (t, *x0)
-        };
-        let mut planning = self.v;
-        let m = rs.limit_margin_deg;
-        planning.limits.alpha_min_deg += m;
-        planning.limits.alpha_max_deg -= m;
-        planning.limits.bank_max_deg -= m;
-        let problem = ReplanProblem {
-            vehicle: planning,
-            eta: *eta,
-            t0_s: t_plan,
-            x0: x_plan,
-            cost: target_cost(rs),
-            terminal: rs.terminal,
-            // A late replan has less than the planner's minimum final time left.
-            final_time_s: [
-                t_plan
-                    + p.final_time_min_s
-                        .min(0.5 * (active.reference.tf_s - t_plan)),
-                t_plan + p.final_time_max_s,
-            ],
-            guess: ReplanGuess::from_reference(&active.reference, t_plan, GUESS_SAMPLES),
-        };
-        let mut rec = ReplanRecord {
-            start_s: t,
-            wall_s: 0.0,
-            iterations: 0,
-            // Until the solve says otherwise: a record is only pushed once it has.
-            status: ReplanStatus::Error,
-            accepted: false,
-            switch_s: f64::NAN,
-            delay_s: f64::NAN,
-            planned_miss_m: f64::NAN,
-            final_time_s: f64::NAN,
-            recovery: None,
-            problem: None,
-            path: ReplanPath::Kept,
-            note: String::new(),
-        };
-        let out = if let Some(outside) = problem.outside_domain() {
-            rec.status = ReplanStatus::Skipped;
-            rec.path = ReplanPath::Skipped;
-            rec.note = outside.to_string();
-            None
-        } else {
-            let start = Instant::now();
-            let result = problem.solve(p);
-            let wall_s = start.elapsed().as_secs_f64();
-            rec.wall_s = wall_s;
-            match result {
-                Ok(Replanned { plan, recovery }) => {
-                    rec.iterations = plan.iterations();
-                    rec.status = plan.reference.status.into();
-                    rec.final_time_s = plan.reference.tf_s;
-                    rec.planned_miss_m = target_miss_m(&self.v, &plan.reference.final_state(), rs);
-                    rec.recovery = Some(recovery);
-                    if plan.reference.status == Status::Converged {
-                        rec.accepted = true;
-                        rec.path = ReplanPath::Switched;
-                        Some(Pending {
-                            reference: plan.reference,
-                            eta: *eta,
-                            available_s: t + wall_s,
-                            switch_s,
-                            record: records.len(),
-                        })
-                    } else {
-                        rec.note = plan.reference.message.clone();
-                        None
-                    }
-                }
-                Err(e) => {
-                    rec.status = ReplanStatus::Error;
-                    rec.note = e.to_string();
-                    None
-                }
-            }
-        };
-        if self.cfg.record_replan_problems {
-            rec.problem = Some(Box::new(problem));
-        }
-        records.push(rec);
-        out
-    }
-
+    /// The flight: the named parts of one control period, repeated to the end of the active
+    /// reference or until a part ends the flight.
     fn run(
         mut self,
         reference: &Solution<12, 3>,
@@ -409,62 +184,67 @@ impl<'a> Loop<'a> {
         shared: Option<&SharedGains>,
     ) -> FlightOutcome {
         let wall = Instant::now();
-        let cfg = self.cfg;
-        let v = self.v;
-        let lim = v.limits;
-        let (alpha_lo, alpha_hi) = (
-            lim.alpha_min_deg.to_radians(),
-            lim.alpha_max_deg.to_radians(),
-        );
-        let beta_max = lim.beta_max_deg.to_radians();
-        let bank_max = lim.bank_max_deg.to_radians();
-        let moment_cap = v
-            .planning_moment_max_n_m()
-            .map(|m| m * cfg.guidance.moment_margin);
-        let leash = cfg.guidance.leash_deg.to_radians();
-        let cm = cfg.guidance.limit_margin_deg.to_radians();
-        let cmd_lo = [alpha_lo + cm, -beta_max + cm, -bank_max + cm];
-        let cmd_hi = [alpha_hi - cm, beta_max - cm, bank_max - cm];
-        let new_gains = |r: &Solution<12, 3>, eta: &CoeffFactors| gains_for(cfg, r, eta);
-        let mut out = FlightOutcome::new(cfg);
-        let gains0 = match shared.filter(|s| s.fits(cfg, reference)) {
+        let gains = match shared.filter(|s| s.fits(self.cfg, reference)) {
             Some(s) => Ok(Gains::FiniteHorizon(s.table.clone())),
-            None => new_gains(reference, &CoeffFactors::NOMINAL),
+            None => gains_for(self.cfg, reference, &CoeffFactors::NOMINAL),
         };
-        let gains0 = match gains0 {
-            Ok(g) => g,
+        let mut f = match gains {
+            Ok(gains) => self.start(reference, reference_eta, gains),
             Err(e) => {
+                let mut out = FlightOutcome::new(self.cfg);
                 out.status = FlightStatus::GuidanceFailure(e.to_string());
                 return out;
             }
         };
-        let mut active = Active {
-            gains: gains0,
-            reference: reference.clone(),
-            eta: *reference_eta,
+        let lim = Limits::of(self.cfg);
+        let status = loop {
+            // The active reference's end as the period starts (a switch within the period
+            // does not shorten its step).
+            let tf = f.active.reference.tf_s;
+            if f.t >= tf - TICK_S {
+                break FlightStatus::Completed;
+            }
+            if let Err(s) = self.sense_and_estimate(&mut f) {
+                break s;
+            }
+            let est = Estimates::of(self.cfg, &f.ukf);
+            self.snapshot(&mut f);
+            if f.k.is_multiple_of(self.guidance_every)
+                && let Some(s) = self.guide(&mut f, &est, &lim)
+            {
+                break s;
+            }
+            let (h, m_c) = self.control_and_truth(&mut f, &est, &lim, tf, reference.t0_s);
+            if let Some(s) = self.envelope_exit(&f.x) {
+                break s;
+            }
+            self.record(&mut f, &lim, h, &m_c);
         };
-        let mut pending: Option<Pending> = None;
-        let mut replans: Vec<ReplanRecord> = Vec::new();
-        let mut scheduled_done = false;
-        let mut next_check_s = f64::NEG_INFINITY;
-        let mut event_replans = 0usize;
-        let mut last_replan_s = f64::NEG_INFINITY;
+        self.finish(f, status, wall)
+    }
 
-        // Truth at the reference's start, with the configured offsets; surfaces trimmed to
-        // the reference's initial moment.
-        let mut t = reference.t0_s;
+    /// The flight's state at the reference's start: the truth with the configured offsets and
+    /// its surfaces trimmed to the reference's initial moment, the estimator from a first
+    /// measurement, the command model at the measured attitude.
+    fn start(
+        &mut self,
+        reference: &Solution<12, 3>,
+        reference_eta: &CoeffFactors,
+        gains: Gains,
+    ) -> FlightState {
+        let (cfg, v) = (self.cfg, self.v);
+        let t = reference.t0_s;
         let x_ref0 = reference.state_at(t);
         let x0 = cfg.truth_initial(&x_ref0);
         let mut x = Truth::zeros();
         for i in 0..12 {
             x[i] = x0[i];
         }
-        let q0 = self.dynamic_pressure(x0[0], x0[3]);
+        let q0 = self.dynamic_pressure(x0[idx::R], x0[idx::V]);
         let d0 = deflection_commands(&v, q0, &reference.control_at(t));
         for j in 0..3 {
             x[12 + 2 * j] = d0[j];
         }
-
         let est_cfg = cfg.estimator;
         let z0 = navigation_measurement(
             x.as_slice(),
@@ -472,295 +252,393 @@ impl<'a> Loop<'a> {
             est_cfg.speed_sigma_mps,
             &mut self.nav_rng,
         );
-        let mut ukf = CoefficientEstimator::new(&v, &est_cfg, t, &z0, x[4], x[5]);
-        let mut att_meas = self.measure_attitude(&x);
-        let mut filter_inputs = FlowInput::new(att_meas[0], att_meas[2]);
-        let mut cmd_model = CommandModel::new(std::array::from_fn(|i| x[6 + i]));
+        let ukf = CoefficientEstimator::new(&v, &est_cfg, t, &z0, x[idx::GAMMA], x[idx::PSI]);
+        let att_meas = self.measure_attitude(&x);
+        FlightState {
+            t,
+            k: 0,
+            x,
+            ukf,
+            filter_inputs: FlowInput::new(att_meas[0], att_meas[2]),
+            att_meas,
+            cmd_model: CommandModel::new(std::array::from_fn(|i| x[idx::ALPHA + i])),
+            m_g: [0.0; 3],
+            active: Active {
+                gains,
+                reference: reference.clone(),
+                eta: *reference_eta,
+            },
+            policy: ReplanPolicy::default(),
+            pending: None,
+            replans: Vec::new(),
+            hist: History::default(),
+            attitude_error: Default::default(),
+            filter_rejected: 0,
+            snapshot_taken: false,
+            out: FlightOutcome::new(cfg),
+        }
+    }
 
-        let mut hist = History::default();
-        let mut err_alpha = RunningStats::default();
-        let mut err_beta = RunningStats::default();
-        let mut err_sigma = RunningStats::default();
-        let mut filter_rejected = 0usize;
-        let mut m_g = [0.0; 3];
-        let mut record_100 = false;
+    /// Sensors, then the navigation filter (eqs. 15–18) over the period just ended, with the
+    /// flow angles measured at both of its ends.
+    fn sense_and_estimate(&mut self, f: &mut FlightState) -> Result<(), FlightStatus> {
+        f.att_meas = self.measure_attitude(&f.x);
+        let est_cfg = self.cfg.estimator;
+        if f.k > 0 && f.k.is_multiple_of(self.filter_every) {
+            let z = navigation_measurement(
+                f.x.as_slice(),
+                est_cfg.position_sigma_m,
+                est_cfg.speed_sigma_mps,
+                &mut self.nav_rng,
+            );
+            let now = FlowInput::new(f.att_meas[0], f.att_meas[2]);
+            match f.ukf.step_between(f.filter_inputs, now, Some(&z)) {
+                Ok(StepOutcome::Rejected(_)) => f.filter_rejected += 1,
+                Ok(_) => {}
+                Err(e) => return Err(FlightStatus::EstimatorFailure(e.to_string())),
+            }
+        }
+        if f.k.is_multiple_of(self.filter_every) {
+            f.filter_inputs = FlowInput::new(f.att_meas[0], f.att_meas[2]);
+        }
+        Ok(())
+    }
 
-        let mut k: usize = 0;
-        let status = loop {
-            let tf = active.reference.tf_s;
-            if t >= tf - 1e-9 {
-                break FlightStatus::Completed;
-            }
-            att_meas = self.measure_attitude(&x);
-            // Navigation filter (eqs. 15–18) over the period just ended, with the flow angles
-            // measured at both of its ends.
-            if k > 0 && k.is_multiple_of(self.filter_every) {
-                let z = navigation_measurement(
-                    x.as_slice(),
-                    est_cfg.position_sigma_m,
-                    est_cfg.speed_sigma_mps,
-                    &mut self.nav_rng,
-                );
-                let now = FlowInput::new(att_meas[0], att_meas[2]);
-                match ukf.step_between(filter_inputs, now, Some(&z)) {
-                    Ok(StepOutcome::Rejected(_)) => filter_rejected += 1,
-                    Ok(_) => {}
-                    Err(e) => break FlightStatus::EstimatorFailure(e.to_string()),
-                }
-            }
-            if k.is_multiple_of(self.filter_every) {
-                filter_inputs = FlowInput::new(att_meas[0], att_meas[2]);
-            }
-            let nav = ukf.state();
-            let eta_hat = ukf.factors();
-            let eta_g = if cfg.guidance.use_estimates {
-                eta_hat
-            } else {
-                CoeffFactors::NOMINAL
-            };
-            if !record_100 && t >= 100.0 - 1e-9 {
-                record_100 = true;
-                (out.cl_error_100s_pct, out.cd_error_100s_pct) =
-                    coefficient_errors_pct(&v, &ukf, &cfg.truth_eta, &x, att_meas[0]);
-            }
+    /// The estimator's C_L and C_D errors once, at the configured snapshot time.
+    fn snapshot(&self, f: &mut FlightState) {
+        if !f.snapshot_taken && f.t >= self.cfg.estimate_snapshot_s - TICK_S {
+            f.snapshot_taken = true;
+            (f.out.cl_error_100s_pct, f.out.cd_error_100s_pct) =
+                coefficient_errors_pct(&self.v, &f.ukf, &self.cfg.truth_eta, &f.x, f.att_meas[0]);
+        }
+    }
 
-            if k.is_multiple_of(self.guidance_every) {
-                // Replanning (paper section 4.4, or event-driven).
-                let x_hat: [f64; 12] =
-                    std::array::from_fn(|i| if i < 6 { nav[i] } else { att_meas[i - 6] });
-                if let Some(p) = cfg.replan.scheduled
-                    && !scheduled_done
-                    && t >= p.start_s - 1e-9
-                {
-                    scheduled_done = true;
-                    last_replan_s = t;
-                    pending = self.replan(t, &x_hat, &eta_hat, &active, p.switch_s, &mut replans);
-                }
-                if let Some(p) = cfg.replan.event
-                    && pending.is_none()
-                    && t >= p.earliest_s - 1e-9
-                    && t >= next_check_s - 1e-9
-                {
-                    next_check_s = t + p.check_interval_s;
-                    let drift = coefficient_drift(
-                        &v,
-                        &active.reference,
-                        t,
-                        &active.eta,
-                        &eta_hat,
-                        &ukf.factor_std(),
-                        p.significance,
-                    );
-                    if event_replans < p.max_replans
-                        && t - last_replan_s >= p.min_interval_s - 1e-9
-                        && active.reference.tf_s - t >= p.min_remaining_s
-                        && drift > p.threshold
-                    {
-                        event_replans += 1;
-                        last_replan_s = t;
-                        pending =
-                            self.replan(t, &x_hat, &eta_hat, &active, t + p.window_s, &mut replans);
-                    }
-                }
-                if let Some(p) = pending.take() {
-                    if t >= p.switch_s - 1e-9 && t >= p.available_s - 1e-9 {
-                        let rec = &mut replans[p.record];
-                        match new_gains(&p.reference, &eta_g) {
-                            Ok(gains) => {
-                                rec.switch_s = t;
-                                rec.delay_s = (t - p.switch_s).max(0.0);
-                                active = Active {
-                                    gains,
-                                    reference: p.reference,
-                                    eta: p.eta,
-                                };
-                            }
-                            Err(e) => {
-                                rec.accepted = false;
-                                rec.path = ReplanPath::Kept;
-                                rec.note = format!("no gains: {e}");
-                            }
-                        }
-                        if t >= active.reference.tf_s - 1e-9 {
-                            break FlightStatus::Completed;
-                        }
-                    } else {
-                        pending = Some(p);
-                    }
-                }
-                // LQR guidance (eqs. 19–26): M_g = M_ref + ΔU, ΔU = −K ΔX.
-                let x_ref = active.reference.state_at(t);
-                let u_ref = active.reference.control_at(t);
-                let gain = match active.gains.gain(t, &v, &eta_g, &active.reference) {
-                    Ok(g) => g,
-                    Err(e) => break FlightStatus::GuidanceFailure(e.to_string()),
-                };
-                let dx = SVector::<f64, 12>::from(state_error(&x_hat, &x_ref));
-                let du = -(gain * dx);
-                m_g = std::array::from_fn(|i| {
-                    (u_ref[i] + du[i]).clamp(-moment_cap[i], moment_cap[i])
-                });
-                cmd_model.moment_n_m = m_g;
-            }
-
-            // Attitude control (eqs. 27–33) at the control rate.
-            if cmd_model.leash(&att_meas, leash) {
-                out.command_reseeds += 1;
-            }
-            let cmd = cmd_model.command(&v, &eta_g, &nav);
-            let q_hat = self.dynamic_pressure(nav[0], nav[3]);
-            let m_c = self.smc.moments(
+    /// Guidance at its rate: replanning (the policy's triggers, then a pending switch), then
+    /// LQR (eqs. 19–26), M_g = M_ref + ΔU, ΔU = −K ΔX. Some(status) ends the flight.
+    fn guide(&self, f: &mut FlightState, est: &Estimates, lim: &Limits) -> Option<FlightStatus> {
+        let (cfg, v) = (self.cfg, self.v);
+        let t = f.t;
+        let x_hat: [f64; 12] =
+            std::array::from_fn(|i| if i < 6 { est.nav[i] } else { f.att_meas[i - 6] });
+        if let Some(switch_s) = f.policy.scheduled(t, cfg.replan.scheduled.as_ref()) {
+            f.pending = replan(
+                self.cfg,
+                t,
+                &x_hat,
+                &est.eta_hat,
+                &f.active.reference,
+                switch_s,
+                &mut f.replans,
+            );
+        }
+        if let Some(e) = cfg.replan.event
+            && f.policy.event_check_due(t, &e, f.pending.is_some())
+        {
+            let drift = coefficient_drift(
                 &v,
-                &eta_g,
-                &nav,
-                &att_meas,
-                &cmd,
-                v.moment_authority_n_m(q_hat),
+                &f.active.reference,
+                t,
+                &f.active.eta,
+                &est.eta_hat,
+                &f.ukf.factor_std(),
+                e.significance,
             );
-            let delta_c = deflection_commands(&v, q_hat, &m_c);
-
-            // Truth.
-            let h = self.dt.min(tf - t);
-            let eff = self.effectiveness(t);
-            x = self.step_truth(&x, &delta_c, eff, h);
-            cmd_model.advance(&v, &eta_g, &nav, &cmd, h);
-            if cmd_model.limit(&v, &eta_g, &nav, &cmd_lo, &cmd_hi) {
-                out.command_limited_s += h;
-            }
-            k += 1;
-            // Time from the step count, not by summation: a tick due at 120 s lands on it.
-            t = if h < self.dt {
-                tf
-            } else {
-                reference.t0_s + k as f64 * self.dt
-            };
-
-            if !x.iter().all(|c| c.is_finite()) {
-                break FlightStatus::NonFinite;
-            }
-            let alt = x[0] - v.earth.radius_m;
-            if !(ENVELOPE_ALTITUDE_M.0..=ENVELOPE_ALTITUDE_M.1).contains(&alt)
-                || x[3] < ENVELOPE_SPEED_MIN_MPS
-            {
-                break FlightStatus::LeftEnvelope(format!(
-                    "altitude {alt:.0} m, speed {:.0} m/s",
-                    x[3]
-                ));
-            }
-
-            // Path constraints and limits, on the truth.
-            let xs: [f64; 12] = std::array::from_fn(|i| x[i]);
-            let pq = self
-                .truth
-                .path_quantities(xs[0], xs[3], xs[6], &cfg.truth_eta);
-            out.path.observe(
-                &pq,
-                &lim,
-                xs[6] < alpha_lo || xs[6] > alpha_hi,
-                xs[7].abs() > beta_max,
-                xs[8].abs() > bank_max,
-                h,
-            );
-            out.path.observe_angles(xs[6], xs[7], xs[8]);
-            // Attitude tracking error against the guidance's command.
-            err_alpha.push(xs[6] - cmd_model.state[0]);
-            err_beta.push(xs[7] - cmd_model.state[1]);
-            err_sigma.push(wrap_pi(xs[8] - cmd_model.state[2]));
-
-            if self.history_every > 0 && k.is_multiple_of(self.history_every) {
-                hist.push(
-                    &self.truth,
+            let remaining_s = f.active.reference.tf_s - t;
+            if let Some(switch_s) = f.policy.event_fires(t, &e, remaining_s, drift) {
+                f.pending = replan(
+                    self.cfg,
                     t,
-                    &xs,
-                    &active.reference.state_at(t),
-                    &cmd_model.state,
-                    &m_g,
-                    &m_c,
-                    &[x[12], x[14], x[16]],
-                    &ukf,
-                    &cfg.truth_eta,
+                    &x_hat,
+                    &est.eta_hat,
+                    &f.active.reference,
+                    switch_s,
+                    &mut f.replans,
                 );
             }
+        }
+        if let Some(p) = f.pending.take() {
+            if p.ready(t) {
+                self.switch(f, p, &est.eta_g);
+                if t >= f.active.reference.tf_s - TICK_S {
+                    return Some(FlightStatus::Completed);
+                }
+            } else {
+                f.pending = Some(p);
+            }
+        }
+        let x_ref = f.active.reference.state_at(t);
+        let u_ref = f.active.reference.control_at(t);
+        let gain = match f.active.gains.gain(t, &v, &est.eta_g, &f.active.reference) {
+            Ok(g) => g,
+            Err(e) => return Some(FlightStatus::GuidanceFailure(e.to_string())),
         };
+        let dx = SVector::<f64, 12>::from(state_error(&x_hat, &x_ref));
+        let du = -(gain * dx);
+        f.m_g = std::array::from_fn(|i| {
+            (u_ref[i] + du[i]).clamp(-lim.moment_cap[i], lim.moment_cap[i])
+        });
+        f.cmd_model.moment_n_m = f.m_g;
+        None
+    }
 
-        let xs: [f64; 12] = std::array::from_fn(|i| x[i]);
+    /// Fly the pending reference from now, with its own gains (no gains: keep the active
+    /// reference, and say so in the replan's record).
+    fn switch(&self, f: &mut FlightState, p: Pending, eta_g: &CoeffFactors) {
+        let t = f.t;
+        let rec = &mut f.replans[p.record];
+        match gains_for(self.cfg, &p.reference, eta_g) {
+            Ok(gains) => {
+                rec.switch_s = t;
+                rec.delay_s = (t - p.switch_s).max(0.0);
+                f.active = Active {
+                    gains,
+                    reference: p.reference,
+                    eta: p.eta,
+                };
+            }
+            Err(e) => {
+                rec.accepted = false;
+                rec.path = ReplanPath::Kept;
+                rec.note = format!("no gains: {e}");
+            }
+        }
+    }
+
+    /// Attitude control (eqs. 27–33) at the control rate, then one period of the truth with
+    /// the deflection commands held; the command model advances alongside. Returns the
+    /// step's length and the controller's moments.
+    fn control_and_truth(
+        &self,
+        f: &mut FlightState,
+        est: &Estimates,
+        lim: &Limits,
+        tf: f64,
+        t0: f64,
+    ) -> (f64, [f64; 3]) {
+        let v = self.v;
+        if f.cmd_model.leash(&f.att_meas, lim.leash) {
+            f.out.command_reseeds += 1;
+        }
+        let cmd = f.cmd_model.command(&v, &est.eta_g, &est.nav);
+        let q_hat = self.dynamic_pressure(est.nav[idx::R], est.nav[idx::V]);
+        let m_c = self.smc.moments(
+            &v,
+            &est.eta_g,
+            &est.nav,
+            &f.att_meas,
+            &cmd,
+            v.moment_authority_n_m(q_hat),
+        );
+        let delta_c = deflection_commands(&v, q_hat, &m_c);
+        let h = self.dt.min(tf - f.t);
+        let eff = self.effectiveness(f.t);
+        f.x = self.step_truth(&f.x, &delta_c, eff, h);
+        f.cmd_model.advance(&v, &est.eta_g, &est.nav, &cmd, h);
+        if f.cmd_model
+            .limit(&v, &est.eta_g, &est.nav, &lim.cmd_lo, &lim.cmd_hi)
+        {
+            f.out.command_limited_s += h;
+        }
+        f.k += 1;
+        // Time from the step count, not by summation: a tick due at 120 s lands on it.
+        f.t = if h < self.dt {
+            tf
+        } else {
+            t0 + f.k as f64 * self.dt
+        };
+        (h, m_c)
+    }
+
+    /// Why the truth ends the flight, if it does: a non-finite state, or outside the envelope
+    /// (altitude and speed limits of the flight settings).
+    fn envelope_exit(&self, x: &Truth) -> Option<FlightStatus> {
+        if !x.iter().all(|c| c.is_finite()) {
+            return Some(FlightStatus::NonFinite);
+        }
+        let env = &self.cfg.envelope;
+        let alt = x[idx::R] - self.v.earth.radius_m;
+        if !(env.altitude_min_m..=env.altitude_max_m).contains(&alt)
+            || x[idx::V] < env.speed_min_mps
+        {
+            return Some(FlightStatus::LeftEnvelope(format!(
+                "altitude {alt:.0} m, speed {:.0} m/s",
+                x[idx::V]
+            )));
+        }
+        None
+    }
+
+    /// What the period adds to the outcome: path constraints and limits on the truth, the
+    /// attitude tracking error against the guidance's command, the time history.
+    fn record(&self, f: &mut FlightState, lim: &Limits, h: f64, m_c: &[f64; 3]) {
+        let cfg = self.cfg;
+        let xs: [f64; 12] = std::array::from_fn(|i| f.x[i]);
+        let (alpha, beta, sigma) = (xs[idx::ALPHA], xs[idx::BETA], xs[idx::SIGMA]);
+        let pq = self
+            .truth
+            .path_quantities(xs[idx::R], xs[idx::V], alpha, &cfg.truth_eta);
+        f.out.path.observe(
+            &pq,
+            &self.v.limits,
+            alpha < lim.alpha_lo || alpha > lim.alpha_hi,
+            beta.abs() > lim.beta_max,
+            sigma.abs() > lim.bank_max,
+            h,
+        );
+        f.out.path.observe_angles(alpha, beta, sigma);
+        let c = &f.cmd_model.state;
+        f.attitude_error[0].push(alpha - c[0]);
+        f.attitude_error[1].push(beta - c[1]);
+        f.attitude_error[2].push(wrap_pi(sigma - c[2]));
+        if self.history_every > 0 && f.k.is_multiple_of(self.history_every) {
+            f.hist.push(
+                &self.truth,
+                f.t,
+                &xs,
+                &f.active.reference.state_at(f.t),
+                &f.cmd_model.state,
+                &f.m_g,
+                m_c,
+                &[f.x[12], f.x[14], f.x[16]],
+                &f.ukf,
+                &cfg.truth_eta,
+            );
+        }
+    }
+
+    /// The outcome of a flight that ended with `status`.
+    fn finish(&self, f: FlightState, status: FlightStatus, wall: Instant) -> FlightOutcome {
+        let (cfg, v) = (self.cfg, self.v);
+        let mut out = f.out;
+        let xs: [f64; 12] = std::array::from_fn(|i| f.x[i]);
         out.status = status;
-        out.end_time_s = t;
+        out.end_time_s = f.t;
         out.final_state = xs;
-        out.terminal = TerminalErrors::between(&xs, &active.reference.final_state());
+        out.terminal = TerminalErrors::between(&xs, &f.active.reference.final_state());
         out.target_miss_m = if cfg.replan.enabled() {
             target_miss_m(&v, &xs, &cfg.replan)
         } else {
             f64::NAN
         };
         (out.cl_error_end_pct, out.cd_error_end_pct) =
-            coefficient_errors_pct(&v, &ukf, &cfg.truth_eta, &x, att_meas[0]);
-        out.eta_estimate = ukf.factors().to_array();
-        out.filter_rejected = filter_rejected;
-        out.attitude_error_std_deg = [
-            err_alpha.std().to_degrees(),
-            err_beta.std().to_degrees(),
-            err_sigma.std().to_degrees(),
-        ];
-        out.attitude_error_max_deg = [
-            err_alpha.max_abs.to_degrees(),
-            err_beta.max_abs.to_degrees(),
-            err_sigma.max_abs.to_degrees(),
-        ];
-        (out.gain_knots, out.gain_knots_shifted) = active.gains.counts();
-        out.replans = replans;
-        out.reference_final_time_s = active.reference.tf_s;
-        out.history = (self.history_every > 0).then_some(hist);
+            coefficient_errors_pct(&v, &f.ukf, &cfg.truth_eta, &f.x, f.att_meas[0]);
+        out.eta_estimate = f.ukf.factors().to_array();
+        out.filter_rejected = f.filter_rejected;
+        let e = &f.attitude_error;
+        out.attitude_error_std_deg = std::array::from_fn(|i| e[i].std().to_degrees());
+        out.attitude_error_max_deg = std::array::from_fn(|i| e[i].max_abs.to_degrees());
+        (out.gain_knots, out.gain_knots_shifted) = f.active.gains.counts();
+        out.replans = f.replans;
+        out.reference_final_time_s = f.active.reference.tf_s;
+        out.history = (self.history_every > 0).then_some(f.hist);
         out.wall_s = wall.elapsed().as_secs_f64();
         out
     }
 }
 
-/// Altitudes outside which a run is over (the vehicle has left any meaningful envelope), m.
-const ENVELOPE_ALTITUDE_M: (f64, f64) = (5_000.0, 150_000.0);
-/// Speed below which a run is over, m/s.
-const ENVELOPE_SPEED_MIN_MPS: f64 = 100.0;
-
-/// Samples of the remaining reference the drift is evaluated on.
-const DRIFT_SAMPLES: usize = 24;
-
-/// Largest relative change of C_L or C_D along the rest of `reference` (from `t`) between the
-/// factors it was planned with and the estimates, counting only factors that moved by more
-/// than `significance` standard deviations.
-fn coefficient_drift(
-    v: &Vehicle,
-    reference: &Solution<12, 3>,
+/// The flight's state between control periods.
+struct FlightState {
+    /// Time, s.
     t: f64,
-    planned: &CoeffFactors,
-    estimate: &CoeffFactors,
-    estimate_std: &[f64; 6],
-    significance: f64,
-) -> f64 {
-    let p = planned.to_array();
-    let e = estimate.to_array();
-    let moved = CoeffFactors::from_array(std::array::from_fn(|i| {
-        if (e[i] - p[i]).abs() > significance * estimate_std[i] {
-            e[i]
-        } else {
-            p[i]
+    /// Control periods flown.
+    k: usize,
+    /// The truth.
+    x: Truth,
+    /// The coefficient estimator (UKF).
+    ukf: CoefficientEstimator,
+    /// The flow angles at the start of the current filter period (its inputs).
+    filter_inputs: FlowInput,
+    /// The attitude measured at the start of this control period.
+    att_meas: [f64; 6],
+    /// The guidance's command model (expected flow angles and rates).
+    cmd_model: CommandModel,
+    /// The guidance moment, held between guidance ticks, N·m.
+    m_g: [f64; 3],
+    /// The reference being flown.
+    active: Active,
+    /// The replan triggers.
+    policy: ReplanPolicy,
+    /// A solved replan waiting for its switch.
+    pending: Option<Pending>,
+    /// Every replan asked.
+    replans: Vec<ReplanRecord>,
+    /// The time history.
+    hist: History,
+    /// α, β, σ tracking errors against the command model.
+    attitude_error: [RunningStats; 3],
+    /// Navigation updates the filter rejected.
+    filter_rejected: usize,
+    /// Whether the estimator snapshot was taken.
+    snapshot_taken: bool,
+    /// The outcome filled as the flight goes.
+    out: FlightOutcome,
+}
+
+/// What guidance and control use of the estimator in one period.
+struct Estimates {
+    /// The navigation state (point-mass part of the UKF's state).
+    nav: [f64; 6],
+    /// The estimated coefficient factors.
+    eta_hat: CoeffFactors,
+    /// The factors guidance and control use: the estimates, or nominal when they do not use
+    /// them.
+    eta_g: CoeffFactors,
+}
+
+impl Estimates {
+    fn of(cfg: &FlightConfig, ukf: &CoefficientEstimator) -> Self {
+        let eta_hat = ukf.factors();
+        Self {
+            nav: ukf.state(),
+            eta_hat,
+            eta_g: if cfg.guidance.use_estimates {
+                eta_hat
+            } else {
+                CoeffFactors::NOMINAL
+            },
         }
-    }));
-    (0..=DRIFT_SAMPLES)
-        .map(|k| {
-            let tk = t + (reference.tf_s - t) * k as f64 / DRIFT_SAMPLES as f64;
-            let x = reference.state_at(tk);
-            let (alpha, speed) = (x[6], x[3]);
-            let (cla, cda) = (
-                v.aero.cl(alpha, speed, planned),
-                v.aero.cd(alpha, speed, planned),
-            );
-            let (clb, cdb) = (
-                v.aero.cl(alpha, speed, &moved),
-                v.aero.cd(alpha, speed, &moved),
-            );
-            ((clb - cla) / cla).abs().max(((cdb - cda) / cda).abs())
-        })
-        .fold(0.0, f64::max)
+    }
+}
+
+/// The limits a flight checks and commands within, rad and N·m.
+struct Limits {
+    alpha_lo: f64,
+    alpha_hi: f64,
+    beta_max: f64,
+    bank_max: f64,
+    /// The guidance moment's bound on each axis.
+    moment_cap: [f64; 3],
+    /// How far the command model may lead the measured attitude.
+    leash: f64,
+    /// The command model's angle bounds (the vehicle's limits less the guidance margin).
+    cmd_lo: [f64; 3],
+    cmd_hi: [f64; 3],
+}
+
+impl Limits {
+    fn of(cfg: &FlightConfig) -> Self {
+        let v = cfg.vehicle;
+        let lim = v.limits;
+        let (alpha_lo, alpha_hi) = (
+            lim.alpha_min_deg.to_radians(),
+            lim.alpha_max_deg.to_radians(),
+        );
+        let beta_max = lim.beta_max_deg.to_radians();
+        let bank_max = lim.bank_max_deg.to_radians();
+        let cm = cfg.guidance.limit_margin_deg.to_radians();
+        Self {
+            alpha_lo,
+            alpha_hi,
+            beta_max,
+            bank_max,
+            moment_cap: v
+                .planning_moment_max_n_m()
+                .map(|m| m * cfg.guidance.moment_margin),
+            leash: cfg.guidance.leash_deg.to_radians(),
+            cmd_lo: [alpha_lo + cm, -beta_max + cm, -bank_max + cm],
+            cmd_hi: [alpha_hi - cm, beta_max - cm, bank_max - cm],
+        }
+    }
 }
 
 /// The estimator's C_L and C_D errors, % of the truth's, at the measured α and the true speed.
@@ -775,19 +653,4 @@ fn coefficient_errors_pct(
     let cl_t = v.aero.cl(x[6], x[3], truth_eta);
     let cd_t = v.aero.cd(x[6], x[3], truth_eta);
     (100.0 * (cl - cl_t) / cl_t, 100.0 * (cd - cd_t) / cd_t)
-}
-
-/// Distance from `x` to the replan target, m (altitude difference and great-circle distance at
-/// the target's radius, combined).
-fn target_miss_m(v: &Vehicle, x: &[f64; 12], rs: &super::config::ReplanSettings) -> f64 {
-    target_cost(rs).target_miss_m(v, x)
-}
-
-/// J_GPM2 to the replan target.
-fn target_cost(rs: &super::config::ReplanSettings) -> ReentryCost {
-    ReentryCost::TargetMiss {
-        altitude_m: rs.target.altitude_m,
-        longitude_deg: rs.target.longitude_deg,
-        latitude_deg: rs.target.latitude_deg,
-    }
 }

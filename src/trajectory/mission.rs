@@ -3,9 +3,9 @@
 //! tables.
 
 use super::gpm::GpmError;
+use super::planner::{Plan, PlannerSettings, plan};
 use super::reentry::{
-    Plan, PlannerSettings, ReentryCost, ReentryProblem, TerminalConditions, offline_spec,
-    open_loop_guess, plan,
+    ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
 };
 use crate::config::{ConfigError, Invalid, parse_toml, require_finite};
 use crate::dynamics::EntryState;

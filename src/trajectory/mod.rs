@@ -1,11 +1,15 @@
 //! Trajectory generation by the Gauss pseudospectral method (paper section 3.1): a general
 //! optimal-control layer ([`problem`]), the hp Legendre–Gauss transcription and its sequential
-//! convex solver on Clarabel ([`gpm`]), and the re-entry problems of eqs. 7–10.
+//! convex solver on Clarabel ([`gpm`]), the re-entry problems of eqs. 7–10 ([`reentry`]), the
+//! point-mass first stage ([`point_mass_stage`]), the two-stage [`planner`], the offline
+//! [`mission`] and the online [`replan`].
 
 pub mod gpm;
 pub mod legendre;
 pub mod mesh;
 pub mod mission;
+pub mod planner;
+pub mod point_mass_stage;
 pub mod problem;
 pub mod reentry;
 pub mod replan;

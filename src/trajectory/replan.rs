@@ -12,10 +12,10 @@
 //! the vehicle's box less a margin: that bound is widened to take the start in).
 
 use super::gpm::{GpmError, Solution};
+use super::planner::{Plan, PlannerSettings, Stages, plan_stages};
 use super::problem::{InitialGuess, OptimalControlProblem};
 use super::reentry::{
-    Plan, PlannerSettings, ReentryCost, ReentryProblem, Stages, TerminalConditions,
-    guess_from_reference, online_spec, plan_stages,
+    ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference, online_spec,
 };
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};

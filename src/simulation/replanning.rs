@@ -1,0 +1,143 @@
+//! Posing and solving an online replan from the flight's state (J_GPM2 to the target, from the
+//! navigation estimate and measured attitude, with the estimated factors, seeded by the
+//! active reference), and recording what became of it.
+
+use super::config::FlightConfig;
+use super::outcome::{ReplanPath, ReplanRecord, ReplanStatus};
+use super::replan_policy::Pending;
+use crate::trajectory::Solution;
+use crate::trajectory::Status;
+use crate::trajectory::reentry::ReentryCost;
+use crate::trajectory::replan::{ReplanGuess, ReplanProblem, Replanned};
+use crate::vehicle::{CoeffFactors, Vehicle};
+use std::time::Instant;
+
+/// Samples of the active reference that seed a replan: the guess is interpolated linearly
+/// onto at most ~100 collocation points, so 120 samples (15 s apart on a 1800 s remainder)
+/// lose nothing.
+const GUESS_SAMPLES: usize = 120;
+
+/// Replan at `t` from `x0` with the factors `eta`, for a switch at `switch_s`, along the
+/// `active` reference; the record is pushed to `records`, the solved reference returned to
+/// wait for its switch (None: skipped, not converged or failed).
+pub(super) fn replan(
+    cfg: &FlightConfig,
+    t: f64,
+    x0: &[f64; 12],
+    eta: &CoeffFactors,
+    active: &Solution<12, 3>,
+    switch_s: f64,
+    records: &mut Vec<ReplanRecord>,
+) -> Option<Pending> {
+    let rs = &cfg.replan;
+    let p = &rs.planner;
+    // The replan starts at `t` in every case (its record, its wall time from `t`); with
+    // `plan_from_switch` the problem starts at the switch, from the predicted state.
+    let (t_plan, x_plan) = if rs.plan_from_switch && switch_s > t {
+        let (now, then) = (active.state_at(t), active.state_at(switch_s));
+        (
+            switch_s,
+            std::array::from_fn(|i| x0[i] + (then[i] - now[i])),
+        )
+    } else {
+        (t, *x0)
+    };
+    let mut planning = cfg.vehicle;
+    let m = rs.limit_margin_deg;
+    planning.limits.alpha_min_deg += m;
+    planning.limits.alpha_max_deg -= m;
+    planning.limits.bank_max_deg -= m;
+    let problem = ReplanProblem {
+        vehicle: planning,
+        eta: *eta,
+        t0_s: t_plan,
+        x0: x_plan,
+        cost: target_cost(rs),
+        terminal: rs.terminal,
+        // A late replan has less than the planner's minimum final time left.
+        final_time_s: [
+            t_plan + p.final_time_min_s.min(0.5 * (active.tf_s - t_plan)),
+            t_plan + p.final_time_max_s,
+        ],
+        guess: ReplanGuess::from_reference(active, t_plan, GUESS_SAMPLES),
+    };
+    let mut rec = ReplanRecord {
+        start_s: t,
+        wall_s: 0.0,
+        iterations: 0,
+        // Until the solve says otherwise: a record is only pushed once it has.
+        status: ReplanStatus::Error,
+        accepted: false,
+        switch_s: f64::NAN,
+        delay_s: f64::NAN,
+        planned_miss_m: f64::NAN,
+        final_time_s: f64::NAN,
+        recovery: None,
+        problem: None,
+        path: ReplanPath::Kept,
+        note: String::new(),
+    };
+    let out = if let Some(outside) = problem.outside_domain() {
+        rec.status = ReplanStatus::Skipped;
+        rec.path = ReplanPath::Skipped;
+        rec.note = outside.to_string();
+        None
+    } else {
+        let start = Instant::now();
+        let result = problem.solve(p);
+        let wall_s = start.elapsed().as_secs_f64();
+        rec.wall_s = wall_s;
+        match result {
+            Ok(Replanned { plan, recovery }) => {
+                rec.iterations = plan.iterations();
+                rec.status = plan.reference.status.into();
+                rec.final_time_s = plan.reference.tf_s;
+                rec.planned_miss_m = target_miss_m(&cfg.vehicle, &plan.reference.final_state(), rs);
+                rec.recovery = Some(recovery);
+                if plan.reference.status == Status::Converged {
+                    rec.accepted = true;
+                    rec.path = ReplanPath::Switched;
+                    Some(Pending {
+                        reference: plan.reference,
+                        eta: *eta,
+                        available_s: t + wall_s,
+                        switch_s,
+                        record: records.len(),
+                    })
+                } else {
+                    rec.note = plan.reference.message.clone();
+                    None
+                }
+            }
+            Err(e) => {
+                rec.status = ReplanStatus::Error;
+                rec.note = e.to_string();
+                None
+            }
+        }
+    };
+    if cfg.record_replan_problems {
+        rec.problem = Some(Box::new(problem));
+    }
+    records.push(rec);
+    out
+}
+
+/// Distance from `x` to the replan target, m (altitude difference and great-circle distance at
+/// the target's radius, combined).
+pub(super) fn target_miss_m(
+    v: &Vehicle,
+    x: &[f64; 12],
+    rs: &crate::simulation::config::ReplanSettings,
+) -> f64 {
+    target_cost(rs).target_miss_m(v, x)
+}
+
+/// J_GPM2 to the replan target.
+fn target_cost(rs: &crate::simulation::config::ReplanSettings) -> ReentryCost {
+    ReentryCost::TargetMiss {
+        altitude_m: rs.target.altitude_m,
+        longitude_deg: rs.target.longitude_deg,
+        latitude_deg: rs.target.latitude_deg,
+    }
+}
