@@ -326,3 +326,80 @@ fn the_observer_sees_every_trial_and_changes_nothing() {
         "multipliers reported for each accepted step"
     );
 }
+
+#[test]
+fn scp_settings_out_of_range_are_refused_naming_the_setting() {
+    assert!(ScpSettings::default().validate().is_ok());
+    let (spec, _) = brachistochrone_spec(2.0, 2.0, 6.0);
+    let mesh = Mesh::uniform(4, 8);
+    let cases: [(&str, ScpSettings); 8] = [
+        (
+            "max_iterations",
+            ScpSettings {
+                max_iterations: 0,
+                ..Default::default()
+            },
+        ),
+        (
+            "trust_weight",
+            ScpSettings {
+                trust_weight: f64::NAN,
+                ..Default::default()
+            },
+        ),
+        (
+            "accept_ratio",
+            ScpSettings {
+                accept_ratio: 0.3,
+                ..Default::default()
+            },
+        ),
+        (
+            "expand_ratio",
+            ScpSettings {
+                expand_ratio: 1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "expand_factor",
+            ScpSettings {
+                expand_factor: 2.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "reject_factor",
+            ScpSettings {
+                reject_factor: 0.5,
+                ..Default::default()
+            },
+        ),
+        (
+            "time_limit_s",
+            ScpSettings {
+                time_limit_s: 0.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "cost_tolerance",
+            ScpSettings {
+                cost_tolerance: -1.0,
+                ..Default::default()
+            },
+        ),
+    ];
+    for (name, s) in cases {
+        let e = s.validate().unwrap_err();
+        assert!(e.to_string().contains(name), "{name}: {e}");
+        let err = match Gpm::new(&spec, &mesh, s) {
+            Ok(_) => panic!("{name}: accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            err.starts_with("SCP setting") && err.contains(name),
+            "{err}"
+        );
+    }
+}

@@ -102,7 +102,7 @@ impl Default for OutputSettings {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Campaign {
-    /// Name (the default output directory is results/<name>).
+    /// Name (the default output directory is `results/<name>`).
     pub name: String,
     /// Number of runs.
     pub runs: u64,

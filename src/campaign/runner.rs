@@ -600,7 +600,7 @@ pub fn run_campaign_observed(
     })
 }
 
-/// Default output directory of a campaign: results/<name>.
+/// Default output directory of a campaign: `results/<name>`.
 pub fn default_out(campaign: &Campaign) -> PathBuf {
     Path::new("results").join(&campaign.name)
 }

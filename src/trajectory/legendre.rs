@@ -60,7 +60,7 @@ pub fn barycentric_weights(s: &[f64]) -> Vec<f64> {
 
 /// The GPM differentiation matrix: row k (k = 0..N−1) holds the derivatives at Gauss point
 /// τ_{k+1} of the Lagrange basis on the supports (−1, τ_1, …, τ_N), so that
-/// Σ_i D[k][i] X_i = dX/dτ(τ_{k+1}) for any polynomial X of degree ≤ N.
+/// Σ_i `D[k][i]` X_i = dX/dτ(τ_{k+1}) for any polynomial X of degree ≤ N.
 pub fn differentiation_matrix(tau: &[f64]) -> Vec<Vec<f64>> {
     let mut s = Vec::with_capacity(tau.len() + 1);
     s.push(-1.0);

@@ -559,3 +559,135 @@ pub(super) fn put_derivative<const NX: usize, const NU: usize>(
         *dt = d;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scalar::Real;
+    use std::collections::BTreeMap;
+
+    /// A dense sink: every entry put, summed by (row, column).
+    #[derive(Default)]
+    struct Dense(BTreeMap<(usize, usize), f64>);
+
+    impl Sink for Dense {
+        fn put(&mut self, row: usize, col: usize, v: f64) {
+            *self.0.entry((row, col)).or_default() += v;
+        }
+    }
+
+    /// Nonlinear in every state, control and time, with a path constraint on both sides: a
+    /// falling, turning body with drag (no physics meant, only derivatives).
+    struct Toy;
+
+    impl OptimalControlProblem<3, 2> for Toy {
+        fn dynamics<T: Real>(&self, x: &[T; 3], u: &[T; 2], t: T) -> [T; 3] {
+            let (s, c) = u[0].sin_cos();
+            [
+                x[2] * s + t * T::from(0.1),
+                x[2] * c * x[0].exp() * T::from(0.2),
+                c * T::from(9.8) - x[2] * x[2] * u[1] * T::from(0.05),
+            ]
+        }
+        fn path_count(&self) -> usize {
+            1
+        }
+        fn path_bounds(&self, _i: usize) -> (f64, f64) {
+            (-2.0, 3.0)
+        }
+        fn path<T: Real>(&self, x: &[T; 3], u: &[T; 2], t: T, out: &mut [T]) {
+            out[0] = x[0] * x[1] + u[1] * u[1] - (t * T::from(0.3)).sin();
+        }
+        fn mayer<T: Real>(&self, _x0: &[T; 3], _xf: &[T; 3], tf: T) -> Option<T> {
+            Some(tf)
+        }
+    }
+
+    #[test]
+    fn the_assembled_jacobians_match_finite_differences() {
+        let mut spec = ProblemSpec::<3, 2>::new(
+            0.0,
+            FinalTime::Free {
+                lower: 0.5,
+                upper: 4.0,
+            },
+        );
+        spec.state_bounds = crate::trajectory::Bounds {
+            lower: [-5.0, -5.0, 0.0],
+            upper: [5.0, 5.0, 20.0],
+        };
+        spec.control_bounds = crate::trajectory::Bounds {
+            lower: [0.0, -1.0],
+            upper: [3.0, 1.0],
+        };
+        spec.initial = [Boundary::Fixed(0.0), Boundary::Fixed(0.0), Boundary::Free];
+        let guess = InitialGuess {
+            times_s: vec![0.0, 2.0],
+            states: vec![[0.0, 0.0, 1.0], [1.0, 2.0, 6.0]],
+            controls: vec![[1.0, 0.2], [1.2, -0.3]],
+        };
+        let mesh = Mesh::uniform(3, 5);
+        let settings = ScpSettings {
+            max_iterations: 1,
+            ..ScpSettings::default()
+        };
+        let mut gpm = Gpm::new(&spec, &mesh, settings).unwrap();
+        // One iteration sets up what the assembly needs (scales, masks, sizes).
+        gpm.solve(&Toy, &spec, &guess).unwrap();
+        // A generic point near the guess, every variable moved.
+        let mut z = gpm.initial_point(&guess);
+        for (i, v) in z.iter_mut().take(gpm.n_core).enumerate() {
+            *v += 0.05 * ((i as f64 * 0.7).sin());
+        }
+        let nodes = gpm.eval_nodes(&Toy, &z);
+        let bounds: Vec<(f64, f64)> = (0..gpm.np).map(|p| Toy.path_bounds(p)).collect();
+        let (mut a, mut b, mut path_rows) = (Dense::default(), Vec::new(), Vec::new());
+        gpm.assemble_a(&bounds, &z, &nodes, &mut a, &mut b, &mut path_rows);
+        let entry = |r: usize, c: usize| a.0.get(&(r, c)).copied().unwrap_or(0.0);
+
+        // Central differences of the defects and path constraints in every core variable.
+        let h = 1e-6;
+        let (mut worst_defect, mut worst_path) = (0.0f64, 0.0f64);
+        for c in 0..gpm.n_core {
+            let (mut zp, mut zm) = (z.clone(), z.clone());
+            zp[c] += h;
+            zm[c] -= h;
+            let (np_, nm_) = (gpm.eval_nodes(&Toy, &zp), gpm.eval_nodes(&Toy, &zm));
+            let (dp, dm) = (gpm.defect_rows(&zp, &np_), gpm.defect_rows(&zm, &nm_));
+            for r in 0..gpm.n_dyn {
+                let fd = (dp[r] - dm[r]) / (2.0 * h);
+                let err = (entry(r, c) - fd).abs() / (1.0 + fd.abs());
+                worst_defect = worst_defect.max(err);
+                assert!(
+                    err < 1e-6,
+                    "defect row {r}, column {c}: A {} vs {fd}",
+                    entry(r, c)
+                );
+            }
+            for g in 0..gpm.n_nodes {
+                let fd = (np_[g].g[0] - nm_[g].g[0]) / (2.0 * h);
+                let (upper, lower) = path_rows[g];
+                let (upper, lower) = (upper.expect("finite upper"), lower.expect("finite lower"));
+                // The upper row is g ≤ hi, the lower −g ≤ −lo: the same gradient, both signs.
+                for (row, sign) in [(upper, 1.0), (lower, -1.0)] {
+                    let err = (sign * entry(row, c) - fd).abs() / (1.0 + fd.abs());
+                    worst_path = worst_path.max(err);
+                    assert!(err < 1e-6, "path row {row} (node {g}), column {c}: {err:e}");
+                }
+            }
+        }
+        // The linearization is exact at z̄: A z̄ reproduces the defects there (b holds the
+        // constant part).
+        let d0 = gpm.defect_rows(&z, &nodes);
+        for r in 0..gpm.n_dyn {
+            let az: f64 = (0..gpm.n_core).map(|c| entry(r, c) * z[c]).sum();
+            assert!(
+                (az - b[r] - d0[r]).abs() < 1e-9 * (1.0 + d0[r].abs()),
+                "row {r}: A z̄ − b = {} vs defect {}",
+                az - b[r],
+                d0[r]
+            );
+        }
+        eprintln!("worst relative error: defects {worst_defect:.1e}, path {worst_path:.1e}");
+    }
+}

@@ -37,111 +37,12 @@ mod assembly;
 mod eval;
 mod qp;
 mod scp;
+mod settings;
+
+pub use settings::ScpSettings;
 
 use assembly::*;
 use eval::*;
-
-/// Settings of the sequential convex solver.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ScpSettings {
-    /// Maximum SCP iterations.
-    pub max_iterations: usize,
-    /// Weight of the quadratic trust-region penalty w_tr (scaled variables).
-    pub trust_weight: f64,
-    /// Weight of the ℓ1 virtual-control penalty w_vc.
-    pub virtual_control_weight: f64,
-    /// Smallest per-row penalty: each collocation row's penalty follows twice its multiplier
-    /// between this and `virtual_control_weight`.
-    pub min_virtual_control_weight: f64,
-    /// Weight of the ℓ1 path-constraint slack penalty.
-    pub slack_weight: f64,
-    /// Weight of the ℓ1 penalty on path-constraint violations within the recovery window
-    /// ([`ProblemSpec::path_recovery_s`]): there the violation is part of the objective, not a
-    /// constraint. It must stay well below the smallest exact-penalty weight of the dynamics
-    /// rows (`min_virtual_control_weight`): otherwise the merit is cheaper to lower by a
-    /// dynamics defect in the first seconds than by the excess, the iterates settle on
-    /// defects of ~1e-3 and the solve runs into its iteration limit. Measured on 40 dispersed
-    /// first replans (docs/trajectory.md): weight 1 → 16 converge, 1e-2 → 39, 1e-3 → 40.
-    pub recovery_weight: f64,
-    /// Converged when the largest scaled step is below this ...
-    pub step_tolerance: f64,
-    /// ... the largest scaled dynamics defect below this ...
-    pub defect_tolerance: f64,
-    /// ... and the largest path-constraint violation below this (units of the constraint).
-    pub path_tolerance: f64,
-    /// Also converged, when feasible, once the merit improved by less than this (relative to
-    /// 1 + |J|) over the last `stall_window` accepted iterations: sequential convex methods
-    /// approach the optimum linearly, and the last digits of J are not worth their iterations.
-    pub cost_tolerance: f64,
-    /// Accepted iterations over which `cost_tolerance` is measured.
-    pub stall_window: usize,
-    /// Treat the Lagrange residuals as a regularization that selects among optimal solutions:
-    /// the stall test then watches the rest of the cost (Mayer terms and the Lagrange
-    /// integrand), so a solve whose objective proper is flat does not iterate on for the
-    /// regularization's last digits.
-    pub regularization_residuals: bool,
-    /// Iteration limit of each Clarabel solve.
-    pub qp_max_iterations: u32,
-    /// Clarabel's gap and feasibility tolerances (its default is 1e-8).
-    pub qp_tolerance: f64,
-    /// Residual (relative and absolute) at which Clarabel stops refining each KKT solve.
-    /// Its defaults (1e-13, 1e-12) ask for about one refinement step more than an
-    /// interior-point method stopping at `qp_tolerance` = 1e-8 needs (docs/trajectory.md).
-    pub qp_refinement_tolerance: f64,
-    /// Smallest trust-region weight the adaptation goes down to.
-    pub min_trust_weight: f64,
-    /// The trust region widens (its weight halves) after a step whose ratio of actual to
-    /// predicted merit reduction exceeds this; between 0.25 and this it stays. 0.75 is the
-    /// textbook value (Nocedal & Wright, Alg. 4.1); at 0.5 the 12-state re-entry solves
-    /// alternate accepted and rejected steps (measured in docs/trajectory.md).
-    pub expand_ratio: f64,
-    /// Try a second-order correction when a step's ratio is below 0.5 (one more QP solve).
-    pub second_order_correction: bool,
-    /// Add the Hessian of the Lagrangian (projected on the PSD cone, node by node) to the
-    /// subproblem, with the multipliers of the previous subproblem: a regularized SQP. Off,
-    /// the method is first-order SCP with Gauss–Newton costs.
-    pub exact_hessian: bool,
-    /// Wall-time budget of the solve, s (∞: none); checked before each subproblem, so a solve
-    /// overruns it by at most one iteration. A solve that runs out ends with
-    /// [`Status::TimeLimit`]. With a finite budget the result can depend on the machine.
-    pub time_limit_s: f64,
-    /// A solve whose iterate is still infeasible after this many accepted iterations (≥ 2) and
-    /// whose merit improved by less than `stall_improvement` (relative) over the last half of
-    /// them ends with [`Status::Stalled`]: it is not converging, and every further iteration
-    /// only costs time. 0: never.
-    pub stall_after: usize,
-    /// Relative merit improvement below which an infeasible solve counts as stalled.
-    pub stall_improvement: f64,
-}
-
-impl Default for ScpSettings {
-    fn default() -> Self {
-        Self {
-            max_iterations: 100,
-            trust_weight: 1.0,
-            virtual_control_weight: 1e2,
-            min_virtual_control_weight: 1e-2,
-            slack_weight: 1e2,
-            recovery_weight: 1e-3,
-            step_tolerance: 1e-6,
-            defect_tolerance: 1e-6,
-            path_tolerance: 1e-6,
-            cost_tolerance: 1e-6,
-            stall_window: 5,
-            regularization_residuals: false,
-            qp_max_iterations: 200,
-            qp_tolerance: 1e-8,
-            qp_refinement_tolerance: 1e-10,
-            min_trust_weight: 1e-6,
-            expand_ratio: 0.75,
-            exact_hessian: true,
-            second_order_correction: true,
-            time_limit_s: f64::INFINITY,
-            stall_after: 0,
-            stall_improvement: 1e-3,
-        }
-    }
-}
 
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -341,6 +242,9 @@ pub enum GpmError {
     /// The problem data are inconsistent.
     #[error("problem specification: {0}")]
     Spec(String),
+    /// A solver setting is out of its range.
+    #[error("SCP setting {0}")]
+    Settings(crate::config::Invalid),
     /// Clarabel refused the problem.
     #[error("Clarabel: {0}")]
     Solver(String),
@@ -538,6 +442,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         settings: ScpSettings,
     ) -> Result<Self, GpmError> {
         mesh.validate()?;
+        settings.validate().map_err(GpmError::Settings)?;
         check_spec(spec)?;
         let segs = build_segments(mesh);
         let n_nodes = mesh.total_nodes();

@@ -166,7 +166,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             // constraints spoils the step, re-solve with the constraints shifted by their
             // second-order residual at the trial point (same matrices, new b).
             if predicted > 0.0
-                && (ratio.is_nan() || ratio < 0.5)
+                && (ratio.is_nan() || ratio < tol.soc_ratio)
                 && self.settings.second_order_correction
             {
                 let z_soc = self.second_order_correction(&z, &nodes, &delta, &z_new, &nodes_new)?;
@@ -201,7 +201,9 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             // linear constraints (boundary conditions, segment end points), a move the trust
             // region cannot shorten and the merit may well dislike.
             let accept = merit_new.is_finite()
-                && (it == 0 || ratio >= 0.1 || predicted <= 1e-12 * (1.0 + merit.abs()));
+                && (it == 0
+                    || ratio >= tol.accept_ratio
+                    || predicted <= tol.negligible_prediction * (1.0 + merit.abs()));
             history.push(IterationLog {
                 cost: self.cost(&z_new, &nodes_new, &bnd_new),
                 max_defect: d_new,
@@ -242,10 +244,9 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 if let Some(y) = &self.duals {
                     let w = self.settings.virtual_control_weight;
                     let floor = self.settings.min_virtual_control_weight.min(w);
+                    let (up, down) = (tol.penalty_multiplier_factor, tol.penalty_decrease_limit);
                     for r in 0..self.n_vc {
-                        // Decrease by at most half per iteration: early multipliers are
-                        // rough, and a penalty that collapses lets the iterates wander.
-                        let target = (2.0 * y[r].abs()).max(0.5 * self.row_penalty[r]);
+                        let target = (up * y[r].abs()).max(down * self.row_penalty[r]);
                         self.row_penalty[r] = target.clamp(floor, w);
                     }
                     let (_, dpen) = self.defects(&z, &nodes);
@@ -253,13 +254,14 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     merit = self.merit(&z, &nodes, &bnd, dpen, vsum);
                 }
                 if ratio > tol.expand_ratio {
-                    self.trust_weight = (self.trust_weight * 0.5).max(tol.min_trust_weight);
-                } else if ratio < 0.25 {
-                    self.trust_weight *= 2.0;
+                    self.trust_weight =
+                        (self.trust_weight * tol.expand_factor).max(tol.min_trust_weight);
+                } else if ratio < tol.shrink_ratio {
+                    self.trust_weight *= tol.shrink_factor;
                 }
             } else {
-                self.trust_weight *= 3.0;
-                if self.trust_weight > 1e12 {
+                self.trust_weight *= tol.reject_factor;
+                if self.trust_weight > tol.max_trust_weight {
                     status = Status::NumericalFailure;
                     message = "the trust region collapsed: no step improves the merit".into();
                     break;
@@ -303,9 +305,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             }
             // A small step or a vanishing predicted reduction means stationarity only while the
             // trust region is not what holds the step back.
-            let loose = self.trust_weight <= 1e2 * tol.trust_weight;
-            let still =
-                loose && (step <= tol.step_tolerance || predicted <= 1e-10 * (1.0 + merit.abs()));
+            let loose = self.trust_weight <= tol.loose_trust_factor * tol.trust_weight;
+            let still = loose
+                && (step <= tol.step_tolerance
+                    || predicted <= tol.stationary_prediction * (1.0 + merit.abs()));
             if still {
                 if feasible {
                     status = Status::Converged;
