@@ -4,7 +4,7 @@
 
 use reentry::estimation::experiment::{EstimateRecord, Experiment};
 
-const NAMES: [&str; 6] = ["eta_D0", "eta_D1", "eta_D2", "eta_L0", "eta_L1", "eta_L2"];
+const NAMES: [&str; 6] = reentry::vehicle::CoeffFactors::NAMES;
 
 fn at(rec: &[EstimateRecord], t: f64) -> &EstimateRecord {
     rec.iter()

@@ -8,6 +8,7 @@
 
 use crate::config::Invalid;
 use crate::simulation::{ActuatorFailure, FlightConfig};
+use crate::vehicle::CoeffFactors;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -339,18 +340,17 @@ const FAILURE_DEFAULT: ActuatorFailure = ActuatorFailure {
 /// Set the quantity `name` to `value` in `cfg`. Failure quantities are gathered in
 /// `failure` and applied by [`finish_failure`].
 pub fn apply(name: &str, value: f64, cfg: &mut FlightConfig, failure: &mut FailureDraw) {
-    let e = &mut cfg.truth_eta;
+    if let Some(i) = CoeffFactors::NAMES.iter().position(|n| *n == name) {
+        let mut eta = cfg.truth_eta.to_array();
+        eta[i] = value;
+        cfg.truth_eta = CoeffFactors::from_array(eta);
+        return;
+    }
     let o = &mut cfg.initial_offset;
     match name {
         "attitude_angle_sigma_deg" => cfg.attitude_sensor.angle_sigma_deg = value,
         "attitude_rate_sigma_deg_s" => cfg.attitude_sensor.rate_sigma_deg_s = value,
         "density_factor" => cfg.truth_density_factor = value,
-        "eta_d0" => e.d0 = value,
-        "eta_d1" => e.d1 = value,
-        "eta_d2" => e.d2 = value,
-        "eta_l0" => e.l0 = value,
-        "eta_l1" => e.l1 = value,
-        "eta_l2" => e.l2 = value,
         "failure_axis" => failure.axis = Some(value),
         "failure_effectiveness" => failure.effectiveness = Some(value),
         "failure_occurs" => failure.occurs = Some(value),
