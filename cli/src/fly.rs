@@ -1,7 +1,7 @@
 //! `reentry fly`: one closed-loop flight along a mission's offline reference.
 
 use crate::outln;
-use crate::output::{Outcome, Stop, create_dir, float_columns, metadata, read, write_table};
+use crate::output::{Outcome, Stop, create_dir, metadata, read, write_history, write_table};
 use reentry::simulation::{FlightConfig, FlightOutcome, FlightStatus, PaperScenario, fly};
 use reentry::trajectory::mission::{Mission, reference_table};
 use reentry::trajectory::planner::Plan;
@@ -150,17 +150,8 @@ fn write(
     let (reference, _) = reference_table(&inp.mission, plan);
     written.push(write_table(&reference, out, "reference.parquet", &meta)?);
     if let Some(h) = &o.history {
-        let table = h.table();
-        written.push(write_table(&table, out, "history.parquet", &meta)?);
-        if !no_plots {
-            let figs = reentry_analysis::flight_plot::flight_figures(
-                &float_columns(&table),
-                out,
-                &inp.label,
-            )
-            .map_err(|e| e.to_string())?;
-            written.extend(figs);
-        }
+        let title = (!no_plots).then_some(inp.label.as_str());
+        written.extend(write_history(h, out, &meta, title)?);
     }
     Ok(written)
 }

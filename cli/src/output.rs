@@ -96,8 +96,27 @@ pub fn write_table(
     Ok(p)
 }
 
+/// Write a flight's time history as `dir/history.parquet` and, with a `title`, its figures
+/// (`errors.png`, `attitude.png`); the paths written.
+pub fn write_history(
+    history: &reentry::simulation::History,
+    dir: &Path,
+    meta: &[(&str, String)],
+    title: Option<&str>,
+) -> Result<Vec<std::path::PathBuf>, String> {
+    let table = history.table();
+    let mut written = vec![write_table(&table, dir, "history.parquet", meta)?];
+    if let Some(title) = title {
+        let figs =
+            reentry_analysis::flight_plot::flight_figures(&float_columns(&table), dir, title)
+                .map_err(|e| e.to_string())?;
+        written.extend(figs);
+    }
+    Ok(written)
+}
+
 /// A flight history's float columns, by name (what the figures draw).
-pub fn float_columns(t: &reentry::results::Table) -> Vec<(&str, &[f64])> {
+fn float_columns(t: &reentry::results::Table) -> Vec<(&str, &[f64])> {
     t.columns()
         .iter()
         .filter_map(|(n, c)| match c {

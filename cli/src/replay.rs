@@ -1,6 +1,6 @@
 //! `reentry replay`: one stored run flown again, its history written, its row verified.
 
-use crate::output::{Outcome, Stop, create_dir, faults, float_columns, metadata, write_table};
+use crate::output::{Outcome, Stop, create_dir, faults, metadata, write_history, write_table};
 use crate::{errln, outln};
 use reentry::campaign::replay::{Replay, StoredRun, replay, stored_run};
 use reentry::results::Mismatch;
@@ -76,18 +76,13 @@ fn write(
             &meta,
         )?);
         if let Some(h) = &o.history {
-            let history = h.table();
-            written.push(write_table(&history, out, "history.parquet", &meta)?);
-            if !no_plots {
-                let title = format!("{} run {}", stored.campaign.name, stored.run_id);
-                let figs = reentry_analysis::flight_plot::flight_figures(
-                    &float_columns(&history),
-                    out,
-                    &title,
-                )
-                .map_err(|e| e.to_string())?;
-                written.extend(figs);
-            }
+            let title = format!("{} run {}", stored.campaign.name, stored.run_id);
+            written.extend(write_history(
+                h,
+                out,
+                &meta,
+                (!no_plots).then_some(title.as_str()),
+            )?);
         }
     }
     Ok(written)

@@ -594,24 +594,15 @@ fn mixed_campaigns_and_edited_manifests_are_refused_naming_the_files() {
             let p = f.unwrap().path();
             std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
         }
-        for args in [
-            &["summarize"][..],
-            &["check", "--min-success", "0.1"],
-            &["plot"],
-            &["replay", "--run", "1"],
-        ] {
-            let o = reentry(args, &dir);
-            let err = String::from_utf8_lossy(&o.stderr);
-            assert!(!o.status.success(), "{what} {args:?}");
-            assert!(
-                err.contains("mixes the results of different campaigns")
-                    && err.contains("part-1-of-2-00000.parquet")
-                    && err.contains("manifest-1-of-2.json")
-                    && err.contains(&says),
-                "{what} {args:?}: {err}"
-            );
-            assert_eq!(err.trim().lines().count(), 1, "{what} {args:?}: {err}");
-        }
+        every_reader_refuses(
+            &dir,
+            &[
+                "mixes the results of different campaigns",
+                "part-1-of-2-00000.parquet",
+                "manifest-1-of-2.json",
+                &says,
+            ],
+        );
     }
     // A manifest whose run count was edited below the rows present.
     let edited = tmp("edited-runs");
@@ -698,16 +689,26 @@ fn a_dataset_of_another_schema_version_is_refused_by_every_reader() {
         "results schema version {}, but this reentry reads version {SCHEMA_VERSION} only",
         SCHEMA_VERSION + 1
     );
+    every_reader_refuses(&dir, &[&says]);
+}
+
+/// `summarize`, `check`, `plot` and `replay` of `dir` each fail with one line holding every
+/// one of `says`.
+fn every_reader_refuses(dir: &Path, says: &[&str]) {
     for args in [
         &["summarize"][..],
         &["check", "--min-success", "0.1"],
         &["plot"],
         &["replay", "--run", "1"],
     ] {
-        let o = reentry(args, &dir);
+        let o = reentry(args, dir);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{args:?}");
-        assert!(err.contains(&says), "{args:?}: {err}");
+        assert!(!o.status.success(), "{} {args:?}", dir.display());
+        assert!(
+            says.iter().all(|s| err.contains(s)),
+            "{} {args:?}: {err}",
+            dir.display()
+        );
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
     }
 }

@@ -320,9 +320,10 @@ impl<'a> Loop<'a> {
         let t = f.t;
         let x_hat: [f64; 12] =
             std::array::from_fn(|i| if i < 6 { est.nav[i] } else { f.att_meas[i - 6] });
-        if let Some(switch_s) = f.policy.scheduled(t, cfg.replan.scheduled.as_ref()) {
+        // A replan from the state now, for a switch at `switch_s`: it replaces any pending one.
+        let ask = |f: &mut FlightState, switch_s: f64| {
             f.pending = replan(
-                self.cfg,
+                cfg,
                 t,
                 &x_hat,
                 &est.eta_hat,
@@ -330,6 +331,9 @@ impl<'a> Loop<'a> {
                 switch_s,
                 &mut f.replans,
             );
+        };
+        if let Some(switch_s) = f.policy.scheduled(t, cfg.replan.scheduled.as_ref()) {
+            ask(f, switch_s);
         }
         if let Some(e) = cfg.replan.event
             && f.policy.event_check_due(t, &e, f.pending.is_some())
@@ -345,15 +349,7 @@ impl<'a> Loop<'a> {
             );
             let remaining_s = f.active.reference.tf_s - t;
             if let Some(switch_s) = f.policy.event_fires(t, &e, remaining_s, drift) {
-                f.pending = replan(
-                    self.cfg,
-                    t,
-                    &x_hat,
-                    &est.eta_hat,
-                    &f.active.reference,
-                    switch_s,
-                    &mut f.replans,
-                );
+                ask(f, switch_s);
             }
         }
         if let Some(p) = f.pending.take() {
