@@ -11,7 +11,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 pub use reentry_schema::{Manifest, ManifestFile, PartEntry};
-use reentry_schema::{Shard, layout, meta};
+use reentry_schema::{layout, meta};
 
 /// Errors of the results directory.
 #[derive(Debug, thiserror::Error)]
@@ -115,7 +115,6 @@ pub struct Dataset {
     _lock: std::fs::File,
     dir: PathBuf,
     prefix: String,
-    shard: Shard,
     file: ManifestFile,
     next_part: usize,
     metadata: Vec<(String, String)>,
@@ -245,7 +244,6 @@ impl Dataset {
                 parts: Vec::new(),
             },
             next_part: 0,
-            shard: manifest.shard,
             metadata: vec![
                 (meta::CAMPAIGN.into(), campaign_text.to_string()),
                 (meta::CAMPAIGN_HASH.into(), manifest.campaign_hash.clone()),
@@ -298,7 +296,7 @@ impl Dataset {
 
     /// Write `table` as the next part (temporary name, then rename), then the manifest.
     pub fn write_part(&mut self, table: &Table) -> Result<(), DatasetError> {
-        let name = layout::part_file_name(self.shard, self.next_part);
+        let name = layout::part_file_name(self.file.manifest.shard, self.next_part);
         let path = self.dir.join(&name);
         let meta: Vec<(&str, String)> = self
             .metadata
@@ -315,7 +313,7 @@ impl Dataset {
     }
 
     fn write_manifest(&self) -> Result<(), DatasetError> {
-        let name = layout::manifest_file_name(self.shard);
+        let name = layout::manifest_file_name(self.file.manifest.shard);
         let path = self.dir.join(&name);
         let tmp = self.dir.join(name + layout::TMP_SUFFIX);
         let text = self.file.to_text().map_err(|e| io(&path, e))?;
