@@ -156,6 +156,33 @@ fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
     }))
 }
 
+/// Signed percentiles of each path-limit excess column and the runs inside all three limits
+/// (a run without a value, one that never flew, counts as outside).
+fn path_excess(r: &Results) -> Result<(Vec<Percentiles>, usize), AnalysisError> {
+    let mut out = Vec::new();
+    let mut inside = vec![true; r.frame.height()];
+    for c in [
+        cols::HEAT_RATE_EXCESS_PCT.name,
+        cols::DYNAMIC_PRESSURE_EXCESS_PCT.name,
+        cols::LOAD_FACTOR_EXCESS_PCT.name,
+    ] {
+        let v = r.f64s(c)?;
+        for (i, x) in v.iter().enumerate() {
+            inside[i] &= *x <= 0.0;
+        }
+        let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
+        out.push(Percentiles {
+            column: c.to_string(),
+            n: v.iter().filter(|x| x.is_finite()).count(),
+            p50: q[0],
+            p90: q[1],
+            p99: q[2],
+            max: q[3],
+        });
+    }
+    Ok((out, inside.iter().filter(|x| **x).count()))
+}
+
 /// The summary of a results directory (`reentry summarize --json`, docs/analysis.md).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -183,6 +210,11 @@ pub struct Summary {
     pub percentiles: Vec<Percentiles>,
     /// Runs with any time beyond each limit.
     pub violation_counts: Vec<(String, usize)>,
+    /// The largest excess over each path limit, % of the limit (signed: negative is the
+    /// margin left), percentiles over the runs.
+    pub path_excess: Vec<Percentiles>,
+    /// Runs inside all three path limits (every excess ≤ 0).
+    pub inside_path_limits: usize,
     /// The ten worst runs by terminal position error.
     pub worst: Vec<WorstRun>,
     /// Dispersed quantities by |rank correlation| with the position error, largest first.
@@ -254,6 +286,7 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         let v = r.f64s(c)?;
         violation_counts.push((c.to_string(), v.iter().filter(|x| **x > 0.0).count()));
     }
+    let (path_excess, inside_path_limits) = path_excess(r)?;
     let pos = r.f64s(cols::FINAL_POSITION_ERROR_M.name)?;
     let inputs: Vec<Vec<f64>> = r
         .quantities
@@ -326,6 +359,8 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         status_counts,
         percentiles,
         violation_counts,
+        path_excess,
+        inside_path_limits,
         worst,
         drivers,
         replans,

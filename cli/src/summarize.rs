@@ -36,6 +36,7 @@ pub fn run(a: Args) -> Outcome {
         .map(|(k, v)| format!("{k}: {v} runs"))
         .collect();
     outln!("violations: {}", vc.join(", "));
+    path_limits(&s)?;
     worst_and_drivers(&s)
 }
 
@@ -101,6 +102,35 @@ fn percentiles(s: &Summary) -> Outcome {
             rp.wall_s.0,
             rp.wall_s.1,
             rp.wall_s.2
+        );
+    }
+    Ok(())
+}
+
+fn path_limits(s: &Summary) -> Outcome {
+    outln!(
+        "path limits: {} of {} runs inside all three (heating, dynamic pressure, load factor)",
+        s.inside_path_limits,
+        s.runs
+    );
+    outln!(
+        "{:<28} {:>6} {:>10} {:>10} {:>10} {:>10}",
+        "excess over the limit, %",
+        "n",
+        "p50",
+        "p90",
+        "p99",
+        "max"
+    );
+    for p in &s.path_excess {
+        outln!(
+            "{:<28} {:>6} {:>10.2} {:>10.2} {:>10.2} {:>10.2}",
+            p.column,
+            p.n,
+            p.p50,
+            p.p90,
+            p.p99,
+            p.max
         );
     }
     Ok(())

@@ -19,7 +19,7 @@ pub use status::{ReplanPath, ReplanStatus, RunStatus};
 /// Version of the run table: bumped whenever a column is added, removed, renamed or changes
 /// meaning. Readers refuse any other ([`check_version`]); a writer refuses to add rows of one
 /// version to a directory of another.
-pub const SCHEMA_VERSION: u32 = 4;
+pub const SCHEMA_VERSION: u32 = 5;
 
 /// Most runs a campaign may have (and so the largest shard count N): `runs` is validated
 /// against it before any work, and readers walk at most this many shards.

@@ -65,6 +65,10 @@ columns! {
     HEAT_RATE_VIOLATION_S: F64 = "heat_rate_violation_s", "time above the heating limit, s";
     DYNAMIC_PRESSURE_VIOLATION_S: F64 = "dynamic_pressure_violation_s", "time above the dynamic-pressure limit, s";
     LOAD_FACTOR_VIOLATION_S: F64 = "load_factor_violation_s", "time above the load-factor limit, s";
+    HEAT_RATE_EXCESS_PCT: F64 = "heat_rate_excess_pct", "largest heat rate over the vehicle's limit, % of it (negative: the margin left)";
+    DYNAMIC_PRESSURE_EXCESS_PCT: F64 = "dynamic_pressure_excess_pct", "largest dynamic pressure over the vehicle's limit, % of it (negative: the margin left)";
+    LOAD_FACTOR_EXCESS_PCT: F64 = "load_factor_excess_pct", "largest load factor over the vehicle's limit, % of it (negative: the margin left)";
+    PATH_GUARD_S: F64 = "path_guard_s", "time the path guard bounded the flow-angle commands, s";
     FLOW_ANGLE_VIOLATION_S: F64 = "flow_angle_violation_s", "time with α, β or σ outside its limits, s";
     ALPHA_MIN_DEG: F64 = "alpha_min_deg", "smallest angle of attack, deg";
     ALPHA_MAX_DEG: F64 = "alpha_max_deg", "largest angle of attack, deg";
@@ -78,6 +82,7 @@ columns! {
     REPLAN_EACH_WALL_S: OptStr = "replan_each_wall_s", "each replan's wall time, s, comma-separated; null without replans";
     REPLAN_MAX_WALL_S: F64 = "replan_max_wall_s", "the longest replan of the run, s (0 without replans)";
     REPLAN_START_EXCESS_MAX_PCT: F64 = "replan_start_excess_max_pct", "largest path-limit excess a replan started from, % of the planning limit (NaN without a solved replan)";
+    REPLAN_PLANNED_EXCESS_MAX_PCT: F64 = "replan_planned_excess_max_pct", "largest path-limit excess of an accepted replan's planned path, % of the planning limit (NaN without one)";
     UKF_CL_ERROR_PCT_100S: F64 = "ukf_cl_error_pct_100s", "UKF C_L error at 100 s, %";
     UKF_CD_ERROR_PCT_100S: F64 = "ukf_cd_error_pct_100s", "UKF C_D error at 100 s, %";
     RUN_WALL_S: F64 = "run_wall_s", "wall time of the run, s";

@@ -5,7 +5,7 @@ use super::dispersion::{
     CorrelatedGroup, Distribution, FailureDraw, apply, finish_failure, is_quantity,
     lhs_permutation, uniform,
 };
-use crate::config::{ConfigError, Invalid, parse_toml, require_positive};
+use crate::config::{ConfigError, Invalid, parse_toml, require_positive, require_within};
 use crate::simulation::FlightConfig;
 use crate::trajectory::mission::Mission;
 use crate::vehicle::Vehicle;
@@ -24,16 +24,32 @@ pub enum Sampling {
     LatinHypercube,
 }
 
-/// Whether a path-limit exceedance fails a run.
+/// Whether a limit exceedance fails a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum LimitMode {
-    /// Any time beyond a limit fails the run.
+    /// Any excess beyond a limit (less what the campaign accepts) fails the run.
+    #[default]
     Hard,
     /// Exceedances are recorded but do not fail the run.
-    #[default]
     Soft,
 }
+
+/// Excess over each path limit that a campaign accepts under hard path limits, % of the
+/// limit (0: none; the vehicle's limits are then judged exactly, at every integration step).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct AcceptedExcess {
+    /// Over the heating-rate limit, %.
+    pub heat_rate_pct: f64,
+    /// Over the dynamic-pressure limit, %.
+    pub dynamic_pressure_pct: f64,
+    /// Over the load-factor limit, %.
+    pub load_factor_pct: f64,
+}
+
+/// Largest excess a campaign may accept, % (beyond it the limit means nothing).
+pub const MAX_ACCEPTED_EXCESS_PCT: f64 = 100.0;
 
 /// What makes a run a success (besides completing).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -45,8 +61,11 @@ pub struct SuccessCriteria {
     pub max_position_error_m: f64,
     /// Largest |terminal speed error|, m/s.
     pub max_speed_error_mps: f64,
-    /// Heating, dynamic pressure and load factor limits.
+    /// Heating, dynamic pressure and load factor limits (eq. 5): hard by default, as the
+    /// paper's "strong path constraints that must be satisfied".
     pub path_limits: LimitMode,
+    /// Excess accepted over each path limit when they are hard.
+    pub accepted_excess: AcceptedExcess,
     /// Flow-angle (α, β, σ) limits.
     pub flow_angle_limits: LimitMode,
     /// Largest distance of the final point from the replan target (altitude difference and
@@ -70,7 +89,8 @@ impl Default for SuccessCriteria {
             max_altitude_error_m: 500.0,
             max_position_error_m: 1000.0,
             max_speed_error_mps: 5.0,
-            path_limits: LimitMode::Soft,
+            path_limits: LimitMode::Hard,
+            accepted_excess: AcceptedExcess::default(),
             flow_angle_limits: LimitMode::Hard,
             max_target_miss_m: None,
         }
@@ -202,6 +222,15 @@ impl Campaign {
             ("max_target_miss_m", s.target_miss_tolerance_m()),
         ] {
             require_positive(k, v).map_err(|e| e.within("success"))?;
+        }
+        let a = &s.accepted_excess;
+        for (k, v) in [
+            ("heat_rate_pct", a.heat_rate_pct),
+            ("dynamic_pressure_pct", a.dynamic_pressure_pct),
+            ("load_factor_pct", a.load_factor_pct),
+        ] {
+            require_within(k, v, 0.0, MAX_ACCEPTED_EXCESS_PCT)
+                .map_err(|e| e.within("success.accepted_excess"))?;
         }
         if self.output.part_runs == 0 || self.output.part_runs > MAX_PART_RUNS {
             return Err(Invalid::new(

@@ -127,7 +127,7 @@ pub fn replay(stored: &StoredRun, history_hz: f64, faults: &Faults) -> Result<Re
         history_hz,
         faults,
     );
-    let table = rows_table(&campaign.quantities(), std::slice::from_ref(&row));
+    let table = rows_table(campaign, std::slice::from_ref(&row));
     let replayed = table.row(0).unwrap_or_default();
     let mismatches = compare_rows(&stored.row, &replayed, &WALL_TIME_COLUMNS);
     let compared = replayed

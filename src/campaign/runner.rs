@@ -282,13 +282,23 @@ fn judge(c: &Campaign, o: &FlightOutcome) -> Option<String> {
     }
     let p = &o.path;
     if s.path_limits == LimitMode::Hard {
-        for (name, v) in [
+        let a = &s.accepted_excess;
+        let excess = p.excess_pct(&c.vehicle.limits);
+        for ((name, over_s), (excess, accepted)) in [
             ("heating", p.heat_rate_over_s),
             ("dynamic pressure", p.dynamic_pressure_over_s),
             ("load factor", p.load_factor_over_s),
-        ] {
-            if v > 0.0 {
-                why.push(format!("{name} over its limit for {v:.2} s"));
+        ]
+        .into_iter()
+        .zip(excess.into_iter().zip([
+            a.heat_rate_pct,
+            a.dynamic_pressure_pct,
+            a.load_factor_pct,
+        ])) {
+            if excess.is_nan() || excess > accepted {
+                why.push(format!(
+                    "{name} {excess:.2} % over its limit (for {over_s:.2} s)"
+                ));
             }
         }
     }
@@ -307,7 +317,9 @@ fn judge(c: &Campaign, o: &FlightOutcome) -> Option<String> {
 }
 
 /// The run table of `rows` (columns documented in docs/results.md).
-pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
+pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
+    let quantities = campaign.quantities();
+    let limits = campaign.vehicle.limits;
     let mut t = Table::default();
     let f = |g: &dyn Fn(&FlightOutcome) -> f64| -> Vec<f64> {
         rows.iter()
@@ -382,6 +394,17 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
         col::LOAD_FACTOR_VIOLATION_S.name,
         f(&|o| o.path.load_factor_over_s),
     );
+    for (i, c) in [
+        col::HEAT_RATE_EXCESS_PCT,
+        col::DYNAMIC_PRESSURE_EXCESS_PCT,
+        col::LOAD_FACTOR_EXCESS_PCT,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        t.f64(c.name, f(&|o| o.path.excess_pct(&limits)[i]));
+    }
+    t.f64(col::PATH_GUARD_S.name, f(&|o| o.path_guard_s));
     t.f64(
         col::FLOW_ANGLE_VIOLATION_S.name,
         f(&|o| o.path.alpha_over_s + o.path.beta_over_s + o.path.bank_over_s),
@@ -443,6 +466,16 @@ pub fn rows_table(quantities: &[String], rows: &[RunRow]) -> Table {
                 .fold(f64::NAN, f64::max)
         }),
     );
+    t.f64(
+        col::REPLAN_PLANNED_EXCESS_MAX_PCT.name,
+        f(&|o| {
+            o.replans
+                .iter()
+                .filter(|r| r.accepted)
+                .filter_map(|r| r.recovery.map(|x| 100.0 * x.planned_max_excess))
+                .fold(f64::NAN, f64::max)
+        }),
+    );
     t.f64(col::UKF_CL_ERROR_PCT_100S.name, f(&|o| o.cl_error_100s_pct));
     t.f64(col::UKF_CD_ERROR_PCT_100S.name, f(&|o| o.cd_error_100s_pct));
     t.f64(col::RUN_WALL_S.name, f(&|o| o.wall_s));
@@ -501,7 +534,6 @@ pub fn run_campaign_observed(
     let already = in_shard - todo.len() as u64;
 
     let strata = campaign.strata();
-    let quantities = campaign.quantities();
     // The gain table of the undispersed flight; runs whose dispersions change the vehicle
     // model or the guidance compute their own. A failure here is each run's to report.
     let shared = SharedGains::new(&campaign.flight, &reference)
@@ -534,7 +566,7 @@ pub fn run_campaign_observed(
                 message: "injected write failure (--inject-faults)".into(),
             });
         }
-        dataset.write_part(&rows_table(&quantities, rows))?;
+        dataset.write_part(&rows_table(campaign, rows))?;
         parts_written += 1;
         Ok(())
     };

@@ -5,7 +5,7 @@
 use crate::config::{Invalid, require_finite, require_nonnegative, require_positive};
 use crate::control::SmcGains;
 use crate::estimation::EstimatorSettings;
-use crate::guidance::LqrWeights;
+use crate::guidance::{LqrWeights, PathGuardSettings};
 use crate::trajectory::planner::PlannerSettings;
 use crate::trajectory::reentry::TerminalConditions;
 use crate::vehicle::{CoeffFactors, Vehicle};
@@ -192,6 +192,9 @@ pub struct GuidanceSettings {
     pub leash_deg: f64,
     /// The flow-angle commands are held this far inside the vehicle's α, β and σ limits, deg.
     pub limit_margin_deg: f64,
+    /// The path guard: bank and AOA bounds that keep the heating rate, dynamic pressure and
+    /// load factor inside their limits, with priority over tracking (docs/guidance.md).
+    pub path_guard: PathGuardSettings,
 }
 
 impl Default for GuidanceSettings {
@@ -221,6 +224,7 @@ impl Default for GuidanceSettings {
             moment_margin: 1.5,
             leash_deg: 2.0,
             limit_margin_deg: 1.0,
+            path_guard: PathGuardSettings::default(),
         }
     }
 }
@@ -479,6 +483,9 @@ impl FlightConfig {
         require_positive("leash_deg", g.leash_deg).map_err(|e| e.within("guidance"))?;
         require_nonnegative("limit_margin_deg", g.limit_margin_deg)
             .map_err(|e| e.within("guidance"))?;
+        g.path_guard
+            .validate()
+            .map_err(|e| e.within("guidance.path_guard"))?;
         self.control.validate().map_err(|e| e.within("control"))?;
         if let Some(f) = &self.failure {
             if f.axis > 2 {

@@ -21,7 +21,7 @@ use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::navigation_measurement;
 use crate::estimation::coefficients::{FlowInput, StepOutcome};
-use crate::guidance::{CommandModel, state_error, wrap_pi};
+use crate::guidance::{CommandModel, GuardBounds, guard_bounds, state_error, wrap_pi};
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::SVector;
@@ -35,6 +35,8 @@ struct Active {
     reference: Solution<12, 3>,
     eta: CoeffFactors,
     gains: Gains,
+    /// The record of the replan that produced it (None: the mission's reference).
+    record: Option<usize>,
 }
 
 /// Truth state: the 12 states of eq. 9 then (δ, δ̇) of the three actuators.
@@ -263,10 +265,12 @@ impl<'a> Loop<'a> {
             att_meas,
             cmd_model: CommandModel::new(std::array::from_fn(|i| x[idx::ALPHA + i])),
             m_g: [0.0; 3],
+            guard: GuardBounds::NONE,
             active: Active {
                 gains,
                 reference: reference.clone(),
                 eta: *reference_eta,
+                record: None,
             },
             policy: ReplanPolicy::default(),
             pending: None,
@@ -362,7 +366,19 @@ impl<'a> Loop<'a> {
                 f.pending = Some(p);
             }
         }
-        let x_ref = f.active.reference.state_at(t);
+        f.guard = guard_bounds(
+            &cfg.guidance.path_guard,
+            &v,
+            &est.eta_g,
+            &est.nav,
+            f.cmd_model.state[0],
+        );
+        // Tracking yields to the guard: the LQR tracks the reference's bank and AOA held
+        // within the guard's bounds, so it does not fight the bounded command.
+        let mut x_ref = f.active.reference.state_at(t);
+        (x_ref[idx::ALPHA], x_ref[idx::SIGMA]) = f
+            .guard
+            .bound_reference(x_ref[idx::ALPHA], x_ref[idx::SIGMA]);
         let u_ref = f.active.reference.control_at(t);
         let gain = match f.active.gains.gain(t, &v, &est.eta_g, &f.active.reference) {
             Ok(g) => g,
@@ -390,6 +406,7 @@ impl<'a> Loop<'a> {
                     gains,
                     reference: p.reference,
                     eta: p.eta,
+                    record: Some(p.record),
                 };
             }
             Err(e) => {
@@ -415,6 +432,10 @@ impl<'a> Loop<'a> {
         if f.cmd_model.leash(&f.att_meas, lim.leash) {
             f.out.command_reseeds += 1;
         }
+        // The bounds hold for the command issued: a command re-seeded from an attitude beyond
+        // the path guard's bank bound goes back on it before the attitude loop sees it.
+        let (lo, hi) = lim.with_guard(&f.guard);
+        f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi);
         let cmd = f.cmd_model.command(&v, &est.eta_g, &est.nav);
         let q_hat = self.dynamic_pressure(est.nav[idx::R], est.nav[idx::V]);
         let m_c = self.smc.moments(
@@ -430,10 +451,11 @@ impl<'a> Loop<'a> {
         let eff = self.effectiveness(f.t);
         f.x = self.step_truth(&f.x, &delta_c, eff, h);
         f.cmd_model.advance(&v, &est.eta_g, &est.nav, &cmd, h);
-        if f.cmd_model
-            .limit(&v, &est.eta_g, &est.nav, &lim.cmd_lo, &lim.cmd_hi)
-        {
+        if f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi) {
             f.out.command_limited_s += h;
+        }
+        if f.guard.acts() {
+            f.out.path_guard_s += h;
         }
         f.k += 1;
         // Time from the step count, not by summation: a tick due at 120 s lands on it.
@@ -482,6 +504,13 @@ impl<'a> Loop<'a> {
             h,
         );
         f.out.path.observe_angles(alpha, beta, sigma);
+        if let Some(i) = f.active.record {
+            let excess = pq.excess_pct(&self.v.limits);
+            let flown = &mut f.replans[i].flown_excess_pct;
+            *flown = excess
+                .into_iter()
+                .fold(flown.max(f64::NEG_INFINITY), f64::max);
+        }
         let c = &f.cmd_model.state;
         f.attitude_error[0].push(alpha - c[0]);
         f.attitude_error[1].push(beta - c[1]);
@@ -550,6 +579,8 @@ struct FlightState {
     cmd_model: CommandModel,
     /// The guidance moment, held between guidance ticks, N·m.
     m_g: [f64; 3],
+    /// The path guard's bounds on the command, held between guidance ticks.
+    guard: GuardBounds,
     /// The reference being flown.
     active: Active,
     /// The replan triggers.
@@ -634,6 +665,20 @@ impl Limits {
             cmd_lo: [alpha_lo + cm, -beta_max + cm, -bank_max + cm],
             cmd_hi: [alpha_hi - cm, beta_max - cm, bank_max - cm],
         }
+    }
+}
+
+impl Limits {
+    /// The command model's angle bounds with the path guard's: the bank's magnitude and the
+    /// AOA's floor tightened, never past the other side of the box.
+    fn with_guard(&self, g: &GuardBounds) -> ([f64; 3], [f64; 3]) {
+        let (mut lo, mut hi) = (self.cmd_lo, self.cmd_hi);
+        if g.acts() {
+            hi[2] = hi[2].min(g.bank_max_rad);
+            lo[2] = lo[2].max(-g.bank_max_rad);
+            lo[0] = lo[0].max(g.alpha_min_rad).min(hi[0]);
+        }
+        (lo, hi)
     }
 }
 

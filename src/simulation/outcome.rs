@@ -177,6 +177,17 @@ impl PathStats {
         self.bank_over_s += over(bank_out);
     }
 
+    /// The largest excess over each path limit (heating, dynamic pressure, load factor), % of
+    /// the limit; negative: the margin left at the closest approach.
+    pub fn excess_pct(&self, lim: &Limits) -> [f64; 3] {
+        PathQuantities {
+            heat_rate_w_m2: self.heat_rate_max_w_m2,
+            dynamic_pressure_pa: self.dynamic_pressure_max_pa,
+            load_factor: self.load_factor_max,
+        }
+        .excess_pct(lim)
+    }
+
     /// Track the flow-angle extremes.
     pub fn observe_angles(&mut self, alpha: f64, beta: f64, sigma: f64) {
         self.alpha_min_rad = self.alpha_min_rad.min(alpha);
@@ -209,6 +220,9 @@ pub struct ReplanRecord {
     pub final_time_s: f64,
     /// How the new reference recovers path limits the start was beyond (None: no solution).
     pub recovery: Option<crate::trajectory::replan::Recovery>,
+    /// Largest excess of the truth over the vehicle's path limits while the flight flew this
+    /// replan's reference, % of the limit (negative: the margin left; NaN: never flown).
+    pub flown_excess_pct: f64,
     /// The problem solved, when the flight records them
     /// ([`FlightConfig::record_replan_problems`](super::FlightConfig)).
     pub problem: Option<Box<crate::trajectory::replan::ReplanProblem>>,
@@ -258,6 +272,8 @@ pub struct FlightOutcome {
     pub command_reseeds: usize,
     /// Time the flow-angle commands were held at a limit, s.
     pub command_limited_s: f64,
+    /// Time the path guard bounded the flow-angle commands, s.
+    pub path_guard_s: f64,
     /// Gain knots solved for the final reference, and how many by the shifted CARE.
     pub gain_knots: usize,
     /// Shifted-CARE knots.
@@ -292,6 +308,7 @@ impl FlightOutcome {
             filter_rejected: 0,
             command_reseeds: 0,
             command_limited_s: 0.0,
+            path_guard_s: 0.0,
             gain_knots: 0,
             gain_knots_shifted: 0,
             replans: Vec::new(),
@@ -385,6 +402,7 @@ impl FlightOutcome {
         t.f64("filter_rejected", one(self.filter_rejected as f64));
         t.f64("command_reseeds", one(self.command_reseeds as f64));
         t.f64("command_limited_s", one(self.command_limited_s));
+        t.f64("path_guard_s", one(self.path_guard_s));
         t.f64("wall_s", one(self.wall_s));
         t
     }
@@ -415,6 +433,7 @@ impl FlightOutcome {
             rec(&|r| 100.0 * r.planned_max_excess),
         );
         t.f64("recovered_after_s", rec(&|r| r.recovered_after_s));
+        t.f64("flown_path_excess_pct", col(&|x| x.flown_excess_pct));
         t.str(
             "path",
             r.iter().map(|x| x.path.as_str().to_string()).collect(),

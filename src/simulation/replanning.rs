@@ -73,6 +73,7 @@ pub(super) fn replan(
         planned_miss_m: f64::NAN,
         final_time_s: f64::NAN,
         recovery: None,
+        flown_excess_pct: f64::NAN,
         problem: None,
         path: ReplanPath::Kept,
         note: String::new(),

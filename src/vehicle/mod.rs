@@ -351,6 +351,19 @@ pub struct PathQuantities<T> {
     pub load_factor: T,
 }
 
+impl PathQuantities<f64> {
+    /// The excess over each limit (heating, dynamic pressure, load factor), % of the limit;
+    /// negative: the margin left.
+    pub fn excess_pct(&self, lim: &Limits) -> [f64; 3] {
+        let pct = |value: f64, limit: f64| 100.0 * (value / limit - 1.0);
+        [
+            pct(self.heat_rate_w_m2, lim.heat_rate_max_w_m2),
+            pct(self.dynamic_pressure_pa, lim.dynamic_pressure_max_pa),
+            pct(self.load_factor, lim.load_factor_max),
+        ]
+    }
+}
+
 /// What eq. 3's forces need of the state besides α and the factors: the density and the
 /// speed exponentials of eq. 12 (three library calls, most of a force evaluation's cost).
 #[derive(Debug, Clone, Copy)]

@@ -1,0 +1,371 @@
+//! Path-limit protection of the guidance command: the heating rate, dynamic pressure and load
+//! factor limits of eq. 5 held by the flow-angle command itself, with priority over tracking.
+//!
+//! The LQR (eqs. 19–26) corrects a tracking error as if no limit existed: a vehicle below its
+//! reference is pulled back up and one above it pushed down, and a push-down that overshoots
+//! on a reference riding the heating limit flies straight into denser air. Entry guidance
+//! practice (the Shuttle's constant-heat-rate and constant-drag phases, quasi-equilibrium
+//! glide guidance) turns each of these limits into a floor on the altitude for the current
+//! speed: with ρ = ρ0·e^(−h/hs),
+//!
+//! - heating  Q = K_Q·√ρ·V^3.15 ≤ Q_max  ⇔ ρ ≤ (Q_max / (K_Q·V^3.15))²,
+//! - pressure q = ½ρV² ≤ q_max           ⇔ ρ ≤ 2·q_max / V²,
+//! - load     n = q·S·√(C_L²+C_D²)/(m·g0) ≤ n_max ⇔ ρ ≤ 2·n_max·m·g0 / (V²·S·C_R(α)),
+//!
+//! so the most restrictive density ρ* (each limit less its margin) gives the altitude margin
+//! b = hs·ln(ρ*/ρ(h)) = h − h_floor(V), in metres, ≥ 0 inside every limit. b has relative
+//! degree two in the bank angle (the lift's vertical part L·cos σ enters γ̇, eq. 1), and the
+//! guard keeps the second-order barrier condition b̈ + 2ζω·ḃ + ω²·b ≥ 0 (a high-order control
+//! barrier function): b then cannot cross zero faster than a critically damped approach
+//! allows, and a margin already lost is recovered at the same rate. The condition is affine in
+//! cos σ, so it is a lower bound on cos σ: an upper bound on |σ|. Where even wings-level lift
+//! is not enough, it raises the angle of attack's floor (more lift at the cost of drag, which
+//! slows the vehicle and lowers the heating too), except when the load factor is the limit
+//! that binds, which more α would only raise.
+//!
+//! The guard knows the atmosphere of the model only: the truth's density differs by the
+//! campaign's density factor, which the coefficient estimator cannot separate from the
+//! aerodynamic factors. A campaign sizes the margins from its dispersions
+//! (docs/guidance.md).
+
+use crate::config::{Invalid, require_positive, require_within};
+use crate::dynamics::point_mass::PointMassTerms;
+use crate::vehicle::{CoeffFactors, HEATING_K_Q, Vehicle};
+use serde::{Deserialize, Serialize};
+
+/// The heating exponent of V in Q = K_Q·√ρ·V^3.15, doubled: ln ρ_Q* = const − 6.3·ln V.
+const HEAT_DENSITY_SPEED_EXPONENT: f64 = 6.3;
+/// ln ρ_q* = const − 2·ln V for the dynamic pressure (and, at fixed α, the load factor).
+const PRESSURE_DENSITY_SPEED_EXPONENT: f64 = 2.0;
+
+/// The guard's settings (`[guidance.path_guard]` of a flight file).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PathGuardSettings {
+    /// Whether the guard acts.
+    pub enabled: bool,
+    /// The guard holds the model's heating rate below (1 − margin)·Q_max.
+    pub heat_rate_margin: f64,
+    /// The same for the dynamic pressure, of q_max.
+    pub dynamic_pressure_margin: f64,
+    /// The same for the load factor, of n_max.
+    pub load_factor_margin: f64,
+    /// Natural frequency ω of the barrier's second-order condition, rad/s.
+    pub bandwidth_rad_s: f64,
+    /// Damping ratio ζ of that condition.
+    pub damping: f64,
+    /// Whether the guard may raise the AOA's floor when wings-level lift is not enough.
+    pub raise_alpha: bool,
+}
+
+impl Default for PathGuardSettings {
+    /// The vehicle's own limits, and a 20 s time constant: slower than the attitude loop
+    /// (bank slews of tens of degrees take 5–10 s at the 5 °/s rate limit), faster than the
+    /// phugoid (≈ 200 s) that carries a tracking overshoot into denser air.
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            heat_rate_margin: 0.0,
+            dynamic_pressure_margin: 0.0,
+            load_factor_margin: 0.0,
+            bandwidth_rad_s: 0.05,
+            damping: 1.0,
+            raise_alpha: true,
+        }
+    }
+}
+
+impl PathGuardSettings {
+    /// Range checks; the error names the field.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        for (name, v) in [
+            ("heat_rate_margin", self.heat_rate_margin),
+            ("dynamic_pressure_margin", self.dynamic_pressure_margin),
+            ("load_factor_margin", self.load_factor_margin),
+        ] {
+            require_within(name, v, 0.0, 0.5)?;
+        }
+        require_within("bandwidth_rad_s", self.bandwidth_rad_s, 1e-3, 1.0)?;
+        require_positive("damping", self.damping)?;
+        require_within("damping", self.damping, 0.1, 10.0)
+    }
+}
+
+/// Which path limit sets the altitude floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BindingLimit {
+    /// Heating rate.
+    HeatRate,
+    /// Dynamic pressure.
+    DynamicPressure,
+    /// Load factor.
+    LoadFactor,
+}
+
+/// What the guard asks of the command at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardBounds {
+    /// Upper bound on |σ_c|, rad (π/2 or more: none).
+    pub bank_max_rad: f64,
+    /// Lower bound on α_c, rad (−∞: none).
+    pub alpha_min_rad: f64,
+    /// The altitude margin b above the floor, m.
+    pub margin_m: f64,
+    /// The limit that sets the floor.
+    pub binding: BindingLimit,
+}
+
+impl GuardBounds {
+    /// No bound.
+    pub const NONE: Self = Self {
+        bank_max_rad: f64::INFINITY,
+        alpha_min_rad: f64::NEG_INFINITY,
+        margin_m: f64::INFINITY,
+        binding: BindingLimit::HeatRate,
+    };
+
+    /// Whether the guard restricts the command.
+    pub fn acts(&self) -> bool {
+        self.bank_max_rad.is_finite() || self.alpha_min_rad.is_finite()
+    }
+
+    /// A reference AOA and bank (rad) held within the bounds.
+    pub fn bound_reference(&self, alpha_rad: f64, bank_rad: f64) -> (f64, f64) {
+        (
+            alpha_rad.max(self.alpha_min_rad),
+            bank_rad.clamp(-self.bank_max_rad, self.bank_max_rad),
+        )
+    }
+}
+
+/// The most restrictive density ρ* of the three limits (less their margins) at speed `v_mps`
+/// and AOA `alpha_rad`, kg/m³, with the limit that sets it and its speed exponent
+/// −d ln ρ*/d ln V.
+pub fn limiting_density(
+    s: &PathGuardSettings,
+    vehicle: &Vehicle,
+    eta: &CoeffFactors,
+    v_mps: f64,
+    alpha_rad: f64,
+) -> (f64, BindingLimit, f64) {
+    let lim = &vehicle.limits;
+    let q_per_rho = 0.5 * v_mps * v_mps;
+    let heat = ((1.0 - s.heat_rate_margin) * lim.heat_rate_max_w_m2
+        / (HEATING_K_Q * v_mps.powf(3.15)))
+    .powi(2);
+    let pressure = (1.0 - s.dynamic_pressure_margin) * lim.dynamic_pressure_max_pa / q_per_rho;
+    let cl = vehicle.aero.cl(alpha_rad, v_mps, eta);
+    let cd = vehicle.aero.cd(alpha_rad, v_mps, eta);
+    let load =
+        (1.0 - s.load_factor_margin) * lim.load_factor_max * vehicle.mass_kg * vehicle.earth.g0()
+            / (q_per_rho * vehicle.s_ref_m2 * cl.hypot(cd));
+    let mut best = (heat, BindingLimit::HeatRate, HEAT_DENSITY_SPEED_EXPONENT);
+    for (rho, which) in [
+        (pressure, BindingLimit::DynamicPressure),
+        (load, BindingLimit::LoadFactor),
+    ] {
+        if rho < best.0 {
+            best = (rho, which, PRESSURE_DENSITY_SPEED_EXPONENT);
+        }
+    }
+    best
+}
+
+/// The guard's bounds on the command at the navigation state `nav` (r, θ, φ, V, γ, ψ) with
+/// the command's AOA `alpha_rad` and the guidance's factors `eta`; [`GuardBounds::NONE`] when
+/// the barrier condition holds at every bank the vehicle may fly.
+pub fn guard_bounds(
+    s: &PathGuardSettings,
+    vehicle: &Vehicle,
+    eta: &CoeffFactors,
+    nav: &[f64; 6],
+    alpha_rad: f64,
+) -> GuardBounds {
+    if !s.enabled {
+        return GuardBounds::NONE;
+    }
+    let (r, v, gamma) = (nav[0], nav[3], nav[4]);
+    let hs = vehicle.atmosphere.scale_height_m;
+    let h = r - vehicle.earth.radius_m;
+    let (rho_star, binding, c) = limiting_density(s, vehicle, eta, v, alpha_rad);
+    let margin_m = hs * (rho_star / vehicle.atmosphere.density(h)).ln();
+    let (l, d) = vehicle.lift_drag(r, v, alpha_rad, eta);
+    let terms = PointMassTerms::new(vehicle, nav);
+    // Eq. 1 with the lift all horizontal (cos σ = 0): γ̇ = γ̇0 + L·cos σ/(m·V).
+    let rhs0 = terms.rhs(vehicle, l, d, (1.0, 0.0));
+    let (v_dot, gamma_dot0) = (rhs0[3], rhs0[4]);
+    let (sg, cg) = gamma.sin_cos();
+    let h_dot = v * sg;
+    // The floor falls with the speed: h_floor = const + c·hs·ln V.
+    let margin_rate = h_dot - c * hs * v_dot / v;
+    // b̈ = ḧ − c·hs·(V̈/V − (V̇/V)²), ḧ = V̇ sin γ + V cos γ·γ̇, and V̈ from the drag's
+    // density and speed dependence and gravity's along-path part (the aerodynamic
+    // coefficients' slow change left out): affine in γ̇, b̈ = a0 + a1·γ̇.
+    let drag_accel = d / vehicle.mass_kg;
+    let g = terms.gravity_mps2();
+    let v_ddot_free = -drag_accel * (-h_dot / hs + 2.0 * v_dot / v);
+    let a0 = v_dot * sg - c * hs * (v_ddot_free / v - (v_dot / v).powi(2));
+    let a1 = cg * (v + c * hs * g / v);
+    let (k1, k0) = (
+        2.0 * s.damping * s.bandwidth_rad_s,
+        s.bandwidth_rad_s.powi(2),
+    );
+    let gamma_dot_min = -(a0 + k1 * margin_rate + k0 * margin_m) / a1;
+    let lift_accel = l / vehicle.mass_kg;
+    if !(lift_accel > 0.0 && a1 > 0.0) {
+        return GuardBounds::NONE;
+    }
+    let cos_min = (gamma_dot_min - gamma_dot0) * v / lift_accel;
+    let bank_limit = vehicle.limits.bank_max_deg.to_radians();
+    if cos_min <= bank_limit.cos() || !cos_min.is_finite() {
+        return GuardBounds::NONE;
+    }
+    let mut out = GuardBounds {
+        bank_max_rad: cos_min.min(1.0).acos(),
+        margin_m,
+        binding,
+        ..GuardBounds::NONE
+    };
+    if s.raise_alpha && cos_min > 1.0 && binding != BindingLimit::LoadFactor {
+        out.alpha_min_rad = alpha_for_lift(vehicle, eta, v, alpha_rad, cos_min);
+    }
+    out
+}
+
+/// The AOA whose lift coefficient is `factor` times that at `alpha_rad` (C_L is affine in α,
+/// eq. 12), rad.
+fn alpha_for_lift(
+    vehicle: &Vehicle,
+    eta: &CoeffFactors,
+    v_mps: f64,
+    alpha_rad: f64,
+    factor: f64,
+) -> f64 {
+    let a = &vehicle.aero;
+    let cl_now = a.cl(alpha_rad, v_mps, eta);
+    let slope = a.cl(1.0, v_mps, eta) - a.cl(0.0, v_mps, eta);
+    alpha_rad + (factor - 1.0) * cl_now / slope
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vehicle() -> Vehicle {
+        Vehicle::default()
+    }
+
+    /// The state at altitude `h_m`, speed `v_mps` and flight-path angle `gamma_rad`, heading
+    /// east at the equator.
+    fn state(v: &Vehicle, h_m: f64, v_mps: f64, gamma_rad: f64) -> [f64; 6] {
+        [
+            v.earth.radius_m + h_m,
+            0.0,
+            0.0,
+            v_mps,
+            gamma_rad,
+            std::f64::consts::FRAC_PI_2,
+        ]
+    }
+
+    #[test]
+    fn the_floor_is_where_the_limit_is_reached() {
+        // At b = 0 the model's heating rate equals the limit less the margin.
+        let v = vehicle();
+        let s = PathGuardSettings {
+            heat_rate_margin: 0.05,
+            ..Default::default()
+        };
+        let (rho, which, c) = limiting_density(&s, &v, &CoeffFactors::NOMINAL, 6000.0, 0.2);
+        assert_eq!(which, BindingLimit::HeatRate);
+        assert_eq!(c, 6.3);
+        let q = HEATING_K_Q * rho.sqrt() * 6000f64.powf(3.15);
+        assert!((q / (0.95 * v.limits.heat_rate_max_w_m2) - 1.0).abs() < 1e-12);
+        // At 2000 m/s the dynamic pressure binds first.
+        let (rho, which, _) = limiting_density(&s, &v, &CoeffFactors::NOMINAL, 2000.0, 0.2);
+        assert_eq!(which, BindingLimit::DynamicPressure);
+        assert!((0.5 * rho * 4e6 / v.limits.dynamic_pressure_max_pa - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn far_above_the_floor_the_guard_leaves_the_command_alone() {
+        let v = vehicle();
+        let s = PathGuardSettings::default();
+        let b = guard_bounds(
+            &s,
+            &v,
+            &CoeffFactors::NOMINAL,
+            &state(&v, 65e3, 6000.0, 0.0),
+            0.3,
+        );
+        assert!(!b.acts());
+    }
+
+    #[test]
+    fn below_the_floor_and_falling_it_asks_for_lift_up() {
+        let v = vehicle();
+        let s = PathGuardSettings::default();
+        let eta = CoeffFactors::NOMINAL;
+        let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, 0.3);
+        let h_floor = v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln();
+        // 300 m below the floor, descending at 20 m/s: no bank can be allowed that loses lift.
+        let b = guard_bounds(
+            &s,
+            &v,
+            &eta,
+            &state(&v, h_floor - 300.0, 6000.0, -20.0 / 6000.0),
+            0.3,
+        );
+        assert!(b.acts());
+        assert!((b.margin_m + 300.0).abs() < 1e-6, "{}", b.margin_m);
+        assert!(b.bank_max_rad < 0.5, "{}", b.bank_max_rad);
+        // 2 km above it, level: the barrier allows any bank.
+        let b = guard_bounds(&s, &v, &eta, &state(&v, h_floor + 2000.0, 6000.0, 0.0), 0.3);
+        assert!(!b.acts());
+    }
+
+    #[test]
+    fn the_barrier_condition_holds_at_the_bound() {
+        // Flying exactly the bound's bank, b̈ + 2ζω ḃ + ω² b = 0 (b̈ from central differences
+        // of b along eq. 1, an independent evaluation of the same quantity).
+        let v = vehicle();
+        let s = PathGuardSettings::default();
+        let eta = CoeffFactors::NOMINAL;
+        let alpha = 0.3;
+        let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, alpha);
+        let h_floor = v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln();
+        let x0 = state(&v, h_floor + 200.0, 6000.0, -15.0 / 6000.0);
+        let bound = guard_bounds(&s, &v, &eta, &x0, alpha);
+        assert!(bound.acts() && bound.bank_max_rad < 1.5);
+        let sigma = bound.bank_max_rad;
+        let margin = |x: &[f64; 6]| {
+            let (rho, _, _) = limiting_density(&s, &v, &eta, x[3], alpha);
+            v.atmosphere.scale_height_m * (rho / v.atmosphere.density(x[0] - v.earth.radius_m)).ln()
+        };
+        let step = |x: &[f64; 6], dt: f64| {
+            // RK4 of eq. 1 at fixed α and σ.
+            let f = |y: &[f64; 6]| crate::dynamics::point_mass_rhs(&v, y, alpha, sigma, &eta);
+            let add = |y: &[f64; 6], k: &[f64; 6], a: f64| -> [f64; 6] {
+                std::array::from_fn(|i| y[i] + a * k[i])
+            };
+            let k1 = f(x);
+            let k2 = f(&add(x, &k1, dt / 2.0));
+            let k3 = f(&add(x, &k2, dt / 2.0));
+            let k4 = f(&add(x, &k3, dt));
+            std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+        };
+        let dt = 0.5;
+        let (bm, b0, bp) = (margin(&step(&x0, -dt)), margin(&x0), margin(&step(&x0, dt)));
+        let (bd, bdd) = ((bp - bm) / (2.0 * dt), (bp - 2.0 * b0 + bm) / (dt * dt));
+        let (k1, k0) = (
+            2.0 * s.damping * s.bandwidth_rad_s,
+            s.bandwidth_rad_s.powi(2),
+        );
+        let residual = bdd + k1 * bd + k0 * b0;
+        // The terms are each of order 0.5 m/s²; the neglected coefficient change is ~1 %.
+        assert!(
+            residual.abs() < 0.01 * (bdd.abs() + (k1 * bd).abs() + (k0 * b0).abs()),
+            "{residual} {bdd} {bd} {b0}"
+        );
+    }
+}
