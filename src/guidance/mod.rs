@@ -10,5 +10,5 @@ pub mod riccati;
 
 pub use command::{AttitudeCommand, CommandModel};
 pub use lqr::{GainKind, GainSchedule, LqrWeights, lqr_gain, state_error, wrap_pi};
-pub use path_guard::{GuardBounds, PathGuardSettings, guard_bounds};
+pub use path_guard::{GuardBounds, PathGuard, PathGuardSettings, guard_bounds};
 pub use riccati::{RiccatiError, solve_care};

@@ -32,6 +32,7 @@ use crate::config::{Invalid, require_positive, require_within};
 use crate::dynamics::point_mass::PointMassTerms;
 use crate::vehicle::{CoeffFactors, HEATING_K_Q, Vehicle};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::FRAC_PI_2;
 
 /// The heating exponent of V in Q = K_Q·√ρ·V^3.15, doubled: ln ρ_Q* = const − 6.3·ln V.
 const HEAT_DENSITY_SPEED_EXPONENT: f64 = 6.3;
@@ -56,21 +57,31 @@ pub struct PathGuardSettings {
     pub damping: f64,
     /// Whether the guard may raise the AOA's floor when wings-level lift is not enough.
     pub raise_alpha: bool,
+    /// Fastest change of the bank bound, deg/s: the bound moves the command no faster than
+    /// the vehicle can roll, and the navigation noise in the barrier's rates does not reach
+    /// the attitude loop as a chattering bound.
+    pub bank_rate_deg_s: f64,
+    /// Fastest change of the AOA floor, deg/s.
+    pub alpha_rate_deg_s: f64,
 }
 
 impl Default for PathGuardSettings {
-    /// The vehicle's own limits, and a 20 s time constant: slower than the attitude loop
+    /// The vehicle's own limits, and a 10 s time constant: slower than the attitude loop
     /// (bank slews of tens of degrees take 5–10 s at the 5 °/s rate limit), faster than the
-    /// phugoid (≈ 200 s) that carries a tracking overshoot into denser air.
+    /// phugoid (≈ 200 s) that carries a tracking overshoot into denser air. Measured on the
+    /// dispersion campaign's first tenth (docs/guidance.md): 20 s acts earlier and longer
+    /// against the LQR and loses more flights, 5 s acts too late for the bank to follow.
     fn default() -> Self {
         Self {
             enabled: true,
             heat_rate_margin: 0.0,
             dynamic_pressure_margin: 0.0,
             load_factor_margin: 0.0,
-            bandwidth_rad_s: 0.05,
+            bandwidth_rad_s: 0.1,
             damping: 1.0,
             raise_alpha: true,
+            bank_rate_deg_s: 5.0,
+            alpha_rate_deg_s: 2.0,
         }
     }
 }
@@ -86,6 +97,8 @@ impl PathGuardSettings {
             require_within(name, v, 0.0, 0.5)?;
         }
         require_within("bandwidth_rad_s", self.bandwidth_rad_s, 1e-3, 1.0)?;
+        require_within("bank_rate_deg_s", self.bank_rate_deg_s, 0.1, 100.0)?;
+        require_within("alpha_rate_deg_s", self.alpha_rate_deg_s, 0.1, 100.0)?;
         require_positive("damping", self.damping)?;
         require_within("damping", self.damping, 0.1, 10.0)
     }
@@ -126,7 +139,7 @@ impl GuardBounds {
 
     /// Whether the guard restricts the command.
     pub fn acts(&self) -> bool {
-        self.bank_max_rad.is_finite() || self.alpha_min_rad.is_finite()
+        self.bank_max_rad < FRAC_PI_2 || self.alpha_min_rad.is_finite()
     }
 
     /// A reference AOA and bank (rad) held within the bounds.
@@ -135,6 +148,72 @@ impl GuardBounds {
             alpha_rad.max(self.alpha_min_rad),
             bank_rad.clamp(-self.bank_max_rad, self.bank_max_rad),
         )
+    }
+}
+
+/// The guard in a flight: the barrier's bounds, moved no faster than the settings' rates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathGuard {
+    settings: PathGuardSettings,
+    bounds: GuardBounds,
+}
+
+impl PathGuard {
+    /// A guard that does not yet bound anything.
+    pub fn new(settings: PathGuardSettings) -> Self {
+        Self {
+            settings,
+            bounds: GuardBounds::NONE,
+        }
+    }
+
+    /// The bounds in force.
+    pub fn bounds(&self) -> &GuardBounds {
+        &self.bounds
+    }
+
+    /// New bounds after `dt_s` at the navigation state `nav` with the command's AOA and bank
+    /// `command_rad` (α_c, σ_c): the barrier's ([`guard_bounds`]), reached at the settings'
+    /// rates. A bound that starts to bind starts from the command itself, so the command
+    /// moves continuously.
+    pub fn update(
+        &mut self,
+        vehicle: &Vehicle,
+        eta: &CoeffFactors,
+        nav: &[f64; 6],
+        command_rad: [f64; 2],
+        dt_s: f64,
+    ) -> GuardBounds {
+        let s = &self.settings;
+        let [alpha_c, bank_c] = command_rad;
+        let target = guard_bounds(s, vehicle, eta, nav, alpha_c);
+        let prev = self.bounds;
+        let bank_step = s.bank_rate_deg_s.to_radians() * dt_s;
+        let bank_target = target.bank_max_rad.min(FRAC_PI_2);
+        let bank = if bank_target < prev.bank_max_rad {
+            bank_target.max(prev.bank_max_rad.min(bank_c.abs()) - bank_step)
+        } else {
+            bank_target.min(prev.bank_max_rad + bank_step)
+        };
+        let alpha_step = s.alpha_rate_deg_s.to_radians() * dt_s;
+        let alpha = if target.alpha_min_rad > prev.alpha_min_rad {
+            target
+                .alpha_min_rad
+                .min(prev.alpha_min_rad.max(alpha_c) + alpha_step)
+        } else {
+            let lowered = target.alpha_min_rad.max(prev.alpha_min_rad - alpha_step);
+            if lowered < alpha_c && !target.alpha_min_rad.is_finite() {
+                f64::NEG_INFINITY
+            } else {
+                lowered
+            }
+        };
+        self.bounds = GuardBounds {
+            bank_max_rad: if bank >= FRAC_PI_2 { f64::INFINITY } else { bank },
+            alpha_min_rad: alpha,
+            ..target
+        };
+        self.bounds
     }
 }
 

@@ -21,7 +21,7 @@ use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::navigation_measurement;
 use crate::estimation::coefficients::{FlowInput, StepOutcome};
-use crate::guidance::{CommandModel, GuardBounds, guard_bounds, state_error, wrap_pi};
+use crate::guidance::{CommandModel, PathGuard, state_error, wrap_pi};
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::SVector;
@@ -265,7 +265,7 @@ impl<'a> Loop<'a> {
             att_meas,
             cmd_model: CommandModel::new(std::array::from_fn(|i| x[idx::ALPHA + i])),
             m_g: [0.0; 3],
-            guard: GuardBounds::NONE,
+            guard: PathGuard::new(cfg.guidance.path_guard),
             active: Active {
                 gains,
                 reference: reference.clone(),
@@ -366,19 +366,19 @@ impl<'a> Loop<'a> {
                 f.pending = Some(p);
             }
         }
-        f.guard = guard_bounds(
-            &cfg.guidance.path_guard,
+        let c = &f.cmd_model.state;
+        let guard = f.guard.update(
             &v,
             &est.eta_g,
             &est.nav,
-            f.cmd_model.state[0],
+            [c[0], c[2]],
+            self.guidance_every as f64 * self.dt,
         );
         // Tracking yields to the guard: the LQR tracks the reference's bank and AOA held
         // within the guard's bounds, so it does not fight the bounded command.
         let mut x_ref = f.active.reference.state_at(t);
-        (x_ref[idx::ALPHA], x_ref[idx::SIGMA]) = f
-            .guard
-            .bound_reference(x_ref[idx::ALPHA], x_ref[idx::SIGMA]);
+        (x_ref[idx::ALPHA], x_ref[idx::SIGMA]) =
+            guard.bound_reference(x_ref[idx::ALPHA], x_ref[idx::SIGMA]);
         let u_ref = f.active.reference.control_at(t);
         let gain = match f.active.gains.gain(t, &v, &est.eta_g, &f.active.reference) {
             Ok(g) => g,
@@ -434,7 +434,7 @@ impl<'a> Loop<'a> {
         }
         // The bounds hold for the command issued: a command re-seeded from an attitude beyond
         // the path guard's bank bound goes back on it before the attitude loop sees it.
-        let (lo, hi) = lim.with_guard(&f.guard);
+        let (lo, hi) = lim.with_guard(f.guard.bounds());
         f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi);
         let cmd = f.cmd_model.command(&v, &est.eta_g, &est.nav);
         let q_hat = self.dynamic_pressure(est.nav[idx::R], est.nav[idx::V]);
@@ -454,7 +454,7 @@ impl<'a> Loop<'a> {
         if f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi) {
             f.out.command_limited_s += h;
         }
-        if f.guard.acts() {
+        if f.guard.bounds().acts() {
             f.out.path_guard_s += h;
         }
         f.k += 1;
@@ -579,8 +579,8 @@ struct FlightState {
     cmd_model: CommandModel,
     /// The guidance moment, held between guidance ticks, N·m.
     m_g: [f64; 3],
-    /// The path guard's bounds on the command, held between guidance ticks.
-    guard: GuardBounds,
+    /// The path guard, its bounds held between guidance ticks.
+    guard: PathGuard,
     /// The reference being flown.
     active: Active,
     /// The replan triggers.
@@ -671,7 +671,7 @@ impl Limits {
 impl Limits {
     /// The command model's angle bounds with the path guard's: the bank's magnitude and the
     /// AOA's floor tightened, never past the other side of the box.
-    fn with_guard(&self, g: &GuardBounds) -> ([f64; 3], [f64; 3]) {
+    fn with_guard(&self, g: &crate::guidance::GuardBounds) -> ([f64; 3], [f64; 3]) {
         let (mut lo, mut hi) = (self.cmd_lo, self.cmd_hi);
         if g.acts() {
             hi[2] = hi[2].min(g.bank_max_rad);
