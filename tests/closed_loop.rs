@@ -227,3 +227,33 @@ fn roll_effectiveness_losses_partial_absorbed_total_fails_the_run() {
     assert!(total.command_reseeds > 0);
     assert!(total.final_state.iter().all(|v| v.is_finite()));
 }
+
+/// Issue 27's case: a dispersed flight with less lift than the model believes (η_L0 1.15,
+/// C_L0 being negative, is 3–11 % less lift over the flight's AOA range) and more drag
+/// (η_D0 1.14), the kind that flew 46 % over the heating limit before the path guard. With
+/// the dispersion campaign's settings (references 12 % inside the heating and dynamic-pressure
+/// limits, the guard 6 %/5 % inside them) it stays inside every limit of the truth for the
+/// whole flight and meets the campaign's success tolerances.
+#[test]
+fn a_low_lift_dispersed_flight_stays_inside_every_path_limit() {
+    use reentry::campaign::Campaign;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
+    let text = std::fs::read_to_string(path).expect("the shipped campaign");
+    let c = Campaign::from_toml(path, &text).expect("valid");
+    let plan = c.mission.reference().expect("the campaign's offline reference");
+    let mut cfg = c.flight.clone();
+    cfg.truth_eta.l0 = 1.15;
+    cfg.truth_eta.d0 = 1.14;
+    cfg.seed = 849;
+    let o = fly(&cfg, &plan.reference, &c.mission.eta).expect("valid");
+    assert_eq!(o.status, FlightStatus::Completed, "{:?}", o.status);
+    let excess = o.path.excess_pct(&c.vehicle.limits);
+    assert!(excess.iter().all(|e| *e <= 0.0), "{excess:?}");
+    assert!(o.path_guard_s > 0.0, "the guard never had to act");
+    let s = &c.success;
+    let e = &o.terminal;
+    assert!(e.altitude_m.abs() <= s.max_altitude_error_m, "{e:?}");
+    assert!(e.position_m <= s.max_position_error_m, "{e:?}");
+    assert!(e.speed_mps.abs() <= s.max_speed_error_mps, "{e:?}");
+    assert!(o.target_miss_m <= s.target_miss_tolerance_m(), "{}", o.target_miss_m);
+}

@@ -173,20 +173,31 @@ impl PathGuard {
     }
 
     /// New bounds after `dt_s` at the navigation state `nav` with the command's AOA and bank
-    /// `command_rad` (α_c, σ_c): the barrier's ([`guard_bounds`]), reached at the settings'
-    /// rates. A bound that starts to bind starts from the command itself, so the command
-    /// moves continuously.
+    /// `command_rad` (α_c, σ_c), along the reference point `reference` (its point-mass state
+    /// and its α, σ): the barrier's ([`guard_bounds`]), reached at the settings' rates. A
+    /// bound that starts to bind starts from the command itself, so the command moves
+    /// continuously.
+    ///
+    /// The reference is planned to its own margins and may approach the floor faster than
+    /// the barrier's bandwidth allows (a reference that rides a limit meets it tangentially,
+    /// and no linear barrier admits that): the guard then asks the vehicle for no more than
+    /// the reference itself does, ψ ≥ min(0, ψ_ref), and acts on the vehicle's deviation
+    /// towards the floor, not on the plan.
     pub fn update(
         &mut self,
         vehicle: &Vehicle,
         eta: &CoeffFactors,
         nav: &[f64; 6],
         command_rad: [f64; 2],
+        reference: (&[f64; 6], [f64; 2]),
         dt_s: f64,
     ) -> GuardBounds {
         let s = &self.settings;
         let [alpha_c, bank_c] = command_rad;
-        let target = guard_bounds(s, vehicle, eta, nav, alpha_c);
+        let (x_ref, [alpha_ref, bank_ref]) = reference;
+        let level = barrier(s, vehicle, eta, x_ref, alpha_ref)
+            .map_or(0.0, |b| b.residual(bank_ref).min(0.0));
+        let target = guard_bounds(s, vehicle, eta, nav, alpha_c, level);
         let prev = self.bounds;
         let bank_step = s.bank_rate_deg_s.to_radians() * dt_s;
         let bank_target = target.bank_max_rad.min(FRAC_PI_2);
@@ -250,26 +261,43 @@ pub fn limiting_density(
     best
 }
 
-/// The guard's bounds on the command at the navigation state `nav` (r, θ, φ, V, γ, ψ) with
-/// the command's AOA `alpha_rad` and the guidance's factors `eta`; [`GuardBounds::NONE`] when
-/// the barrier condition holds at every bank the vehicle may fly.
-pub fn guard_bounds(
+/// The barrier condition at one state: ψ = b̈ + 2ζω·ḃ + ω²·b, affine in cos σ through the
+/// lift's vertical part, ψ = offset + gain·cos σ, m/s². The guard keeps ψ ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Barrier {
+    /// The altitude margin b above the floor, m.
+    pub margin_m: f64,
+    /// The limit that sets the floor.
+    pub binding: BindingLimit,
+    /// ψ at cos σ = 0, m/s².
+    pub offset_mps2: f64,
+    /// dψ/d(cos σ), m/s² (positive: lift up raises the margin).
+    pub gain_mps2: f64,
+}
+
+impl Barrier {
+    /// ψ at bank `sigma_rad`, m/s².
+    pub fn residual(&self, sigma_rad: f64) -> f64 {
+        self.offset_mps2 + self.gain_mps2 * sigma_rad.cos()
+    }
+}
+
+/// The barrier at the point-mass state `x` (r, θ, φ, V, γ, ψ) with AOA `alpha_rad` and the
+/// factors `eta`; None where the lift does not act upwards (no bank can help).
+pub fn barrier(
     s: &PathGuardSettings,
     vehicle: &Vehicle,
     eta: &CoeffFactors,
-    nav: &[f64; 6],
+    x: &[f64; 6],
     alpha_rad: f64,
-) -> GuardBounds {
-    if !s.enabled {
-        return GuardBounds::NONE;
-    }
-    let (r, v, gamma) = (nav[0], nav[3], nav[4]);
+) -> Option<Barrier> {
+    let (r, v, gamma) = (x[0], x[3], x[4]);
     let hs = vehicle.atmosphere.scale_height_m;
     let h = r - vehicle.earth.radius_m;
     let (rho_star, binding, c) = limiting_density(s, vehicle, eta, v, alpha_rad);
     let margin_m = hs * (rho_star / vehicle.atmosphere.density(h)).ln();
     let (l, d) = vehicle.lift_drag(r, v, alpha_rad, eta);
-    let terms = PointMassTerms::new(vehicle, nav);
+    let terms = PointMassTerms::new(vehicle, x);
     // Eq. 1 with the lift all horizontal (cos σ = 0): γ̇ = γ̇0 + L·cos σ/(m·V).
     let rhs0 = terms.rhs(vehicle, l, d, (1.0, 0.0));
     let (v_dot, gamma_dot0) = (rhs0[3], rhs0[4]);
@@ -285,28 +313,58 @@ pub fn guard_bounds(
     let v_ddot_free = -drag_accel * (-h_dot / hs + 2.0 * v_dot / v);
     let a0 = v_dot * sg - c * hs * (v_ddot_free / v - (v_dot / v).powi(2));
     let a1 = cg * (v + c * hs * g / v);
-    let (k1, k0) = (
-        2.0 * s.damping * s.bandwidth_rad_s,
-        s.bandwidth_rad_s.powi(2),
-    );
-    let gamma_dot_min = -(a0 + k1 * margin_rate + k0 * margin_m) / a1;
     let lift_accel = l / vehicle.mass_kg;
     if !(lift_accel > 0.0 && a1 > 0.0) {
+        return None;
+    }
+    let out = Barrier {
+        margin_m,
+        binding,
+        offset_mps2: a0 + a1 * gamma_dot0 - required_margin_accel(s, margin_m, margin_rate),
+        gain_mps2: a1 * lift_accel / v,
+    };
+    (out.offset_mps2.is_finite() && out.gain_mps2.is_finite()).then_some(out)
+}
+
+/// The least b̈ the barrier admits at margin `b_m` and margin rate `b_dot_mps`, m/s²: the
+/// second-order barrier b̈ + 2ζω·ḃ + ω²·b ≥ 0.
+fn required_margin_accel(s: &PathGuardSettings, b_m: f64, b_dot_mps: f64) -> f64 {
+    let w = s.bandwidth_rad_s;
+    -(2.0 * s.damping * w * b_dot_mps + w * w * b_m)
+}
+
+/// The guard's bounds on the command at the navigation state `nav` (r, θ, φ, V, γ, ψ) with
+/// the command's AOA `alpha_rad` and the guidance's factors `eta`, for the barrier condition
+/// ψ ≥ `level_mps2` (0: the plain barrier; below 0: as far as the reference itself goes, see
+/// [`PathGuard::update`]); [`GuardBounds::NONE`] when it holds at every bank the vehicle
+/// may fly.
+pub fn guard_bounds(
+    s: &PathGuardSettings,
+    vehicle: &Vehicle,
+    eta: &CoeffFactors,
+    nav: &[f64; 6],
+    alpha_rad: f64,
+    level_mps2: f64,
+) -> GuardBounds {
+    if !s.enabled {
         return GuardBounds::NONE;
     }
-    let cos_min = (gamma_dot_min - gamma_dot0) * v / lift_accel;
+    let Some(b) = barrier(s, vehicle, eta, nav, alpha_rad) else {
+        return GuardBounds::NONE;
+    };
+    let cos_min = (level_mps2 - b.offset_mps2) / b.gain_mps2;
     let bank_limit = vehicle.limits.bank_max_deg.to_radians();
     if cos_min <= bank_limit.cos() || !cos_min.is_finite() {
         return GuardBounds::NONE;
     }
     let mut out = GuardBounds {
         bank_max_rad: cos_min.min(1.0).acos(),
-        margin_m,
-        binding,
+        margin_m: b.margin_m,
+        binding: b.binding,
         ..GuardBounds::NONE
     };
-    if s.raise_alpha && cos_min > 1.0 && binding != BindingLimit::LoadFactor {
-        out.alpha_min_rad = alpha_for_lift(vehicle, eta, v, alpha_rad, cos_min);
+    if s.raise_alpha && cos_min > 1.0 && b.binding != BindingLimit::LoadFactor {
+        out.alpha_min_rad = alpha_for_lift(vehicle, eta, nav[3], alpha_rad, cos_min);
     }
     out
 }
@@ -399,7 +457,7 @@ mod tests {
         assert!((b.margin_m + 300.0).abs() < 1e-6, "{}", b.margin_m);
         assert!(b.bank_max_rad < 0.5, "{}", b.bank_max_rad);
         // 2 km above it, level: the barrier allows any bank.
-        let b = guard_bounds(&s, &v, &eta, &state(&v, h_floor + 2000.0, 6000.0, 0.0), 0.3);
+        let b = guard_bounds(&s, &v, &eta, &state(&v, h_floor + 2000.0, 6000.0, 0.0), 0.3, 0.0);
         assert!(!b.acts());
     }
 
@@ -414,7 +472,7 @@ mod tests {
         let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, alpha);
         let h_floor = v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln();
         let x0 = state(&v, h_floor + 200.0, 6000.0, -15.0 / 6000.0);
-        let bound = guard_bounds(&s, &v, &eta, &x0, alpha);
+        let bound = guard_bounds(&s, &v, &eta, &x0, alpha, 0.0);
         assert!(bound.acts() && bound.bank_max_rad < 1.5);
         let sigma = bound.bank_max_rad;
         let margin = |x: &[f64; 6]| {

@@ -366,17 +366,19 @@ impl<'a> Loop<'a> {
                 f.pending = Some(p);
             }
         }
+        let mut x_ref = f.active.reference.state_at(t);
         let c = &f.cmd_model.state;
+        let x_ref_pm: [f64; 6] = std::array::from_fn(|i| x_ref[i]);
         let guard = f.guard.update(
             &v,
             &est.eta_g,
             &est.nav,
             [c[0], c[2]],
+            (&x_ref_pm, [x_ref[idx::ALPHA], x_ref[idx::SIGMA]]),
             self.guidance_every as f64 * self.dt,
         );
         // Tracking yields to the guard: the LQR tracks the reference's bank and AOA held
         // within the guard's bounds, so it does not fight the bounded command.
-        let mut x_ref = f.active.reference.state_at(t);
         (x_ref[idx::ALPHA], x_ref[idx::SIGMA]) =
             guard.bound_reference(x_ref[idx::ALPHA], x_ref[idx::SIGMA]);
         let u_ref = f.active.reference.control_at(t);
@@ -384,7 +386,14 @@ impl<'a> Loop<'a> {
             Ok(g) => g,
             Err(e) => return Some(FlightStatus::GuidanceFailure(e.to_string())),
         };
-        let dx = SVector::<f64, 12>::from(state_error(&x_hat, &x_ref));
+        let mut dx = SVector::<f64, 12>::from(state_error(&x_hat, &x_ref));
+        if guard.acts() {
+            // The guard owns the vertical channel while it acts: the LQR's own correction of
+            // an altitude or flight-path error would add its lift (through α) to the guard's
+            // and carry the vehicle past the floor's margin into a phugoid.
+            dx[idx::R] = 0.0;
+            dx[idx::GAMMA] = 0.0;
+        }
         let du = -(gain * dx);
         f.m_g = std::array::from_fn(|i| {
             (u_ref[i] + du[i]).clamp(-lim.moment_cap[i], lim.moment_cap[i])

@@ -289,7 +289,7 @@ pub struct FlightOutcome {
 }
 
 impl FlightOutcome {
-    pub(super) fn new(cfg: &FlightConfig) -> Self {
+    pub(crate) fn new(cfg: &FlightConfig) -> Self {
         Self {
             status: FlightStatus::Completed,
             end_time_s: f64::NAN,
