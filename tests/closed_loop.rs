@@ -4,14 +4,20 @@
 
 use reentry::simulation::{FlightOutcome, FlightStatus, PaperScenario, fly};
 use reentry::trajectory::Status;
-use reentry::trajectory::planner::{Plan, paper_offline, plan};
+use reentry::trajectory::planner::{Plan, PlannerSettings, paper_offline, plan};
 use reentry::vehicle::CoeffFactors;
 use std::sync::OnceLock;
 
+/// The paper's offline problem planned with the default heating margin (3 %), as the paper's
+/// closed-loop campaigns fly it: the path guard needs the reference to leave it room.
 fn offline() -> &'static Plan {
     static P: OnceLock<Plan> = OnceLock::new();
     P.get_or_init(|| {
-        let (problem, spec, guess, settings) = paper_offline();
+        let (problem, spec, guess, paper) = paper_offline();
+        let settings = PlannerSettings {
+            heat_rate_margin: PlannerSettings::offline().heat_rate_margin,
+            ..paper
+        };
         let p = plan(&problem, &spec, &guess, &settings).expect("offline plan");
         assert_eq!(p.reference.status, Status::Converged);
         p
@@ -65,13 +71,10 @@ fn normal_conditions_meet_the_paper_bounds() {
     assert!(te.position_m <= 120.0, "{te:?}");
     assert!(te.speed_mps.abs() <= 0.4, "{te:?}");
     assert!(o.attitude_error_std_max_deg() <= 0.05);
-    // The reference respects the heating limit at its nodes; the flight stays within 1 %.
-    let limit = PaperScenario::Normal
-        .config()
-        .vehicle
-        .limits
-        .heat_rate_max_w_m2;
-    assert!(o.path.heat_rate_max_w_m2 <= 1.01 * limit, "{:?}", o.path);
+    // Inside every path limit for the whole flight (the paper's Figure 7).
+    let limits = PaperScenario::Normal.config().vehicle.limits;
+    let excess = o.path.excess_pct(&limits);
+    assert!(excess.iter().all(|e| *e <= 0.0), "{excess:?}");
     assert!(o.history.as_ref().is_some_and(|h| h.len() > 2000));
 }
 
@@ -122,6 +125,9 @@ fn online_replan_under_coefficient_errors_meets_the_paper_bounds() {
     assert!(p.alpha_min_rad.to_degrees() >= -5.0 && p.alpha_max_rad.to_degrees() <= 35.0);
     assert!(p.bank_max_abs_rad.to_degrees() <= 89.0);
     assert_eq!(p.alpha_over_s + p.bank_over_s, 0.0);
+    // Inside every path limit for the whole flight (the paper's Figure 7).
+    let excess = p.excess_pct(&PaperScenario::OnlineReplan.config().vehicle.limits);
+    assert!(excess.iter().all(|e| *e <= 0.0), "{excess:?}");
     assert!(
         o.attitude_error_std_max_deg() <= 0.05,
         "{:?}",
@@ -240,7 +246,10 @@ fn a_low_lift_dispersed_flight_stays_inside_every_path_limit() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
     let text = std::fs::read_to_string(path).expect("the shipped campaign");
     let c = Campaign::from_toml(path, &text).expect("valid");
-    let plan = c.mission.reference().expect("the campaign's offline reference");
+    let plan = c
+        .mission
+        .reference()
+        .expect("the campaign's offline reference");
     let mut cfg = c.flight.clone();
     cfg.truth_eta.l0 = 1.15;
     cfg.truth_eta.d0 = 1.14;
@@ -255,5 +264,9 @@ fn a_low_lift_dispersed_flight_stays_inside_every_path_limit() {
     assert!(e.altitude_m.abs() <= s.max_altitude_error_m, "{e:?}");
     assert!(e.position_m <= s.max_position_error_m, "{e:?}");
     assert!(e.speed_mps.abs() <= s.max_speed_error_mps, "{e:?}");
-    assert!(o.target_miss_m <= s.target_miss_tolerance_m(), "{}", o.target_miss_m);
+    assert!(
+        o.target_miss_m <= s.target_miss_tolerance_m(),
+        "{}",
+        o.target_miss_m
+    );
 }

@@ -137,6 +137,24 @@ struct Quantity {
     values: Vec<f64>,
 }
 
+/// Every run's largest excess over the heating, dynamic-pressure and load-factor limits.
+fn path_excess(r: &Results) -> Result<Vec<Quantity>, AnalysisError> {
+    [
+        (cols::HEAT_RATE_EXCESS_PCT.name, "heating rate"),
+        (cols::DYNAMIC_PRESSURE_EXCESS_PCT.name, "dynamic pressure"),
+        (cols::LOAD_FACTOR_EXCESS_PCT.name, "load factor"),
+    ]
+    .into_iter()
+    .map(|(c, title)| {
+        Ok(Quantity {
+            title,
+            axis: "excess over the limit, %",
+            values: r.f64s(c)?,
+        })
+    })
+    .collect()
+}
+
 const TERMINAL: [(&str, &str, &str); 6] = [
     (
         cols::FINAL_ALTITUDE_ERROR_M.name,
@@ -558,6 +576,16 @@ pub fn campaign_figures(
         out,
         "terminal_histograms",
         (1500, 900),
+    )?);
+    files.extend(write_both(
+        &Histograms {
+            title: "each run against the path limits: largest excess over each, % (0: the limit; negative: margin left)".into(),
+            panels: path_excess(r)?,
+            cols: 3,
+        },
+        out,
+        "path_limits",
+        (1500, 450),
     )?);
     files.extend(write_both(
         &Ecdfs { panels: terminal },

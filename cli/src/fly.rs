@@ -151,7 +151,7 @@ fn write(
     written.push(write_table(&reference, out, "reference.parquet", &meta)?);
     if let Some(h) = &o.history {
         let title = (!no_plots).then_some(inp.label.as_str());
-        written.extend(write_history(h, out, &meta, title)?);
+        written.extend(write_history(h, &inp.config.vehicle, out, &meta, title)?);
     }
     Ok(written)
 }

@@ -97,9 +97,10 @@ pub fn write_table(
 }
 
 /// Write a flight's time history as `dir/history.parquet` and, with a `title`, its figures
-/// (`errors.png`, `attitude.png`); the paths written.
+/// (`errors.png`, `attitude.png`, `path.png` against `vehicle`'s limits); the paths written.
 pub fn write_history(
     history: &reentry::simulation::History,
+    vehicle: &reentry::vehicle::Vehicle,
     dir: &Path,
     meta: &[(&str, String)],
     title: Option<&str>,
@@ -107,12 +108,36 @@ pub fn write_history(
     let table = history.table();
     let mut written = vec![write_table(&table, dir, "history.parquet", meta)?];
     if let Some(title) = title {
-        let figs =
-            reentry_analysis::flight_plot::flight_figures(&float_columns(&table), dir, title)
-                .map_err(|e| e.to_string())?;
+        let figs = reentry_analysis::flight_plot::flight_figures(
+            &float_columns(&table),
+            dir,
+            title,
+            &path_limits(vehicle),
+        )
+        .map_err(|e| e.to_string())?;
         written.extend(figs);
     }
     Ok(written)
+}
+
+/// The vehicle's path limits and its corridor's floors from 0.5 to 7 km/s, for the figures.
+fn path_limits(v: &reentry::vehicle::Vehicle) -> reentry_analysis::flight_plot::PathLimits {
+    let speeds: Vec<f64> = (0..=130).map(|i| 500.0 + 50.0 * f64::from(i)).collect();
+    let floor = |k: usize| {
+        speeds
+            .iter()
+            .map(|s| (*s, v.limit_floors_m(*s)[k]))
+            .collect()
+    };
+    reentry_analysis::flight_plot::PathLimits {
+        heat_rate_w_m2: v.limits.heat_rate_max_w_m2,
+        dynamic_pressure_pa: v.limits.dynamic_pressure_max_pa,
+        load_factor: v.limits.load_factor_max,
+        floors: vec![
+            ("heating-rate limit", floor(0)),
+            ("dynamic-pressure limit", floor(1)),
+        ],
+    }
 }
 
 /// A flight history's float columns, by name (what the figures draw).

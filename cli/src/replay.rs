@@ -79,6 +79,7 @@ fn write(
             let title = format!("{} run {}", stored.campaign.name, stored.run_id);
             written.extend(write_history(
                 h,
+                &stored.campaign.vehicle,
                 out,
                 &meta,
                 (!no_plots).then_some(title.as_str()),

@@ -660,7 +660,7 @@ fn replay_reproduces_a_dispersed_run_exactly_and_reports_a_mismatch() {
         (n - 10.0 * final_time).abs() < 3.0,
         "{n} history rows for {final_time} s"
     );
-    for f in ["errors.png", "attitude.png", "replans.parquet"] {
+    for f in ["errors.png", "attitude.png", "path.png", "replans.parquet"] {
         assert!(replay.join(f).is_file(), "{f}");
     }
     // A replay that does not reproduce (a fault injected into the re-flown run) is reported

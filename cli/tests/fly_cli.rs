@@ -40,8 +40,12 @@ fn fly_writes_summary_history_and_figures() {
         assert_eq!(&bytes[..4], b"PAR1", "{f}");
     }
     // Sizes from plot::draw_panels: 700 px per column, 320 px per row plus a 40 px title;
-    // errors.png is 2×2 panels, attitude.png 1×2.
-    for (f, w, h) in [("errors.png", 1400, 680), ("attitude.png", 700, 680)] {
+    // errors.png is 2×2 panels, attitude.png 1×2, path.png 2×2 at 1400×720.
+    for (f, w, h) in [
+        ("errors.png", 1400, 680),
+        ("attitude.png", 700, 680),
+        ("path.png", 1400, 720),
+    ] {
         let bytes = std::fs::read(out_dir.join(f)).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f}");
         assert!(bytes.len() > 20_000, "{f}: {} bytes", bytes.len());

@@ -5,6 +5,7 @@ pub mod definition;
 pub mod dispersion;
 pub mod replay;
 pub mod runner;
+mod verdict;
 
 pub use definition::{Campaign, RunInputs, Sampling, SuccessCriteria};
 pub use dispersion::Distribution;

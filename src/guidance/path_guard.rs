@@ -220,7 +220,11 @@ impl PathGuard {
             }
         };
         self.bounds = GuardBounds {
-            bank_max_rad: if bank >= FRAC_PI_2 { f64::INFINITY } else { bank },
+            bank_max_rad: if bank >= FRAC_PI_2 {
+                f64::INFINITY
+            } else {
+                bank
+            },
             alpha_min_rad: alpha,
             ..target
         };
@@ -434,6 +438,7 @@ mod tests {
             &CoeffFactors::NOMINAL,
             &state(&v, 65e3, 6000.0, 0.0),
             0.3,
+            0.0,
         );
         assert!(!b.acts());
     }
@@ -452,12 +457,20 @@ mod tests {
             &eta,
             &state(&v, h_floor - 300.0, 6000.0, -20.0 / 6000.0),
             0.3,
+            0.0,
         );
         assert!(b.acts());
         assert!((b.margin_m + 300.0).abs() < 1e-6, "{}", b.margin_m);
         assert!(b.bank_max_rad < 0.5, "{}", b.bank_max_rad);
         // 2 km above it, level: the barrier allows any bank.
-        let b = guard_bounds(&s, &v, &eta, &state(&v, h_floor + 2000.0, 6000.0, 0.0), 0.3, 0.0);
+        let b = guard_bounds(
+            &s,
+            &v,
+            &eta,
+            &state(&v, h_floor + 2000.0, 6000.0, 0.0),
+            0.3,
+            0.0,
+        );
         assert!(!b.acts());
     }
 

@@ -11,6 +11,7 @@
 use super::TICK_S;
 use super::config::FlightConfig;
 use super::gains::{Gains, SharedGains, gains_for};
+use super::limits::Limits;
 use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
 };
@@ -633,61 +634,6 @@ impl Estimates {
                 CoeffFactors::NOMINAL
             },
         }
-    }
-}
-
-/// The limits a flight checks and commands within, rad and N·m.
-struct Limits {
-    alpha_lo: f64,
-    alpha_hi: f64,
-    beta_max: f64,
-    bank_max: f64,
-    /// The guidance moment's bound on each axis.
-    moment_cap: [f64; 3],
-    /// How far the command model may lead the measured attitude.
-    leash: f64,
-    /// The command model's angle bounds (the vehicle's limits less the guidance margin).
-    cmd_lo: [f64; 3],
-    cmd_hi: [f64; 3],
-}
-
-impl Limits {
-    fn of(cfg: &FlightConfig) -> Self {
-        let v = cfg.vehicle;
-        let lim = v.limits;
-        let (alpha_lo, alpha_hi) = (
-            lim.alpha_min_deg.to_radians(),
-            lim.alpha_max_deg.to_radians(),
-        );
-        let beta_max = lim.beta_max_deg.to_radians();
-        let bank_max = lim.bank_max_deg.to_radians();
-        let cm = cfg.guidance.limit_margin_deg.to_radians();
-        Self {
-            alpha_lo,
-            alpha_hi,
-            beta_max,
-            bank_max,
-            moment_cap: v
-                .planning_moment_max_n_m()
-                .map(|m| m * cfg.guidance.moment_margin),
-            leash: cfg.guidance.leash_deg.to_radians(),
-            cmd_lo: [alpha_lo + cm, -beta_max + cm, -bank_max + cm],
-            cmd_hi: [alpha_hi - cm, beta_max - cm, bank_max - cm],
-        }
-    }
-}
-
-impl Limits {
-    /// The command model's angle bounds with the path guard's: the bank's magnitude and the
-    /// AOA's floor tightened, never past the other side of the box.
-    fn with_guard(&self, g: &crate::guidance::GuardBounds) -> ([f64; 3], [f64; 3]) {
-        let (mut lo, mut hi) = (self.cmd_lo, self.cmd_hi);
-        if g.acts() {
-            hi[2] = hi[2].min(g.bank_max_rad);
-            lo[2] = lo[2].max(-g.bank_max_rad);
-            lo[0] = lo[0].max(g.alpha_min_rad).min(hi[0]);
-        }
-        (lo, hi)
     }
 }
 

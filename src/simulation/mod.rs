@@ -5,6 +5,7 @@
 pub mod config;
 pub mod flight;
 mod gains;
+mod limits;
 pub mod outcome;
 pub mod replan_policy;
 mod replanning;

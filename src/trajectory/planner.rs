@@ -65,8 +65,10 @@ pub struct PlannerSettings {
     /// Upper final-time bound, s.
     pub final_time_max_s: f64,
     /// Margin kept inside the heating-rate limit, as a fraction of it (0.05: plan to 95 % of
-    /// Q_max). A reference that rides a limit leaves the tracking loop no room: a dispersed
-    /// flight slightly below it is over the limit.
+    /// Q_max); 3 % by default (0 in the paper's problem, [`paper_offline`]). A reference that
+    /// rides a limit leaves the tracking loop no room: a flight slightly below it is over the
+    /// limit, and the path guard (`guidance::path_guard`), whose floor is the limit itself,
+    /// would act on the reference's own path (docs/guidance.md).
     pub heat_rate_margin: f64,
     /// Margin inside the dynamic-pressure limit, fraction of it.
     pub dynamic_pressure_margin: f64,
@@ -123,7 +125,7 @@ impl PlannerSettings {
             second_order_correction: false,
             final_time_min_s: 1000.0,
             final_time_max_s: 4000.0,
-            heat_rate_margin: 0.0,
+            heat_rate_margin: 0.03,
             dynamic_pressure_margin: 0.0,
             load_factor_margin: 0.0,
             recovery_s: 0.0,
@@ -409,7 +411,11 @@ pub fn paper_offline() -> (
     let vehicle = Vehicle::default();
     let eta = CoeffFactors::NOMINAL;
     let initial = EntryState::default();
-    let settings = PlannerSettings::offline();
+    // The paper's problem: the heating limit itself, no margin.
+    let settings = PlannerSettings {
+        heat_rate_margin: 0.0,
+        ..PlannerSettings::offline()
+    };
     let spec = offline_spec(
         &vehicle,
         &initial,

@@ -9,6 +9,9 @@ use crate::config::{ConfigError, Invalid, parse_toml, require_finite, require_po
 use crate::scalar::Real;
 use serde::{Deserialize, Serialize};
 
+mod path;
+pub use path::{HEATING_K_Q, PathQuantities};
+
 /// Aerodynamic coefficient factors η of eq. 12, ordered as in the UKF state (eq. 11):
 /// `[η_D0, η_D1, η_D2, η_L0, η_L1, η_L2]`. All ones is the nominal vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -340,30 +343,6 @@ impl Default for Vehicle {
     }
 }
 
-/// Path-constraint quantities of eq. 5 at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PathQuantities<T> {
-    /// Heating rate Q = K_Q·√ρ·V^3.15, W/m².
-    pub heat_rate_w_m2: T,
-    /// Dynamic pressure q = ½ρV², Pa.
-    pub dynamic_pressure_pa: T,
-    /// Load factor n = √(L²+D²)/(m·g0).
-    pub load_factor: T,
-}
-
-impl PathQuantities<f64> {
-    /// The excess over each limit (heating, dynamic pressure, load factor), % of the limit;
-    /// negative: the margin left.
-    pub fn excess_pct(&self, lim: &Limits) -> [f64; 3] {
-        let pct = |value: f64, limit: f64| 100.0 * (value / limit - 1.0);
-        [
-            pct(self.heat_rate_w_m2, lim.heat_rate_max_w_m2),
-            pct(self.dynamic_pressure_pa, lim.dynamic_pressure_max_pa),
-            pct(self.load_factor, lim.load_factor_max),
-        ]
-    }
-}
-
 /// What eq. 3's forces need of the state besides α and the factors: the density and the
 /// speed exponentials of eq. 12 (three library calls, most of a force evaluation's cost).
 #[derive(Debug, Clone, Copy)]
@@ -435,9 +414,6 @@ impl AeroTerms<f64> {
     }
 }
 
-/// Heating-rate constant K_Q of Q = K_Q·√ρ·V^3.15 (SI, Q in W/m²).
-pub const HEATING_K_Q: f64 = 9.4369e-5;
-
 impl Vehicle {
     /// Read a vehicle from TOML text whose root table holds the vehicle fields; every field
     /// not given keeps its default. Errors name file, line and key.
@@ -452,31 +428,6 @@ impl Vehicle {
     #[inline]
     pub fn lift_drag<T: Real>(&self, r_m: T, v_mps: T, alpha_rad: T, eta: &CoeffFactors) -> (T, T) {
         AeroTerms::new(self, r_m, v_mps).lift_drag(self, alpha_rad, eta)
-    }
-
-    /// Path quantities of eq. 5 (load factor in units of g0 = μ/R0²).
-    pub fn path_quantities<T: Real>(
-        &self,
-        r_m: T,
-        v_mps: T,
-        alpha_rad: T,
-        eta: &CoeffFactors,
-    ) -> PathQuantities<T> {
-        // One density for all three (it was evaluated twice, once more inside lift_drag).
-        let aero = AeroTerms::new(self, r_m, v_mps);
-        let (l, d) = aero.lift_drag(self, alpha_rad, eta);
-        PathQuantities {
-            heat_rate_w_m2: aero.rho_kg_m3.sqrt() * v_mps.powf(3.15) * HEATING_K_Q,
-            dynamic_pressure_pa: aero.dynamic_pressure_pa(),
-            load_factor: (l * l + d * d).sqrt() * (1.0 / (self.mass_kg * self.earth.g0())),
-        }
-    }
-
-    /// Quasi-equilibrium glide quantity of eq. 6, g − V²/r − L/m (m/s²); the glide is
-    /// sustainable where it is ≤ 0. The paper's text prints V/r; V²/r is the centrifugal term.
-    pub fn qeg_margin<T: Real>(&self, r_m: T, v_mps: T, alpha_rad: T, eta: &CoeffFactors) -> T {
-        let (l, _) = self.lift_drag(r_m, v_mps, alpha_rad, eta);
-        self.earth.gravity(r_m) - v_mps * v_mps / r_m - l * (1.0 / self.mass_kg)
     }
 
     /// Control moments (M_x, M_y, M_z) of eq. 3 in N·m from dynamic pressure and equivalent
@@ -672,30 +623,5 @@ mod tests {
                 need[i]
             );
         }
-    }
-
-    #[test]
-    fn path_quantities_by_hand() {
-        let v = Vehicle::default();
-        let r = v.earth.radius_m + 40_000.0;
-        let rho = 1.2258 * (-40_000.0f64 / 7254.24).exp();
-        let p = v.path_quantities(r, 5000.0, 0.2, &CoeffFactors::NOMINAL);
-        assert!((p.dynamic_pressure_pa - 0.5 * rho * 25e6).abs() < 1e-9 * p.dynamic_pressure_pa);
-        let q_heat = 9.4369e-5 * rho.sqrt() * 5000f64.powf(3.15);
-        assert!((p.heat_rate_w_m2 - q_heat).abs() < 1e-9 * q_heat);
-        let (l, d) = v.lift_drag(r, 5000.0, 0.2, &CoeffFactors::NOMINAL);
-        let n = (l * l + d * d).sqrt() / (907.2 * 3.986032e14 / 6_378_137f64.powi(2));
-        assert!((p.load_factor - n).abs() < 1e-12);
-    }
-
-    #[test]
-    fn qeg_sign_at_entry() {
-        // At 60 km and 6400 m/s with α = 15°, lift cannot hold the glide (the vehicle sinks).
-        let v = Vehicle::default();
-        let r = v.earth.radius_m + 60_000.0;
-        assert!(v.qeg_margin(r, 6400.0, 15f64.to_radians(), &CoeffFactors::NOMINAL) > 0.0);
-        // At 35 km the same state is well inside the glide.
-        let r = v.earth.radius_m + 35_000.0;
-        assert!(v.qeg_margin(r, 6400.0, 15f64.to_radians(), &CoeffFactors::NOMINAL) < 0.0);
     }
 }

@@ -1,0 +1,64 @@
+//! The limits a flight commands within and checks: the vehicle's flow-angle box less the
+//! guidance's margin, the guidance moment's bound, the command model's leash, and the path
+//! guard's bounds on top of them.
+
+use super::config::FlightConfig;
+use crate::guidance::GuardBounds;
+
+/// The limits a flight checks and commands within, rad and N·m.
+pub(super) struct Limits {
+    /// The vehicle's AOA limits, rad.
+    pub(super) alpha_lo: f64,
+    pub(super) alpha_hi: f64,
+    /// Its sideslip and bank magnitude limits, rad.
+    pub(super) beta_max: f64,
+    pub(super) bank_max: f64,
+    /// The guidance moment's bound on each axis.
+    pub(super) moment_cap: [f64; 3],
+    /// How far the command model may lead the measured attitude.
+    pub(super) leash: f64,
+    /// The command model's angle bounds (the vehicle's limits less the guidance margin).
+    pub(super) cmd_lo: [f64; 3],
+    pub(super) cmd_hi: [f64; 3],
+}
+
+impl Limits {
+    /// The limits of the flight `cfg`.
+    pub(super) fn of(cfg: &FlightConfig) -> Self {
+        let v = cfg.vehicle;
+        let lim = v.limits;
+        let (alpha_lo, alpha_hi) = (
+            lim.alpha_min_deg.to_radians(),
+            lim.alpha_max_deg.to_radians(),
+        );
+        let beta_max = lim.beta_max_deg.to_radians();
+        let bank_max = lim.bank_max_deg.to_radians();
+        let cm = cfg.guidance.limit_margin_deg.to_radians();
+        Self {
+            alpha_lo,
+            alpha_hi,
+            beta_max,
+            bank_max,
+            moment_cap: v
+                .planning_moment_max_n_m()
+                .map(|m| m * cfg.guidance.moment_margin),
+            leash: cfg.guidance.leash_deg.to_radians(),
+            cmd_lo: [alpha_lo + cm, -beta_max + cm, -bank_max + cm],
+            cmd_hi: [alpha_hi - cm, beta_max - cm, bank_max - cm],
+        }
+    }
+}
+
+impl Limits {
+    /// The command model's angle bounds with the path guard's: the bank's magnitude and the
+    /// AOA's floor tightened, never past the other side of the box.
+    pub(super) fn with_guard(&self, g: &GuardBounds) -> ([f64; 3], [f64; 3]) {
+        let (mut lo, mut hi) = (self.cmd_lo, self.cmd_hi);
+        if g.acts() {
+            hi[2] = hi[2].min(g.bank_max_rad);
+            lo[2] = lo[2].max(-g.bank_max_rad);
+            lo[0] = lo[0].max(g.alpha_min_rad).min(hi[0]);
+        }
+        (lo, hi)
+    }
+}
