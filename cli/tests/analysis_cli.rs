@@ -89,6 +89,16 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
         "heat_rate_violation_s",
         f(&|r| if r.position_m > 18.0 { 1.5 } else { 0.0 }),
     );
+    // The runs with time over the heating limit are the ones over it; the other limits keep
+    // a margin.
+    t.f64(
+        "heat_rate_excess_pct",
+        f(&|r| if r.position_m > 18.0 { 2.5 } else { -5.0 }),
+    );
+    t.f64("dynamic_pressure_excess_pct", f(&|_| -30.0));
+    t.f64("load_factor_excess_pct", f(&|_| -20.0));
+    t.f64("path_guard_s", f(&|_| 0.0));
+    t.f64("replan_planned_excess_max_pct", f(&|_| f64::NAN));
     t.f64("replan_wall_s", f(&|r| r.position_m / 10.0));
     t.opt_str("replan_status", vec![None; rows.len()]);
     t
@@ -217,6 +227,22 @@ fn summaries_are_right() {
         .find(|v| v[0] == "heat_rate_violation_s")
         .unwrap();
     assert_eq!(v[1], 2);
+    // The same two runs are the ones outside the path limits; the excess percentiles are
+    // signed (18 runs at −5 %, 2 at +2.5 %: p90 lies 0.1 of the way from the 18th sorted value
+    // to the 19th).
+    assert_eq!(s["inside_path_limits"], 18);
+    let heat = s["path_excess"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["column"] == "heat_rate_excess_pct")
+        .unwrap();
+    for (key, want) in [("p50", -5.0), ("p90", -5.0 + 0.1 * 7.5), ("max", 2.5)] {
+        assert!(
+            (heat[key].as_f64().unwrap() - want).abs() < 1e-9,
+            "{key}: {heat}"
+        );
+    }
     // Worst runs: ids 19, 18, …, 10 (position errors 20…11).
     let worst: Vec<u64> = s["worst"]
         .as_array()

@@ -78,7 +78,8 @@ mod tests {
 
     #[test]
     fn only_this_version_is_read() {
-        assert!(check_version("a", "4").is_ok());
+        assert!(check_version("a", "5").is_ok());
+        assert!(check_version("a", "4").is_err());
         let e = check_version("dir/part-0-of-1-00000.parquet", "3").unwrap_err();
         assert!(e.to_string().contains("part-0-of-1-00000.parquet"));
         assert!(e.to_string().contains("version 3"));

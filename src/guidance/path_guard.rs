@@ -66,14 +66,17 @@ pub struct PathGuardSettings {
 }
 
 impl Default for PathGuardSettings {
-    /// The vehicle's own limits, and a 10 s time constant: slower than the attitude loop
-    /// (bank slews of tens of degrees take 5–10 s at the 5 °/s rate limit), faster than the
-    /// phugoid (≈ 200 s) that carries a tracking overshoot into denser air. Measured on the
-    /// dispersion campaign's first tenth (docs/guidance.md): 20 s acts earlier and longer
-    /// against the LQR and loses more flights, 5 s acts too late for the bank to follow.
+    /// Off unless a flight asks for it (the dispersion campaigns do): with the paper's
+    /// coefficient-error scenario (C_D +10 %, C_L0 −20 %, nominal guidance) the guard's
+    /// interventions and the LQR feed a phugoid that loses the vehicle, where without it the
+    /// flight completes 2 km off (docs/guidance.md). When on: the vehicle's own limits, and
+    /// a 10 s time constant, slower than the attitude loop (bank slews of tens of degrees
+    /// take 5–10 s at the 5 °/s rate limit), faster than the phugoid (≈ 200 s) that carries a
+    /// tracking overshoot into denser air; 20 s acts earlier and longer against the LQR and
+    /// loses more flights, 5 s acts too late for the bank to follow (docs/guidance.md).
     fn default() -> Self {
         Self {
-            enabled: true,
+            enabled: false,
             heat_rate_margin: 0.0,
             dynamic_pressure_margin: 0.0,
             load_factor_margin: 0.0,
@@ -392,6 +395,42 @@ fn alpha_for_lift(
 mod tests {
     use super::*;
 
+    /// The default settings, switched on.
+    fn on() -> PathGuardSettings {
+        PathGuardSettings {
+            enabled: true,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_guard_switched_off_bounds_nothing() {
+        let v = vehicle();
+        let below_and_falling = state(&v, 40e3, 6000.0, -0.01);
+        let off = PathGuardSettings::default();
+        assert!(!off.enabled);
+        let b = guard_bounds(
+            &off,
+            &v,
+            &CoeffFactors::NOMINAL,
+            &below_and_falling,
+            0.3,
+            0.0,
+        );
+        assert!(!b.acts());
+        assert!(
+            guard_bounds(
+                &on(),
+                &v,
+                &CoeffFactors::NOMINAL,
+                &below_and_falling,
+                0.3,
+                0.0
+            )
+            .acts()
+        );
+    }
+
     fn vehicle() -> Vehicle {
         Vehicle::default()
     }
@@ -415,7 +454,7 @@ mod tests {
         let v = vehicle();
         let s = PathGuardSettings {
             heat_rate_margin: 0.05,
-            ..Default::default()
+            ..on()
         };
         let (rho, which, c) = limiting_density(&s, &v, &CoeffFactors::NOMINAL, 6000.0, 0.2);
         assert_eq!(which, BindingLimit::HeatRate);
@@ -431,7 +470,7 @@ mod tests {
     #[test]
     fn far_above_the_floor_the_guard_leaves_the_command_alone() {
         let v = vehicle();
-        let s = PathGuardSettings::default();
+        let s = on();
         let b = guard_bounds(
             &s,
             &v,
@@ -446,7 +485,7 @@ mod tests {
     #[test]
     fn below_the_floor_and_falling_it_asks_for_lift_up() {
         let v = vehicle();
-        let s = PathGuardSettings::default();
+        let s = on();
         let eta = CoeffFactors::NOMINAL;
         let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, 0.3);
         let h_floor = v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln();
@@ -479,7 +518,7 @@ mod tests {
         // Flying exactly the bound's bank, b̈ + 2ζω ḃ + ω² b = 0 (b̈ from central differences
         // of b along eq. 1, an independent evaluation of the same quantity).
         let v = vehicle();
-        let s = PathGuardSettings::default();
+        let s = on();
         let eta = CoeffFactors::NOMINAL;
         let alpha = 0.3;
         let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, alpha);
