@@ -4,7 +4,7 @@
 //! ([`crate::plot`]).
 
 use crate::AnalysisError;
-use crate::plot::font;
+use crate::plot::{font, legend};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -113,13 +113,7 @@ where
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
     }
     if panel.curves.len() > 1 {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(|e| err(path, e))?;
+        legend(&mut chart).map_err(|e| err(path, e))?;
     }
     Ok(())
 }
@@ -373,12 +367,5 @@ where
             .label(*label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(|e| err(path, e))?;
-    Ok(())
+    legend(&mut chart).map_err(|e| err(path, e))
 }

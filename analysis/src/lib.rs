@@ -68,6 +68,21 @@ pub struct Percentiles {
     pub max: f64,
 }
 
+impl Percentiles {
+    /// The percentiles of `values` (NaN ignored) of `column`.
+    fn of(column: &str, values: &[f64]) -> Self {
+        let q = stats::percentiles(values, &[50.0, 90.0, 99.0, 100.0]);
+        Self {
+            column: column.to_string(),
+            n: values.iter().filter(|x| x.is_finite()).count(),
+            p50: q[0],
+            p90: q[1],
+            p99: q[2],
+            max: q[3],
+        }
+    }
+}
+
 /// One of the worst runs.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorstRun {
@@ -170,15 +185,7 @@ fn path_excess(r: &Results) -> Result<(Vec<Percentiles>, usize), AnalysisError> 
         for (i, x) in v.iter().enumerate() {
             inside[i] &= *x <= 0.0;
         }
-        let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
-        out.push(Percentiles {
-            column: c.to_string(),
-            n: v.iter().filter(|x| x.is_finite()).count(),
-            p50: q[0],
-            p90: q[1],
-            p99: q[2],
-            max: q[3],
-        });
+        out.push(Percentiles::of(c, &v));
     }
     Ok((out, inside.iter().filter(|x| **x).count()))
 }
@@ -267,15 +274,7 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         cols::REPLAN_WALL_S.name,
     ] {
         let v: Vec<f64> = r.f64s(c)?.into_iter().map(f64::abs).collect();
-        let q = stats::percentiles(&v, &[50.0, 90.0, 99.0, 100.0]);
-        percentiles.push(Percentiles {
-            column: c.to_string(),
-            n: v.iter().filter(|x| x.is_finite()).count(),
-            p50: q[0],
-            p90: q[1],
-            p99: q[2],
-            max: q[3],
-        });
+        percentiles.push(Percentiles::of(c, &v));
     }
     for c in [
         cols::HEAT_RATE_VIOLATION_S.name,

@@ -38,7 +38,7 @@ const ORANGE: RGBColor = RGBColor(255, 127, 14);
 const GREEN: RGBColor = RGBColor(44, 160, 44);
 const RED: RGBColor = RGBColor(214, 39, 40);
 
-type Draw = Result<(), String>;
+pub(crate) type Draw = Result<(), String>;
 
 fn e(x: impl std::fmt::Display) -> String {
     x.to_string()
@@ -78,7 +78,7 @@ fn write_both(
 }
 
 /// The series legend, in the upper right corner.
-fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
 ) -> Draw {
     chart

@@ -127,6 +127,8 @@ fn path_limits(v: &reentry::vehicle::Vehicle) -> reentry_analysis::flight_plot::
         speeds
             .iter()
             .map(|s| (*s, v.limit_floors_m(*s)[k]))
+            // Above sea level only: at low speed the heating floor lies far below the ground.
+            .filter(|(_, h)| *h >= 0.0)
             .collect()
     };
     reentry_analysis::flight_plot::PathLimits {

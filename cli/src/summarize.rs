@@ -2,7 +2,7 @@
 
 use crate::outln;
 use crate::output::{Outcome, confidence_ok, counts_line};
-use reentry_analysis::{Results, Summary, summarize};
+use reentry_analysis::{Percentiles, Results, Summary, summarize};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
@@ -67,26 +67,7 @@ fn header(s: &Summary, dir: &Path) -> Outcome {
 }
 
 fn percentiles(s: &Summary) -> Outcome {
-    outln!(
-        "{:<26} {:>6} {:>12} {:>12} {:>12} {:>12}",
-        "|value|",
-        "n",
-        "p50",
-        "p90",
-        "p99",
-        "max"
-    );
-    for p in &s.percentiles {
-        outln!(
-            "{:<26} {:>6} {:>12.4} {:>12.4} {:>12.4} {:>12.4}",
-            p.column,
-            p.n,
-            p.p50,
-            p.p90,
-            p.p99,
-            p.max
-        );
-    }
+    percentile_table("|value|", &s.percentiles, 4)?;
     if let Some(rp) = &s.replans {
         let share = if rp.asked == 0 {
             f64::NAN
@@ -113,18 +94,22 @@ fn path_limits(s: &Summary) -> Outcome {
         s.inside_path_limits,
         s.runs
     );
+    percentile_table("excess over the limit, %", &s.path_excess, 2)
+}
+
+/// A table of percentiles under the heading `head`, values with `digits` decimals.
+fn percentile_table(head: &str, rows: &[Percentiles], digits: usize) -> Outcome {
     outln!(
-        "{:<28} {:>6} {:>10} {:>10} {:>10} {:>10}",
-        "excess over the limit, %",
+        "{head:<28} {:>6} {:>12} {:>12} {:>12} {:>12}",
         "n",
         "p50",
         "p90",
         "p99",
         "max"
     );
-    for p in &s.path_excess {
+    for p in rows {
         outln!(
-            "{:<28} {:>6} {:>10.2} {:>10.2} {:>10.2} {:>10.2}",
+            "{:<28} {:>6} {:>12.digits$} {:>12.digits$} {:>12.digits$} {:>12.digits$}",
             p.column,
             p.n,
             p.p50,
