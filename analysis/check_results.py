@@ -1,5 +1,5 @@
 """Open a campaign's results directory with Python polars and pyarrow and check the schema
-documented in docs/results.md (schema version 4), and run the docs' polars, pyarrow and DuckDB
+documented in docs/results.md (schema version 5), and run the docs' polars, pyarrow and DuckDB
 one-liners on it. Exit status 1 on any mismatch.
 
 Usage: python3 analysis/check_results.py RESULTS_DIR [--runs N]
@@ -36,6 +36,10 @@ REQUIRED = {
     "heat_rate_violation_s": pl.Float64,
     "dynamic_pressure_violation_s": pl.Float64,
     "load_factor_violation_s": pl.Float64,
+    "heat_rate_excess_pct": pl.Float64,
+    "dynamic_pressure_excess_pct": pl.Float64,
+    "load_factor_excess_pct": pl.Float64,
+    "path_guard_s": pl.Float64,
     "flow_angle_violation_s": pl.Float64,
     "alpha_min_deg": pl.Float64,
     "alpha_max_deg": pl.Float64,
@@ -94,7 +98,8 @@ def main():
         fail("a success that is not ok")
     # The one-liners of docs/results.md, verbatim, on the directory itself (manifests and the
     # lock file beside the parts): polars, pyarrow and DuckDB see the same rows.
-    doc = open(os.path.join(os.path.dirname(__file__), "..", "docs", "results.md")).read()
+    with open(os.path.join(os.path.dirname(__file__), "..", "docs", "results.md")) as f:
+        doc = f.read()
     for line in ONE_LINERS:
         if line.replace("DIR", "results/dispersion") not in doc:
             fail(f"docs/results.md no longer shows `{line}`")
@@ -116,7 +121,7 @@ def main():
         for key in keys:
             if not meta or key not in meta:
                 fail(f"metadata key {key.decode()} missing from the {where}")
-        if meta[b"schema_version"] != b"4":
+        if meta[b"schema_version"] != b"5":
             fail(f"schema version {meta[b'schema_version']!r} in the {where}")
     manifests = glob.glob(os.path.join(root, "manifest-*.json"))
     if not manifests:
