@@ -196,6 +196,10 @@ impl PathGuard {
         dt_s: f64,
     ) -> GuardBounds {
         let s = &self.settings;
+        if !s.enabled {
+            // Nothing to evaluate on the guidance's hot path.
+            return self.bounds;
+        }
         let [alpha_c, bank_c] = command_rad;
         let (x_ref, [alpha_ref, bank_ref]) = reference;
         let level = barrier(s, vehicle, eta, x_ref, alpha_ref)
