@@ -28,7 +28,7 @@
 //! aerodynamic factors. A campaign sizes the margins from its dispersions
 //! (docs/guidance.md).
 
-use crate::config::{Invalid, require_positive, require_within};
+use crate::config::{Invalid, require_within};
 use crate::dynamics::point_mass::PointMassTerms;
 use crate::vehicle::{CoeffFactors, HEATING_K_Q, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -102,7 +102,6 @@ impl PathGuardSettings {
         require_within("bandwidth_rad_s", self.bandwidth_rad_s, 1e-3, 1.0)?;
         require_within("bank_rate_deg_s", self.bank_rate_deg_s, 0.1, 100.0)?;
         require_within("alpha_rate_deg_s", self.alpha_rate_deg_s, 0.1, 100.0)?;
-        require_positive("damping", self.damping)?;
         require_within("damping", self.damping, 0.1, 10.0)
     }
 }
@@ -125,10 +124,6 @@ pub struct GuardBounds {
     pub bank_max_rad: f64,
     /// Lower bound on α_c, rad (−∞: none).
     pub alpha_min_rad: f64,
-    /// The altitude margin b above the floor, m.
-    pub margin_m: f64,
-    /// The limit that sets the floor.
-    pub binding: BindingLimit,
 }
 
 impl GuardBounds {
@@ -136,8 +131,6 @@ impl GuardBounds {
     pub const NONE: Self = Self {
         bank_max_rad: f64::INFINITY,
         alpha_min_rad: f64::NEG_INFINITY,
-        margin_m: f64::INFINITY,
-        binding: BindingLimit::HeatRate,
     };
 
     /// Whether the guard restricts the command.
@@ -233,7 +226,6 @@ impl PathGuard {
                 bank
             },
             alpha_min_rad: alpha,
-            ..target
         };
         self.bounds
     }
@@ -370,8 +362,6 @@ pub fn guard_bounds(
     }
     let mut out = GuardBounds {
         bank_max_rad: cos_min.min(1.0).acos(),
-        margin_m: b.margin_m,
-        binding: b.binding,
         ..GuardBounds::NONE
     };
     if s.raise_alpha && cos_min > 1.0 && b.binding != BindingLimit::LoadFactor {
@@ -398,6 +388,12 @@ fn alpha_for_lift(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The altitude of the floor at `v_mps` and AOA `alpha_rad`, m.
+    fn floor_m(s: &PathGuardSettings, v: &Vehicle, v_mps: f64, alpha_rad: f64) -> f64 {
+        let (rho, _, _) = limiting_density(s, v, &CoeffFactors::NOMINAL, v_mps, alpha_rad);
+        v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln()
+    }
 
     /// The default settings, switched on.
     fn on() -> PathGuardSettings {
@@ -491,19 +487,15 @@ mod tests {
         let v = vehicle();
         let s = on();
         let eta = CoeffFactors::NOMINAL;
-        let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, 0.3);
-        let h_floor = v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln();
+        let h_floor = floor_m(&s, &v, 6000.0, 0.3);
         // 300 m below the floor, descending at 20 m/s: no bank can be allowed that loses lift.
-        let b = guard_bounds(
-            &s,
-            &v,
-            &eta,
-            &state(&v, h_floor - 300.0, 6000.0, -20.0 / 6000.0),
-            0.3,
-            0.0,
-        );
+        let below = state(&v, h_floor - 300.0, 6000.0, -20.0 / 6000.0);
+        let b = guard_bounds(&s, &v, &eta, &below, 0.3, 0.0);
         assert!(b.acts());
-        assert!((b.margin_m + 300.0).abs() < 1e-6, "{}", b.margin_m);
+        let margin = barrier(&s, &v, &eta, &below, 0.3)
+            .expect("lift acts")
+            .margin_m;
+        assert!((margin + 300.0).abs() < 1e-6, "{margin}");
         assert!(b.bank_max_rad < 0.5, "{}", b.bank_max_rad);
         // 2 km above it, level: the barrier allows any bank.
         let b = guard_bounds(
@@ -525,9 +517,12 @@ mod tests {
         let s = on();
         let eta = CoeffFactors::NOMINAL;
         let alpha = 0.3;
-        let (rho, _, _) = limiting_density(&s, &v, &eta, 6000.0, alpha);
-        let h_floor = v.atmosphere.scale_height_m * (v.atmosphere.rho0_kg_m3 / rho).ln();
-        let x0 = state(&v, h_floor + 200.0, 6000.0, -15.0 / 6000.0);
+        let x0 = state(
+            &v,
+            floor_m(&s, &v, 6000.0, alpha) + 200.0,
+            6000.0,
+            -15.0 / 6000.0,
+        );
         let bound = guard_bounds(&s, &v, &eta, &x0, alpha, 0.0);
         assert!(bound.acts() && bound.bank_max_rad < 1.5);
         let sigma = bound.bank_max_rad;
