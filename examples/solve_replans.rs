@@ -65,13 +65,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                             (pm.tf_s, pm.final_state()[0] - p.vehicle.earth.radius_m)
                         });
                     eprintln!(
-                        "  final: t {:.1} s in [{:.1}, {:.1}], h {:.0} m, V {:.1} m/s, gamma {:.3} deg; 3-DOF t {:.1} s, h {:.0} m",
+                        "  final: t {:.1} s in [{:.1}, {:.1}], h {:.0} m, V {:.1} m/s, gamma {:.3} deg, alpha {:.2} deg, bank {:.2} deg; 3-DOF t {:.1} s, h {:.0} m",
                         sol.tf_s,
                         p.final_time_s[0],
                         p.final_time_s[1],
                         xf[0] - p.vehicle.earth.radius_m,
                         xf[3],
                         xf[4].to_degrees(),
+                        xf[6].to_degrees(),
+                        xf[8].to_degrees(),
                         pm_tf,
                         pm_h,
                     );

@@ -68,7 +68,7 @@ columns! {
     HEAT_RATE_EXCESS_PCT: F64 = "heat_rate_excess_pct", "largest heat rate over the vehicle's limit, % of it (negative: the margin left)";
     DYNAMIC_PRESSURE_EXCESS_PCT: F64 = "dynamic_pressure_excess_pct", "largest dynamic pressure over the vehicle's limit, % of it (negative: the margin left)";
     LOAD_FACTOR_EXCESS_PCT: F64 = "load_factor_excess_pct", "largest load factor over the vehicle's limit, % of it (negative: the margin left)";
-    PATH_GUARD_S: F64 = "path_guard_s", "time the path guard bounded the flow-angle commands, s";
+    PATH_GUARD_S: F64 = "path_guard_s", "time the path guard held the flow-angle commands on its bounds, s";
     FLOW_ANGLE_VIOLATION_S: F64 = "flow_angle_violation_s", "time with α, β or σ outside its limits, s";
     ALPHA_MIN_DEG: F64 = "alpha_min_deg", "smallest angle of attack, deg";
     ALPHA_MAX_DEG: F64 = "alpha_max_deg", "largest angle of attack, deg";

@@ -138,6 +138,16 @@ impl GuardBounds {
         self.bank_max_rad < FRAC_PI_2 || self.alpha_min_rad.is_finite()
     }
 
+    /// Whether an AOA and bank (rad) lie on a bound or beyond it: the guard then decides the
+    /// command, where a bound that exists but is not reached leaves it to the tracking.
+    pub fn binds(&self, alpha_rad: f64, bank_rad: f64) -> bool {
+        // A command held on a bound sits on it to rounding; the bound itself moves between
+        // guidance periods by at most its rate, so a hair's tolerance is enough.
+        const ON_BOUND_RAD: f64 = 1e-6;
+        bank_rad.abs() >= self.bank_max_rad - ON_BOUND_RAD
+            || alpha_rad <= self.alpha_min_rad + ON_BOUND_RAD
+    }
+
     /// A reference AOA and bank (rad) held within the bounds.
     pub fn bound_reference(&self, alpha_rad: f64, bank_rad: f64) -> (f64, f64) {
         (
@@ -480,6 +490,25 @@ mod tests {
             0.0,
         );
         assert!(!b.acts());
+    }
+
+    #[test]
+    fn a_bound_binds_only_the_commands_that_reach_it() {
+        let b = GuardBounds {
+            bank_max_rad: 40f64.to_radians(),
+            alpha_min_rad: 20f64.to_radians(),
+        };
+        assert!(b.acts());
+        // Inside both bounds: the bound exists, the tracking keeps the command.
+        assert!(!b.binds(25f64.to_radians(), (-39.9f64).to_radians()));
+        // On the bank bound, either side, and beyond it.
+        assert!(b.binds(25f64.to_radians(), (-40f64).to_radians()));
+        assert!(b.binds(25f64.to_radians(), 55f64.to_radians()));
+        // On the AOA floor, and below it.
+        assert!(b.binds(20f64.to_radians(), 0.0));
+        assert!(b.binds(10f64.to_radians(), 0.0));
+        // No bound binds nothing.
+        assert!(!GuardBounds::NONE.binds(-0.5, 1.5));
     }
 
     #[test]

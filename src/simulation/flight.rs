@@ -378,6 +378,7 @@ impl<'a> Loop<'a> {
             (&x_ref_pm, [x_ref[idx::ALPHA], x_ref[idx::SIGMA]]),
             self.guidance_every as f64 * self.dt,
         );
+        let binds = guard.binds(x_ref[idx::ALPHA], x_ref[idx::SIGMA]) || guard.binds(c[0], c[2]);
         // Tracking yields to the guard: the LQR tracks the reference's bank and AOA held
         // within the guard's bounds, so it does not fight the bounded command.
         (x_ref[idx::ALPHA], x_ref[idx::SIGMA]) =
@@ -388,10 +389,13 @@ impl<'a> Loop<'a> {
             Err(e) => return Some(FlightStatus::GuidanceFailure(e.to_string())),
         };
         let mut dx = SVector::<f64, 12>::from(state_error(&x_hat, &x_ref));
-        if guard.acts() {
-            // The guard owns the vertical channel while it acts: the LQR's own correction of
+        if binds {
+            // The guard owns the vertical channel while it binds: the LQR's own correction of
             // an altitude or flight-path error would add its lift (through α) to the guard's
-            // and carry the vehicle past the floor's margin into a phugoid.
+            // and carry the vehicle past the floor's margin into a phugoid. A bound that
+            // exists but is not reached takes nothing from the tracking: with the vertical
+            // errors dropped whenever a bound existed, the altitude error grew unchecked for
+            // minutes beside the floor (run 210 of the dispersion campaign, 1140–1350 s).
             dx[idx::R] = 0.0;
             dx[idx::GAMMA] = 0.0;
         }
@@ -464,7 +468,8 @@ impl<'a> Loop<'a> {
         if f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi) {
             f.out.command_limited_s += h;
         }
-        if f.guard.bounds().acts() {
+        let c = &f.cmd_model.state;
+        if f.guard.bounds().binds(c[0], c[2]) {
             f.out.path_guard_s += h;
         }
         f.k += 1;
