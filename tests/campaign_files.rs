@@ -77,6 +77,36 @@ fn planner_settings_out_of_range_are_named() {
     assert_eq!(c.flight.replan.planner.recovery_s, 30.0);
 }
 
+/// The energy reserve's two numbers are range-checked with their dotted keys and line; both
+/// are required.
+#[test]
+fn an_energy_reserve_out_of_range_is_named() {
+    let base = "name = \"x\"\nruns = 1\nseed = 1\n[flight.replan.energy_reserve]\n";
+    for (speed, release, key) in [
+        ("600.0", "2500.0", "speed_mps"),
+        ("-1.0", "2500.0", "speed_mps"),
+        ("nan", "2500.0", "speed_mps"),
+        ("40.0", "100.0", "release_below_mps"),
+        ("40.0", "inf", "release_below_mps"),
+    ] {
+        let text = format!("{base}speed_mps = {speed}\nrelease_below_mps = {release}\n");
+        let e = Campaign::from_toml("c.toml", &text).expect_err(&text);
+        assert_eq!(
+            e.key.as_deref(),
+            Some(format!("flight.replan.energy_reserve.{key}").as_str()),
+            "{e}"
+        );
+    }
+    assert!(Campaign::from_toml("c.toml", &format!("{base}speed_mps = 40.0\n")).is_err());
+    let c = Campaign::from_toml(
+        "c.toml",
+        &format!("{base}speed_mps = 40.0\nrelease_below_mps = 2500.0\n"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let r = c.flight.replan.energy_reserve.expect("the reserve");
+    assert_eq!((r.speed_mps, r.release_below_mps), (40.0, 2500.0));
+}
+
 /// A replan planner table that sets one key keeps the online values of the others.
 #[test]
 fn a_partial_replan_planner_table_keeps_the_online_settings() {

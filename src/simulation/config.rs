@@ -253,6 +253,20 @@ pub struct ScheduledReplan {
     pub switch_s: f64,
 }
 
+/// An energy reserve carried through the flight's middle: replans that start above
+/// `release_below_mps` aim at the terminal speed plus `speed_mps`, and one replan when the
+/// speed falls below `release_below_mps` (where the low-speed coefficient terms η_D2 and η_L2
+/// act and the estimator sees them) aims at the terminal speed itself. A replan that cannot
+/// reach its target with the reserve is solved again without it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnergyReserve {
+    /// Extra terminal speed of the replans before the release, m/s.
+    pub speed_mps: f64,
+    /// Speed below which the reserve is released, m/s.
+    pub release_below_mps: f64,
+}
+
 /// Event-driven replanning: replan when the coefficients the active reference was planned
 /// with no longer predict, along the rest of that reference, what the estimator now believes.
 ///
@@ -319,6 +333,8 @@ pub struct ReplanSettings {
     /// flying that reference during the solve, so at the switch it stands at the new
     /// reference's first point instead of one window late on it.
     pub plan_from_switch: bool,
+    /// An energy reserve until the low-speed coefficients are seen, if any.
+    pub energy_reserve: Option<EnergyReserve>,
     /// Planner settings of the online problem; keys left out keep their online values
     /// ([`PlannerSettings::online`]), not the offline ones.
     #[serde(deserialize_with = "online_planner")]
@@ -334,6 +350,7 @@ impl Default for ReplanSettings {
             terminal: TerminalConditions::default(),
             limit_margin_deg: 1.0,
             plan_from_switch: false,
+            energy_reserve: None,
             planner: PlannerSettings::online(),
         }
     }
@@ -527,6 +544,12 @@ impl FlightConfig {
         }
         require_nonnegative("limit_margin_deg", self.replan.limit_margin_deg)
             .map_err(|e| e.within("replan"))?;
+        if let Some(r) = &self.replan.energy_reserve {
+            crate::config::require_within("speed_mps", r.speed_mps, 0.0, 500.0)
+                .map_err(|e| e.within("replan.energy_reserve"))?;
+            crate::config::require_within("release_below_mps", r.release_below_mps, 300.0, 8000.0)
+                .map_err(|e| e.within("replan.energy_reserve"))?;
+        }
         self.replan
             .planner
             .validate()

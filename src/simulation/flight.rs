@@ -334,10 +334,21 @@ impl<'a> Loop<'a> {
                 &est.eta_hat,
                 &f.active.reference,
                 switch_s,
+                f.policy.reserve_released(),
                 &mut f.replans,
             );
         };
         if let Some(switch_s) = f.policy.scheduled(t, cfg.replan.scheduled.as_ref()) {
+            ask(f, switch_s);
+        }
+        let window_s = cfg.replan.event.map_or(10.0, |e| e.window_s);
+        if let Some(switch_s) = f.policy.release(
+            t,
+            est.nav[idx::V],
+            cfg.replan.energy_reserve.as_ref(),
+            cfg.replan.scheduled.as_ref(),
+            window_s,
+        ) {
             ask(f, switch_s);
         }
         if let Some(e) = cfg.replan.event

@@ -6,7 +6,7 @@
 //! policy and poses the problem itself.
 
 use super::TICK_S;
-use super::config::{EventReplan, ScheduledReplan};
+use super::config::{EnergyReserve, EventReplan, ScheduledReplan};
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle};
 
@@ -40,6 +40,7 @@ fn switch_ready(t: f64, switch_s: f64, available_s: f64) -> bool {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplanPolicy {
     scheduled_done: bool,
+    released: bool,
     next_check_s: f64,
     event_replans: usize,
     last_replan_s: f64,
@@ -49,6 +50,7 @@ impl Default for ReplanPolicy {
     fn default() -> Self {
         Self {
             scheduled_done: false,
+            released: false,
             next_check_s: f64::NEG_INFINITY,
             event_replans: 0,
             last_replan_s: f64::NEG_INFINITY,
@@ -66,6 +68,31 @@ impl ReplanPolicy {
         self.scheduled_done = true;
         self.last_replan_s = t;
         Some(s.switch_s)
+    }
+
+    /// The energy reserve's release replan, once, at the first tick below its speed after
+    /// the scheduled replan (when there is one): its switch time.
+    pub fn release(
+        &mut self,
+        t: f64,
+        speed_mps: f64,
+        r: Option<&EnergyReserve>,
+        scheduled: Option<&ScheduledReplan>,
+        window_s: f64,
+    ) -> Option<f64> {
+        let r = r?;
+        let after_scheduled = scheduled.is_none() || self.scheduled_done;
+        if self.released || !after_scheduled || speed_mps >= r.release_below_mps {
+            return None;
+        }
+        self.released = true;
+        self.last_replan_s = t;
+        Some(t + window_s)
+    }
+
+    /// Whether the reserve is released.
+    pub fn reserve_released(&self) -> bool {
+        self.released
     }
 
     /// Whether an event check is due at `t` (no replan pending, from `earliest_s`, every
@@ -171,6 +198,45 @@ mod tests {
         assert!((fired[0].0 - 120.0).abs() < 1e-9, "{fired:?}");
         assert_eq!(fired[0].1, 125.0);
         assert_eq!(ReplanPolicy::default().scheduled(500.0, None), None);
+    }
+
+    #[test]
+    fn the_reserve_is_released_once_below_its_speed_after_the_scheduled_replan() {
+        let r = EnergyReserve {
+            speed_mps: 40.0,
+            release_below_mps: 2500.0,
+        };
+        let s = ScheduledReplan {
+            start_s: 120.0,
+            switch_s: 130.0,
+        };
+        // Speed falls 3 m/s a tick from 6400 m/s: below 2500 m/s from tick 1301 on.
+        let speed = |k: usize| 6400.0 - 3.0 * k as f64;
+        let mut p = ReplanPolicy::default();
+        assert!(!p.reserve_released());
+        let mut fired = Vec::new();
+        for (k, t) in ticks(0.0, 400.0).enumerate() {
+            p.scheduled(t, Some(&s));
+            if let Some(sw) = p.release(t, speed(k), Some(&r), Some(&s), 10.0) {
+                fired.push((k, sw - t));
+            }
+        }
+        assert_eq!(fired.len(), 1, "{fired:?}");
+        assert_eq!(fired[0].0, 1301);
+        assert!((fired[0].1 - 10.0).abs() < 1e-9);
+        assert!(p.reserve_released());
+        // Below the speed before the scheduled replan: it waits for it.
+        let mut q = ReplanPolicy::default();
+        assert_eq!(q.release(50.0, 2000.0, Some(&r), Some(&s), 10.0), None);
+        assert!(q.scheduled(120.0, Some(&s)).is_some());
+        assert_eq!(
+            q.release(120.1, 2000.0, Some(&r), Some(&s), 10.0),
+            Some(130.1)
+        );
+        // No reserve, no release.
+        let mut n = ReplanPolicy::default();
+        assert_eq!(n.release(500.0, 1000.0, None, None, 10.0), None);
+        assert!(!n.reserve_released());
     }
 
     fn event() -> EventReplan {

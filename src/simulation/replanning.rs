@@ -27,6 +27,7 @@ pub(super) fn replan(
     eta: &CoeffFactors,
     active: &Solution<12, 3>,
     switch_s: f64,
+    reserve_released: bool,
     records: &mut Vec<ReplanRecord>,
 ) -> Option<Pending> {
     let rs = &cfg.replan;
@@ -47,13 +48,20 @@ pub(super) fn replan(
     planning.limits.alpha_min_deg += m;
     planning.limits.alpha_max_deg -= m;
     planning.limits.bank_max_deg -= m;
-    let problem = ReplanProblem {
+    let mut terminal = rs.terminal;
+    let reserve = rs
+        .energy_reserve
+        .filter(|r| !reserve_released && x_plan[3] >= r.release_below_mps);
+    if let Some(r) = reserve {
+        terminal.speed_mps += r.speed_mps;
+    }
+    let mut problem = ReplanProblem {
         vehicle: planning,
         eta: *eta,
         t0_s: t_plan,
         x0: x_plan,
         cost: target_cost(rs),
-        terminal: rs.terminal,
+        terminal,
         // A late replan has less than the planner's minimum final time left.
         final_time_s: [
             t_plan + p.final_time_min_s.min(0.5 * (active.tf_s - t_plan)),
@@ -85,7 +93,14 @@ pub(super) fn replan(
         None
     } else {
         let start = Instant::now();
-        let result = problem.solve(p);
+        let mut result = problem.solve(p);
+        let unreachable = |r: &Result<Replanned, _>| matches!(r, Ok(Replanned { plan, .. }) if plan.reference.status == Status::Stalled);
+        if reserve.is_some() && unreachable(&result) {
+            // Out of reach with the reserve: the reserve is what it is for.
+            problem.terminal = rs.terminal;
+            result = problem.solve(p);
+            rec.note = "reserve released: the target was out of reach with it".into();
+        }
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
         match result {
