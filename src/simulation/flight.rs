@@ -16,7 +16,7 @@ use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
 };
 use super::replan_policy::{Pending, ReplanPolicy, coefficient_drift};
-use super::replanning::{replan, target_miss_m};
+use super::replanning::{Asked, replan, target_miss_m};
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
@@ -333,8 +333,10 @@ impl<'a> Loop<'a> {
                 &x_hat,
                 &est.eta_hat,
                 &f.active.reference,
-                switch_s,
-                f.policy.reserve_released(),
+                Asked {
+                    switch_s,
+                    reserve_released: f.policy.reserve_released(),
+                },
                 &mut f.replans,
             );
         };

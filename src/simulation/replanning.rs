@@ -17,7 +17,14 @@ use std::time::Instant;
 /// lose nothing.
 const GUESS_SAMPLES: usize = 120;
 
-/// Replan at `t` from `x0` with the factors `eta`, for a switch at `switch_s`, along the
+/// What the flight asks of a replan beside its state: the switch time, s, and whether the
+/// energy reserve is already released.
+pub(super) struct Asked {
+    pub(super) switch_s: f64,
+    pub(super) reserve_released: bool,
+}
+
+/// Replan at `t` from `x0` with the factors `eta`, for a switch at `when.switch_s`, along the
 /// `active` reference; the record is pushed to `records`, the solved reference returned to
 /// wait for its switch (None: skipped, not converged or failed).
 pub(super) fn replan(
@@ -26,10 +33,13 @@ pub(super) fn replan(
     x0: &[f64; 12],
     eta: &CoeffFactors,
     active: &Solution<12, 3>,
-    switch_s: f64,
-    reserve_released: bool,
+    when: Asked,
     records: &mut Vec<ReplanRecord>,
 ) -> Option<Pending> {
+    let Asked {
+        switch_s,
+        reserve_released,
+    } = when;
     let rs = &cfg.replan;
     let p = &rs.planner;
     // The replan starts at `t` in every case (its record, its wall time from `t`); with
