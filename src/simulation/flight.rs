@@ -343,7 +343,9 @@ impl<'a> Loop<'a> {
         if let Some(switch_s) = f.policy.scheduled(t, cfg.replan.scheduled.as_ref()) {
             ask(f, switch_s);
         }
-        let window_s = cfg.replan.event.map_or(10.0, |e| e.window_s);
+        // The release replan switches after the event replans' window (their default when
+        // the flight has none).
+        let window_s = cfg.replan.event.unwrap_or_default().window_s;
         if let Some(switch_s) = f.policy.release(
             t,
             est.nav[idx::V],

@@ -2,12 +2,15 @@
 //! navigation estimate and measured attitude, with the estimated factors, seeded by the
 //! active reference), and recording what became of it.
 
-use super::config::FlightConfig;
+use super::config::{EnergyReserve, FlightConfig, ReplanSettings};
 use super::outcome::{ReplanPath, ReplanRecord, ReplanStatus};
 use super::replan_policy::Pending;
+use crate::dynamics::idx;
 use crate::trajectory::Solution;
 use crate::trajectory::Status;
-use crate::trajectory::reentry::ReentryCost;
+use crate::trajectory::gpm::GpmError;
+use crate::trajectory::planner::PlannerSettings;
+use crate::trajectory::reentry::{ReentryCost, TerminalConditions};
 use crate::trajectory::replan::{ReplanGuess, ReplanProblem, Replanned};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use std::time::Instant;
@@ -58,20 +61,16 @@ pub(super) fn replan(
     planning.limits.alpha_min_deg += m;
     planning.limits.alpha_max_deg -= m;
     planning.limits.bank_max_deg -= m;
-    let mut terminal = rs.terminal;
     let reserve = rs
         .energy_reserve
-        .filter(|r| !reserve_released && x_plan[3] >= r.release_below_mps);
-    if let Some(r) = reserve {
-        terminal.speed_mps += r.speed_mps;
-    }
+        .filter(|r| !reserve_released && x_plan[idx::V] >= r.release_below_mps);
     let mut problem = ReplanProblem {
         vehicle: planning,
         eta: *eta,
         t0_s: t_plan,
         x0: x_plan,
         cost: target_cost(rs),
-        terminal,
+        terminal: aimed_terminal(rs, reserve.as_ref()),
         // A late replan has less than the planner's minimum final time left.
         final_time_s: [
             t_plan + p.final_time_min_s.min(0.5 * (active.tf_s - t_plan)),
@@ -103,38 +102,17 @@ pub(super) fn replan(
         None
     } else {
         let start = Instant::now();
-        let mut result = problem.solve(p);
-        let unreachable = |r: &Result<Replanned, _>| matches!(r, Ok(Replanned { plan, .. }) if plan.reference.status == Status::Stalled);
-        if reserve.is_some() && unreachable(&result) {
-            // Out of reach with the reserve: the reserve is what it is for.
-            problem.terminal = rs.terminal;
-            result = problem.solve(p);
-            rec.note = "reserve released: the target was out of reach with it".into();
-        }
+        let result = solve_spending_reserve(&mut problem, p, rs, reserve.is_some(), &mut rec);
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
         match result {
-            Ok(Replanned { plan, recovery }) => {
-                rec.iterations = plan.iterations();
-                rec.status = plan.reference.status.into();
-                rec.final_time_s = plan.reference.tf_s;
-                rec.planned_miss_m = target_miss_m(&cfg.vehicle, &plan.reference.final_state(), rs);
-                rec.recovery = Some(recovery);
-                if plan.reference.status == Status::Converged {
-                    rec.accepted = true;
-                    rec.path = ReplanPath::Switched;
-                    Some(Pending {
-                        reference: plan.reference,
-                        eta: *eta,
-                        available_s: t + wall_s,
-                        switch_s,
-                        record: records.len(),
-                    })
-                } else {
-                    rec.note = plan.reference.message.clone();
-                    None
-                }
-            }
+            Ok(solved) => record_solved(&mut rec, cfg, solved).map(|reference| Pending {
+                reference,
+                eta: *eta,
+                available_s: t + wall_s,
+                switch_s,
+                record: records.len(),
+            }),
             Err(e) => {
                 rec.status = ReplanStatus::Error;
                 rec.note = e.to_string();
@@ -149,13 +127,60 @@ pub(super) fn replan(
     out
 }
 
+/// What a solved replan writes to its record; its reference when it converged, to be flown.
+fn record_solved(
+    rec: &mut ReplanRecord,
+    cfg: &FlightConfig,
+    solved: Replanned,
+) -> Option<Solution<12, 3>> {
+    let Replanned { plan, recovery } = solved;
+    rec.iterations = plan.iterations();
+    rec.status = plan.reference.status.into();
+    rec.final_time_s = plan.reference.tf_s;
+    rec.planned_miss_m = target_miss_m(&cfg.vehicle, &plan.reference.final_state(), &cfg.replan);
+    rec.recovery = Some(recovery);
+    if plan.reference.status != Status::Converged {
+        rec.note = plan.reference.message.clone();
+        return None;
+    }
+    rec.accepted = true;
+    rec.path = ReplanPath::Switched;
+    Some(plan.reference)
+}
+
+/// The replan's terminal conditions: the settings' own, the terminal speed raised by the
+/// energy reserve while it is carried.
+fn aimed_terminal(rs: &ReplanSettings, reserve: Option<&EnergyReserve>) -> TerminalConditions {
+    let mut terminal = rs.terminal;
+    if let Some(r) = reserve {
+        terminal.speed_mps += r.speed_mps;
+    }
+    terminal
+}
+
+/// Solve `problem`; when it carries the reserve (`with_reserve`) and stalls, the target is out
+/// of reach with it, and the problem is solved again at the settings' own terminal conditions
+/// (the reserve is there to be spent), which the record's note says.
+fn solve_spending_reserve(
+    problem: &mut ReplanProblem,
+    p: &PlannerSettings,
+    rs: &ReplanSettings,
+    with_reserve: bool,
+    rec: &mut ReplanRecord,
+) -> Result<Replanned, GpmError> {
+    let result = problem.solve(p);
+    let stalled = matches!(&result, Ok(r) if r.plan.reference.status == Status::Stalled);
+    if !(with_reserve && stalled) {
+        return result;
+    }
+    problem.terminal = rs.terminal;
+    rec.note = "reserve released: the target was out of reach with it".into();
+    problem.solve(p)
+}
+
 /// Distance from `x` to the replan target, m (altitude difference and great-circle distance at
 /// the target's radius, combined).
-pub(super) fn target_miss_m(
-    v: &Vehicle,
-    x: &[f64; 12],
-    rs: &crate::simulation::config::ReplanSettings,
-) -> f64 {
+pub(super) fn target_miss_m(v: &Vehicle, x: &[f64; 12], rs: &ReplanSettings) -> f64 {
     target_cost(rs).target_miss_m(v, x)
 }
 
