@@ -55,6 +55,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         }
                     }
                 }
+                if std::env::var_os("SOLVE_REPLANS_NODES").is_some() {
+                    if let Some(pm) = r.plan.point_mass.as_ref() {
+                        for (t, (x, u)) in pm
+                            .node_times_s
+                            .iter()
+                            .zip(pm.node_states.iter().zip(&pm.node_controls))
+                        {
+                            eprintln!(
+                                "  node3: t {:7.1} h {:6.0} V {:6.1} gamma {:+.3} alpha {:5.2} bank {:+6.2}",
+                                t,
+                                x[0] - p.vehicle.earth.radius_m,
+                                x[3],
+                                x[4].to_degrees(),
+                                u[0].to_degrees(),
+                                u[1].to_degrees()
+                            );
+                        }
+                    }
+                }
                 if verbose {
                     let xf = sol.final_state();
                     let (pm_tf, pm_h) = r

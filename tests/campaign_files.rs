@@ -107,6 +107,40 @@ fn an_energy_reserve_out_of_range_is_named() {
     assert_eq!((r.speed_mps, r.release_below_mps), (40.0, 2500.0));
 }
 
+/// A replan fallback out of range, or one that would aim below the planner's 10 km floor, is
+/// refused with the key named.
+#[test]
+fn a_replan_fallback_out_of_range_is_named() {
+    let base = "name = \"x\"\nruns = 1\nseed = 1\n[flight.replan.fallback]\n";
+    for (first, max, key) in [
+        ("50.0", "8000.0", "first_drop_m"),
+        ("nan", "8000.0", "first_drop_m"),
+        ("1000.0", "500.0", "max_drop_m"),
+        // The default target is at 30 km: 20 km is the deepest drop.
+        ("1000.0", "25000.0", "max_drop_m"),
+        ("1000.0", "inf", "max_drop_m"),
+    ] {
+        let text = format!("{base}first_drop_m = {first}\nmax_drop_m = {max}\n");
+        let e = Campaign::from_toml("c.toml", &text).expect_err(&text);
+        assert_eq!(
+            e.key.as_deref(),
+            Some(format!("flight.replan.fallback.{key}").as_str()),
+            "{e}"
+        );
+    }
+    let low = "[flight.replan.target]\naltitude_m = 10050.0\n";
+    let text = format!("{base}first_drop_m = 1000.0\nmax_drop_m = 8000.0\n{low}");
+    let e = Campaign::from_toml("c.toml", &text).expect_err(&text);
+    assert_eq!(e.key.as_deref(), Some("flight.replan.fallback"), "{e}");
+    let c = Campaign::from_toml(
+        "c.toml",
+        &format!("{base}first_drop_m = 1000.0\nmax_drop_m = 8000.0\n"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let f = c.flight.replan.fallback.expect("the fallback");
+    assert_eq!((f.first_drop_m, f.max_drop_m), (1000.0, 8000.0));
+}
+
 /// A replan planner table that sets one key keeps the online values of the others.
 #[test]
 fn a_partial_replan_planner_table_keeps_the_online_settings() {

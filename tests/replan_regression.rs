@@ -115,3 +115,69 @@ fn every_captured_replan_converges_to_its_target() {
         bad.join("\n")
     );
 }
+
+/// Two event replans of lost flights, captured under the dispersion campaign's path-limit
+/// margins (docs/trajectory.md, "What a stalled replan is"): run 50's at 1170 s and run 2's
+/// at 790 s, both short of energy for the 30 km target.
+fn stalled_problems() -> Vec<(String, ReplanProblem)> {
+    include_str!("data/stalled_replans.jsonl")
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
+            let name = format!("run {} replan {}", v["run_id"], v["replan"]);
+            let p = serde_json::from_value(v["problem"].clone()).expect("a replan problem");
+            (name, p)
+        })
+        .collect()
+}
+
+/// `p` aimed `drop_m` below its target's altitude.
+fn aimed_below(p: &ReplanProblem, drop_m: f64) -> ReplanProblem {
+    let mut q = p.clone();
+    if let reentry::trajectory::reentry::ReentryCost::TargetMiss { altitude_m, .. } = &mut q.cost {
+        *altitude_m -= drop_m;
+    }
+    q
+}
+
+/// The fallback's premise (`[flight.replan.fallback]`): a target out of reach stalls, and the
+/// same problem aimed lower converges onto the lowered aim. And a stalled 3-DOF stage ends the
+/// plan without a 12-state iteration.
+#[test]
+fn a_target_out_of_reach_stalls_and_a_lower_aim_converges() {
+    let settings = PlannerSettings {
+        heat_rate_margin: 0.12,
+        dynamic_pressure_margin: 0.12,
+        ..PlannerSettings::online()
+    };
+    let set = stalled_problems();
+    assert_eq!(set.len(), 2);
+    let (name50, p50) = &set[0];
+    let (name2, p2) = &set[1];
+    assert!(name50 == "run 50 replan 1" && name2 == "run 2 replan 2");
+    let at_target = p50.solve(&settings).expect("solves");
+    assert_eq!(at_target.plan.reference.status, Status::Stalled, "{name50}");
+    let lower = aimed_below(p50, 1000.0);
+    let r = lower.solve(&settings).expect("solves");
+    let sol = &r.plan.reference;
+    let miss = lower.cost.target_miss_m(&lower.vehicle, &sol.final_state());
+    assert_eq!(sol.status, Status::Converged, "{name50} 1 km lower");
+    assert!(
+        miss < 10.0,
+        "{name50} 1 km lower misses its aim by {miss:.1} m"
+    );
+    let to_target = p50.cost.target_miss_m(&p50.vehicle, &sol.final_state());
+    assert!(
+        (to_target - 1000.0).abs() < 10.0,
+        "{name50} 1 km lower ends {to_target:.1} m from the target"
+    );
+    // Run 2 is short by more than 4 km: its 3-DOF stage stalls and the plan ends there.
+    let deep = aimed_below(p2, 4000.0);
+    assert_eq!(deep.stages(&settings), Stages::Both);
+    let r = deep.solve(&settings).expect("solves");
+    let pm = r.plan.point_mass.as_ref().expect("a 3-DOF stage");
+    assert_eq!(pm.status, Status::Stalled, "{name2} 4 km lower, 3-DOF");
+    assert_eq!(r.plan.reference.status, Status::Stalled);
+    assert_eq!(r.plan.reference.iterations, 0, "no 12-state iteration");
+}

@@ -23,6 +23,9 @@ pub enum ReplanPath {
     /// Not asked: the start lies outside the planner's domain (its state bounds), where the
     /// problem is infeasible by construction; the flight kept the active reference.
     Skipped,
+    /// The target was out of reach (the solve stalled) and the flight switched to the nearest
+    /// reachable plan over the target, aimed below it (`[flight.replan.fallback]`).
+    Fallback,
 }
 
 /// How one replan's solve ended: an entry of the `replan_status` column.
@@ -97,7 +100,7 @@ macro_rules! names {
 }
 
 names!(RunStatus, "run status", Ok => "ok", Failed => "failed", Error => "error");
-names!(ReplanPath, "replan path", Switched => "switched", Kept => "kept", Skipped => "skipped");
+names!(ReplanPath, "replan path", Switched => "switched", Kept => "kept", Skipped => "skipped", Fallback => "fallback");
 names!(
     ReplanStatus, "replan status",
     Converged => "converged",

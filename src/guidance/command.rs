@@ -104,8 +104,13 @@ impl CommandModel {
     }
 
     /// Hold the command inside flow-angle limits `lo`…`hi` (α, β, σ), rad: a command past a
-    /// limit is put back on it and its rate away from the limit removed, the body rates
-    /// re-derived from eq. 2 so the command stays consistent. Returns true if it acted.
+    /// limit is put back on it and its rate away from the limit removed, and a command
+    /// approaching a limit does so no faster than it can stop there at the angular
+    /// accelerations `brake_rad_s2` (the rate toward the limit at most √(2·a·room)); the body
+    /// rates are re-derived from eq. 2 so the command stays consistent. A command that stops
+    /// at a limit in one step asks the attitude loop for an infinite deceleration, and the
+    /// loop overshoots: 1.1° past 35° AOA from a 2.2°/s approach at 8.5 kPa (dispersion run
+    /// 72, docs/guidance.md). Returns true if the command was put back on a limit.
     pub fn limit(
         &mut self,
         vehicle: &Vehicle,
@@ -113,26 +118,32 @@ impl CommandModel {
         pm: &[f64; 6],
         lo: &[f64; 3],
         hi: &[f64; 3],
+        brake_rad_s2: &[f64; 3],
     ) -> bool {
-        let out = (0..3).any(|i| self.state[i] > hi[i] || self.state[i] < lo[i]);
-        if !out {
-            return false;
-        }
         let d = Self::rhs(vehicle, eta, pm, &self.state, &self.moment_n_m);
         let mut rates = [d[0], d[1], d[2]];
+        let mut clamped = false;
+        let mut acted = false;
         for i in 0..3 {
             if self.state[i] > hi[i] {
                 self.state[i] = hi[i];
-                rates[i] = rates[i].min(0.0);
+                clamped = true;
             } else if self.state[i] < lo[i] {
                 self.state[i] = lo[i];
-                rates[i] = rates[i].max(0.0);
+                clamped = true;
             }
+            let up = (2.0 * brake_rad_s2[i] * (hi[i] - self.state[i]).max(0.0)).sqrt();
+            let down = -(2.0 * brake_rad_s2[i] * (self.state[i] - lo[i]).max(0.0)).sqrt();
+            let r = rates[i].clamp(down, up);
+            acted |= r != rates[i];
+            rates[i] = r;
         }
-        let s = self.state;
-        let w = body_rates_for_angle_rates(vehicle, eta, pm, [s[0], s[1], s[2]], rates);
-        self.state[3..6].copy_from_slice(&w);
-        true
+        if clamped || acted {
+            let s = self.state;
+            let w = body_rates_for_angle_rates(vehicle, eta, pm, [s[0], s[1], s[2]], rates);
+            self.state[3..6].copy_from_slice(&w);
+        }
+        clamped
     }
 
     /// Re-seed from the measured attitude `att` if any flow angle is further than `leash_rad`
@@ -144,5 +155,99 @@ impl CommandModel {
             self.reseeds += 1;
         }
         far
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A point-mass state of the first minutes of the mission: 58 km, 6300 m/s, level.
+    fn pm(v: &Vehicle) -> [f64; 6] {
+        [v.earth.radius_m + 58_000.0, 0.0, 0.0, 6300.0, 0.0, 0.5]
+    }
+
+    /// A command at `angles` moving at the flow-angle `rates` (eq. 2), rad and rad/s.
+    fn moving(v: &Vehicle, angles: [f64; 3], rates: [f64; 3]) -> CommandModel {
+        let eta = CoeffFactors::NOMINAL;
+        let w = body_rates_for_angle_rates(v, &eta, &pm(v), angles, rates);
+        CommandModel::new([angles[0], angles[1], angles[2], w[0], w[1], w[2]])
+    }
+
+    #[test]
+    fn a_command_approaching_a_limit_can_stop_there() {
+        let v = Vehicle::default();
+        let eta = CoeffFactors::NOMINAL;
+        let d = f64::to_radians;
+        let (lo, hi) = ([d(-4.0), d(-4.0), d(-88.0)], [d(34.0), d(4.0), d(88.0)]);
+        let brake = [d(0.6), d(3.0), d(3.0)];
+        // 0.5° below the AOA ceiling at 2.2°/s: at 0.6°/s² it stops in 0.77° only if it
+        // slows to √(2·0.6·0.5) = 0.77°/s first.
+        let mut c = moving(&v, [d(33.5), 0.0, d(-40.0)], [d(2.2), 0.0, d(-1.0)]);
+        assert!(!c.limit(&v, &eta, &pm(&v), &lo, &hi, &brake));
+        let r = c.command(&v, &eta, &pm(&v)).angle_rates_rad_s;
+        let stop = (2.0 * brake[0] * d(0.5)).sqrt();
+        assert!(
+            (r[0] - stop).abs() < 1e-9,
+            "AOA rate {:.4}°/s, braking curve {:.4}°/s",
+            r[0].to_degrees(),
+            stop.to_degrees()
+        );
+        // The bank, 48° from its limit at 1°/s, is left alone.
+        assert!(
+            (r[2] - d(-1.0)).abs() < 1e-9,
+            "bank rate {}",
+            r[2].to_degrees()
+        );
+        // Far from every limit nothing changes.
+        let free = moving(&v, [d(20.0), 0.0, d(-40.0)], [d(2.2), 0.0, d(-1.0)]);
+        let mut c = free;
+        assert!(!c.limit(&v, &eta, &pm(&v), &lo, &hi, &brake));
+        assert_eq!(c.state, free.state);
+        // Past the ceiling: put back on it, the outward rate removed.
+        let mut c = moving(&v, [d(34.2), 0.0, d(-40.0)], [d(0.5), 0.0, 0.0]);
+        assert!(c.limit(&v, &eta, &pm(&v), &lo, &hi, &brake));
+        let r = c.command(&v, &eta, &pm(&v)).angle_rates_rad_s;
+        assert!(
+            (c.state[0] - hi[0]).abs() < 1e-15 && r[0].abs() < 1e-9,
+            "{}",
+            r[0]
+        );
+    }
+
+    /// Flown forward under the largest moment toward the ceiling, the braked command slows
+    /// down on the braking curve and arrives at the ceiling at a rate the attitude loop can
+    /// stop: within 0.1° of it, at most √(2·0.6°/s²·0.1°) = 0.35°/s (unbraked: 2.2°/s and
+    /// more).
+    #[test]
+    fn a_braked_command_arrives_at_the_ceiling_slowly() {
+        let v = Vehicle::default();
+        let eta = CoeffFactors::NOMINAL;
+        let d = f64::to_radians;
+        let (lo, hi) = ([d(-4.0), d(-4.0), d(-88.0)], [d(34.0), d(4.0), d(88.0)]);
+        let brake = [d(0.6), d(3.0), d(3.0)];
+        let mut c = moving(&v, [d(28.0), 0.0, d(-40.0)], [d(2.2), 0.0, 0.0]);
+        c.moment_n_m = [0.0, 1.5 * 3.98, 0.0];
+        let p = pm(&v);
+        let mut near_rate: f64 = 0.0;
+        for _ in 0..1500 {
+            c.limit(&v, &eta, &p, &lo, &hi, &brake);
+            let cmd = c.command(&v, &eta, &p);
+            if hi[0] - c.state[0] < d(0.1) {
+                near_rate = near_rate.max(cmd.angle_rates_rad_s[0]);
+            }
+            c.advance(&v, &eta, &p, &cmd, 0.02);
+        }
+        c.limit(&v, &eta, &p, &lo, &hi, &brake);
+        assert!(
+            near_rate <= d(0.35),
+            "arrives at {:.3}°/s",
+            near_rate.to_degrees()
+        );
+        assert!(
+            (c.state[0] - hi[0]).abs() < d(0.05),
+            "ends at {:.3}°",
+            c.state[0].to_degrees()
+        );
     }
 }

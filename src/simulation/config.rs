@@ -267,6 +267,19 @@ pub struct EnergyReserve {
     pub release_below_mps: f64,
 }
 
+/// The fallback of a replan whose target is out of reach (its solve stalled): the nearest
+/// reachable point over the target, found by aiming `first_drop_m` below the target's
+/// altitude, then twice as far, and so on up to `max_drop_m`; the first aim that converges is
+/// flown, so the flight keeps a reference it can follow instead of one it cannot reach.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplanFallback {
+    /// First drop of the aimed altitude below the target's, m.
+    pub first_drop_m: f64,
+    /// Largest drop tried, m.
+    pub max_drop_m: f64,
+}
+
 /// Event-driven replanning: replan when the coefficients the active reference was planned
 /// with no longer predict, along the rest of that reference, what the estimator now believes.
 ///
@@ -293,6 +306,10 @@ pub struct EventReplan {
     pub window_s: f64,
     /// Largest number of event-driven replans.
     pub max_replans: usize,
+    /// Also replan when the estimated altitude is further than this from the active
+    /// reference's, m (∞: never): a flight that has left its reference by that much flies a
+    /// reference it may no longer reach, whatever the coefficients say.
+    pub altitude_error_m: f64,
 }
 
 impl Default for EventReplan {
@@ -306,6 +323,7 @@ impl Default for EventReplan {
             min_remaining_s: 200.0,
             window_s: 10.0,
             max_replans: 3,
+            altitude_error_m: f64::INFINITY,
         }
     }
 }
@@ -335,6 +353,8 @@ pub struct ReplanSettings {
     pub plan_from_switch: bool,
     /// An energy reserve until the low-speed coefficients are seen, if any.
     pub energy_reserve: Option<EnergyReserve>,
+    /// Where a replan whose target is out of reach aims instead, if anywhere.
+    pub fallback: Option<ReplanFallback>,
     /// Planner settings of the online problem; keys left out keep their online values
     /// ([`PlannerSettings::online`]), not the offline ones.
     #[serde(deserialize_with = "online_planner")]
@@ -351,6 +371,7 @@ impl Default for ReplanSettings {
             limit_margin_deg: 1.0,
             plan_from_switch: false,
             energy_reserve: None,
+            fallback: None,
             planner: PlannerSettings::online(),
         }
     }
@@ -541,6 +562,12 @@ impl FlightConfig {
             ] {
                 require_finite(name, v).map_err(|e| e.within("replan.event"))?;
             }
+            if p.altitude_error_m.is_nan() || p.altitude_error_m < 100.0 {
+                return Err(Invalid::new(
+                    "replan.event.altitude_error_m",
+                    format!("must be at least 100 (or inf), got {}", p.altitude_error_m),
+                ));
+            }
         }
         require_nonnegative("limit_margin_deg", self.replan.limit_margin_deg)
             .map_err(|e| e.within("replan"))?;
@@ -549,6 +576,20 @@ impl FlightConfig {
                 .map_err(|e| e.within("replan.energy_reserve"))?;
             crate::config::require_within("release_below_mps", r.release_below_mps, 300.0, 8000.0)
                 .map_err(|e| e.within("replan.energy_reserve"))?;
+        }
+        if let Some(f) = &self.replan.fallback {
+            // Every aim stays above the planner's 10 km altitude floor (its state bound).
+            let deepest_m = self.replan.target.altitude_m - 10_000.0;
+            if deepest_m < 100.0 {
+                return Err(Invalid::new(
+                    "replan.fallback",
+                    "needs a target at least 100 m above the planner's 10 km altitude floor",
+                ));
+            }
+            let within = crate::config::require_within;
+            within("first_drop_m", f.first_drop_m, 100.0, deepest_m)
+                .and_then(|()| within("max_drop_m", f.max_drop_m, f.first_drop_m, deepest_m))
+                .map_err(|e| e.within("replan.fallback"))?;
         }
         self.replan
             .planner

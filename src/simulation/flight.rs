@@ -368,7 +368,11 @@ impl<'a> Loop<'a> {
                 e.significance,
             );
             let remaining_s = f.active.reference.tf_s - t;
-            if let Some(switch_s) = f.policy.event_fires(t, &e, remaining_s, drift) {
+            let altitude_error_m = est.nav[idx::R] - f.active.reference.state_at(t)[idx::R];
+            if let Some(switch_s) =
+                f.policy
+                    .event_fires(t, &e, remaining_s, drift, altitude_error_m)
+            {
                 ask(f, switch_s);
             }
         }
@@ -464,9 +468,11 @@ impl<'a> Loop<'a> {
         // The bounds hold for the command issued: a command re-seeded from an attitude beyond
         // the path guard's bank bound goes back on it before the attitude loop sees it.
         let (lo, hi) = lim.with_guard(f.guard.bounds());
-        f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi);
-        let cmd = f.cmd_model.command(&v, &est.eta_g, &est.nav);
         let q_hat = self.dynamic_pressure(est.nav[idx::R], est.nav[idx::V]);
+        let brake = lim.brake_at(&v, q_hat);
+        f.cmd_model
+            .limit(&v, &est.eta_g, &est.nav, &lo, &hi, &brake);
+        let cmd = f.cmd_model.command(&v, &est.eta_g, &est.nav);
         let m_c = self.smc.moments(
             &v,
             &est.eta_g,
@@ -480,7 +486,9 @@ impl<'a> Loop<'a> {
         let eff = self.effectiveness(f.t);
         f.x = self.step_truth(&f.x, &delta_c, eff, h);
         f.cmd_model.advance(&v, &est.eta_g, &est.nav, &cmd, h);
-        if f.cmd_model.limit(&v, &est.eta_g, &est.nav, &lo, &hi) {
+        if f.cmd_model
+            .limit(&v, &est.eta_g, &est.nav, &lo, &hi, &brake)
+        {
             f.out.command_limited_s += h;
         }
         let c = &f.cmd_model.state;

@@ -105,20 +105,23 @@ impl ReplanPolicy {
         true
     }
 
-    /// After a check measured `drift` with `remaining_s` left on the active reference:
-    /// whether to replan now (at most `max_replans`, `min_interval_s` apart, not with less
-    /// than `min_remaining_s` left, only above `threshold`), and if so its switch time.
+    /// After a check measured `drift` and the altitude error `altitude_error_m` with
+    /// `remaining_s` left on the active reference: whether to replan now (at most
+    /// `max_replans`, `min_interval_s` apart, not with less than `min_remaining_s` left, only
+    /// with the drift above `threshold` or the altitude error beyond `e.altitude_error_m`),
+    /// and if so its switch time.
     pub fn event_fires(
         &mut self,
         t: f64,
         e: &EventReplan,
         remaining_s: f64,
         drift: f64,
+        altitude_error_m: f64,
     ) -> Option<f64> {
         let fires = self.event_replans < e.max_replans
             && t - self.last_replan_s >= e.min_interval_s - TICK_S
             && remaining_s >= e.min_remaining_s
-            && drift > e.threshold;
+            && (drift > e.threshold || altitude_error_m.abs() > e.altitude_error_m);
         if !fires {
             return None;
         }
@@ -272,7 +275,7 @@ mod tests {
         for t in (0..=(tf as usize)).map(|s| s as f64) {
             if p.event_check_due(t, &e, false) {
                 checks.push(t);
-                if let Some(sw) = p.event_fires(t, &e, tf - t, drift(t)) {
+                if let Some(sw) = p.event_fires(t, &e, tf - t, drift(t), 0.0) {
                     fired.push((t, sw));
                 }
             }
@@ -303,6 +306,24 @@ mod tests {
         // The scheduled replan counts for the spacing (not for the count).
         let (_, fired) = flight(1000.0, |_| 0.02, Some(120.0));
         assert_eq!(fired, [(220.0, 230.0), (320.0, 330.0), (420.0, 430.0)]);
+    }
+
+    #[test]
+    fn an_altitude_error_beyond_its_bound_fires_without_drift() {
+        let e = EventReplan {
+            altitude_error_m: 1500.0,
+            ..event()
+        };
+        let mut p = ReplanPolicy::default();
+        // 1.4 km below the reference: not yet; 1.6 km below or above: a replan.
+        assert_eq!(p.event_fires(300.0, &e, 1000.0, 0.0, -1400.0), None);
+        assert_eq!(p.event_fires(310.0, &e, 1000.0, 0.0, -1600.0), Some(320.0));
+        // Spaced like every event replan.
+        assert_eq!(p.event_fires(350.0, &e, 1000.0, 0.0, 1600.0), None);
+        assert_eq!(p.event_fires(410.0, &e, 1000.0, 0.0, 1600.0), Some(420.0));
+        // Off by default.
+        let mut p = ReplanPolicy::default();
+        assert_eq!(p.event_fires(300.0, &event(), 1000.0, 0.0, -9000.0), None);
     }
 
     #[test]

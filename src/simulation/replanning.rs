@@ -2,7 +2,7 @@
 //! navigation estimate and measured attitude, with the estimated factors, seeded by the
 //! active reference), and recording what became of it.
 
-use super::config::{EnergyReserve, FlightConfig, ReplanSettings};
+use super::config::{EnergyReserve, FlightConfig, ReplanFallback, ReplanSettings};
 use super::outcome::{ReplanPath, ReplanRecord, ReplanStatus};
 use super::replan_policy::Pending;
 use crate::dynamics::idx;
@@ -102,17 +102,25 @@ pub(super) fn replan(
         None
     } else {
         let start = Instant::now();
-        let result = solve_spending_reserve(&mut problem, p, rs, reserve.is_some(), &mut rec);
+        let result = solve_spending_reserve(&mut problem, p, rs, reserve.is_some(), &mut rec)
+            .and_then(|solved| match rs.fallback {
+                Some(f) if solved.plan.reference.status == Status::Stalled => {
+                    fall_back(&problem, p, &f, solved, start, &mut rec)
+                }
+                _ => Ok((solved, None)),
+            });
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
         match result {
-            Ok(solved) => record_solved(&mut rec, cfg, solved).map(|reference| Pending {
-                reference,
-                eta: *eta,
-                available_s: t + wall_s,
-                switch_s,
-                record: records.len(),
-            }),
+            Ok((solved, drop_m)) => {
+                record_solved(&mut rec, cfg, solved, drop_m).map(|reference| Pending {
+                    reference,
+                    eta: *eta,
+                    available_s: t + wall_s,
+                    switch_s,
+                    record: records.len(),
+                })
+            }
             Err(e) => {
                 rec.status = ReplanStatus::Error;
                 rec.note = e.to_string();
@@ -127,18 +135,33 @@ pub(super) fn replan(
     out
 }
 
-/// What a solved replan writes to its record; its reference when it converged, to be flown.
+/// What a solved replan writes to its record; its reference when it is to be flown: converged
+/// to the target, or the fallback's plan aimed `drop_m` below a target out of reach (the
+/// record keeps the target solve's `stalled`, the path says `fallback`).
 fn record_solved(
     rec: &mut ReplanRecord,
     cfg: &FlightConfig,
     solved: Replanned,
+    drop_m: Option<f64>,
 ) -> Option<Solution<12, 3>> {
     let Replanned { plan, recovery } = solved;
-    rec.iterations = plan.iterations();
-    rec.status = plan.reference.status.into();
+    rec.iterations += plan.iterations();
     rec.final_time_s = plan.reference.tf_s;
     rec.planned_miss_m = target_miss_m(&cfg.vehicle, &plan.reference.final_state(), &cfg.replan);
     rec.recovery = Some(recovery);
+    if let Some(drop_m) = drop_m {
+        rec.status = ReplanStatus::Stalled;
+        let sep = if rec.note.is_empty() { "" } else { "; " };
+        rec.note = format!(
+            "{}{sep}target out of reach (stalled): flying the nearest reachable plan, aimed \
+             {drop_m:.0} m below it",
+            rec.note
+        );
+        rec.accepted = true;
+        rec.path = ReplanPath::Fallback;
+        return Some(plan.reference);
+    }
+    rec.status = plan.reference.status.into();
     if plan.reference.status != Status::Converged {
         rec.note = plan.reference.message.clone();
         return None;
@@ -146,6 +169,52 @@ fn record_solved(
     rec.accepted = true;
     rec.path = ReplanPath::Switched;
     Some(plan.reference)
+}
+
+/// The fallback of a replan that stalled (`stalled`): the same problem aimed `first_drop_m`
+/// below the target's altitude, then twice as far, up to `max_drop_m`; the first aim that
+/// converges and its drop, m, or the stalled solve when none does within the planner's
+/// wall-time budget, counted from the replan's start `started`. Each aim out of reach costs a 3-DOF stage only (the 12-state stage is
+/// not run after a stalled 3-DOF one).
+fn fall_back(
+    problem: &ReplanProblem,
+    p: &PlannerSettings,
+    f: &ReplanFallback,
+    stalled: Replanned,
+    started: Instant,
+    rec: &mut ReplanRecord,
+) -> Result<(Replanned, Option<f64>), GpmError> {
+    let ReentryCost::TargetMiss { altitude_m, .. } = problem.cost else {
+        return Ok((stalled, None));
+    };
+    let mut aimed = problem.clone();
+    let mut drop_m = f.first_drop_m;
+    loop {
+        // The ladder shares the replan's wall-time budget (from `started`): the replan is
+        // due at its switch.
+        let left_s = p.time_limit_s - started.elapsed().as_secs_f64();
+        if drop_m > f.max_drop_m || left_s <= 0.0 {
+            return Ok((stalled, None));
+        }
+        if let ReentryCost::TargetMiss {
+            altitude_m: ref mut a,
+            ..
+        } = aimed.cost
+        {
+            *a = altitude_m - drop_m;
+        }
+        let budget = PlannerSettings {
+            time_limit_s: left_s,
+            ..*p
+        };
+        let solved = aimed.solve(&budget)?;
+        if solved.plan.reference.status == Status::Converged {
+            rec.iterations += stalled.plan.iterations();
+            return Ok((solved, Some(drop_m)));
+        }
+        rec.iterations += solved.plan.iterations();
+        drop_m *= 2.0;
+    }
 }
 
 /// The replan's terminal conditions: the settings' own, the terminal speed raised by the
@@ -172,6 +241,9 @@ fn solve_spending_reserve(
     let stalled = matches!(&result, Ok(r) if r.plan.reference.status == Status::Stalled);
     if !(with_reserve && stalled) {
         return result;
+    }
+    if let Ok(first) = &result {
+        rec.iterations += first.plan.iterations();
     }
     problem.terminal = rs.terminal;
     rec.note = "reserve released: the target was out of reach with it".into();

@@ -2,7 +2,7 @@
 //! two-stage solve (point-mass optimum, then the 12-state problem from it) and the plan it
 //! returns.
 
-use super::gpm::{Gpm, GpmError, ScpSettings, Solution};
+use super::gpm::{Gpm, GpmError, ScpSettings, Solution, Status};
 use super::mesh::Mesh;
 use super::point_mass_stage::{
     PointMassProblem, guess_from_point_mass, point_mass_guess, point_mass_spec,
@@ -377,6 +377,24 @@ pub fn plan_stages(
         Stages::TwelveStateOnly => (None, guess.clone()),
     };
     problem.moment_weight = settings.moment_weight;
+    // The 3-DOF problem is a relaxation of the 12-state one (no rate or moment limits): when
+    // it stalls the target is out of reach for both, and the 12-state stage would only stall
+    // too, a few seconds later (28 of 28 captured stalled replans, docs/trajectory.md).
+    if let Some(pm) = point_mass.as_ref().filter(|p| p.status == Status::Stalled) {
+        let message = format!("the 3-DOF stage stalled: {}", pm.message);
+        let reference = Gpm::new(&spec, &mesh, scp)?.unsolved(
+            &problem,
+            &spec,
+            &guess12,
+            Status::Stalled,
+            message,
+        )?;
+        return Ok(Plan {
+            point_mass,
+            reference,
+            wall_s: start.elapsed().as_secs_f64(),
+        });
+    }
     // The 12-state stage gets what is left of the budget (at least a little, so that it
     // reports its own status rather than none).
     let left_s = (settings.time_limit_s - start.elapsed().as_secs_f64()).max(1e-3);
