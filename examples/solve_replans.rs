@@ -6,6 +6,9 @@
 //! ```sh
 //! cargo run --release --example solve_replans -- tests/data/replan_problems.jsonl 'recovery_s = 30.0'
 //! ```
+//!
+//! `SOLVE_REPLANS_VERBOSE=1` adds each iteration and the final state, `SOLVE_REPLANS_NODES=1`
+//! the 3-DOF stage's nodes (an example may read the environment; the library does not).
 
 use reentry::trajectory::planner::PlannerSettings;
 use reentry::trajectory::replan::ReplanProblem;
@@ -55,23 +58,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         }
                     }
                 }
-                if std::env::var_os("SOLVE_REPLANS_NODES").is_some() {
-                    if let Some(pm) = r.plan.point_mass.as_ref() {
-                        for (t, (x, u)) in pm
-                            .node_times_s
-                            .iter()
-                            .zip(pm.node_states.iter().zip(&pm.node_controls))
-                        {
-                            eprintln!(
-                                "  node3: t {:7.1} h {:6.0} V {:6.1} gamma {:+.3} alpha {:5.2} bank {:+6.2}",
-                                t,
-                                x[0] - p.vehicle.earth.radius_m,
-                                x[3],
-                                x[4].to_degrees(),
-                                u[0].to_degrees(),
-                                u[1].to_degrees()
-                            );
-                        }
+                // The 3-DOF stage's nodes (h, V, γ, α, σ), to see where a stalled plan sits.
+                if std::env::var_os("SOLVE_REPLANS_NODES").is_some()
+                    && let Some(pm) = r.plan.point_mass.as_ref()
+                {
+                    let nodes = pm.node_states.iter().zip(&pm.node_controls);
+                    for (t, (x, u)) in pm.node_times_s.iter().zip(nodes) {
+                        eprintln!(
+                            "  node3: t {:7.1} h {:6.0} V {:6.1} gamma {:+.3} alpha {:5.2} bank {:+6.2}",
+                            t,
+                            x[0] - p.vehicle.earth.radius_m,
+                            x[3],
+                            x[4].to_degrees(),
+                            u[0].to_degrees(),
+                            u[1].to_degrees()
+                        );
                     }
                 }
                 if verbose {
