@@ -16,7 +16,7 @@ pub use dataset::{Expected, MAX_SHARDS, Results, ShardGap};
 use polars::prelude::*;
 use reentry_schema::run as cols;
 use reentry_schema::status::split_list;
-use reentry_schema::{ReplanStatus, RunStatus};
+use reentry_schema::{ReplanPath, ReplanStatus, RunStatus};
 use serde::Serialize;
 use std::path::Path;
 
@@ -117,6 +117,10 @@ pub struct ReplanStats {
     pub converged: usize,
     /// Not asked: the start lay outside the planner's domain.
     pub skipped: usize,
+    /// Asked replans whose target was out of reach and whose flight took the fallback's
+    /// nearest reachable plan instead (`replan_path` = `fallback`; their status stays
+    /// `stalled`).
+    pub fallbacks: usize,
     /// Replans per status, most frequent first.
     pub status_counts: Vec<(String, usize)>,
     /// Wall time of one asked replan, s: 50th and 99th percentiles and the largest.
@@ -159,6 +163,16 @@ fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
     if asked + skipped == 0 {
         return Ok(None);
     }
+    // Datasets without the path column (older writers, hand-made tests) have no fallbacks.
+    let fallbacks = if has(cols::REPLAN_PATH.name) {
+        r.strs(cols::REPLAN_PATH.name)?
+            .iter()
+            .flat_map(|p| split_list(p.as_deref()))
+            .filter(|p| p.parse::<ReplanPath>().ok() == Some(ReplanPath::Fallback))
+            .count()
+    } else {
+        0
+    };
     let mut status_counts: Vec<(String, usize)> = counts.into_iter().collect();
     status_counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
     let q = stats::percentiles(&asked_walls, &[50.0, 99.0, 100.0]);
@@ -166,6 +180,7 @@ fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
         asked,
         converged,
         skipped,
+        fallbacks,
         status_counts,
         wall_s: (q[0], q[1], q[2]),
     }))

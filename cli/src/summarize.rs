@@ -75,10 +75,11 @@ fn percentiles(s: &Summary) -> Outcome {
             100.0 * rp.converged as f64 / rp.asked as f64
         };
         outln!(
-            "replans: {} asked, {} converged ({share:.1} %), {} skipped; {}; wall time per replan p50 {:.3} s, p99 {:.3} s, max {:.3} s",
+            "replans: {} asked, {} converged ({share:.1} %), {} skipped, {} flew a fallback; {}; wall time per replan p50 {:.3} s, p99 {:.3} s, max {:.3} s",
             rp.asked,
             rp.converged,
             rp.skipped,
+            rp.fallbacks,
             counts_line(&rp.status_counts),
             rp.wall_s.0,
             rp.wall_s.1,

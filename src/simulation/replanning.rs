@@ -105,7 +105,7 @@ pub(super) fn replan(
         let result = solve_spending_reserve(&mut problem, p, rs, reserve.is_some(), &mut rec)
             .and_then(|solved| match rs.fallback {
                 Some(f) if solved.plan.reference.status == Status::Stalled => {
-                    fall_back(&problem, p, &f, solved, start, &mut rec)
+                    fall_back(&problem, p, &f, solved, &mut rec)
                 }
                 _ => Ok((solved, None)),
             });
@@ -173,15 +173,17 @@ fn record_solved(
 
 /// The fallback of a replan that stalled (`stalled`): the same problem aimed `first_drop_m`
 /// below the target's altitude, then twice as far, up to `max_drop_m`; the first aim that
-/// converges and its drop, m, or the stalled solve when none does within the planner's
-/// wall-time budget, counted from the replan's start `started`. Each aim out of reach costs a 3-DOF stage only (the 12-state stage is
-/// not run after a stalled 3-DOF one).
+/// converges and its drop, m, or the stalled solve when none does. Each aim has the planner's
+/// own wall-time budget; the ladder is bounded by its length (four aims for 1–8 km), and an
+/// aim out of reach costs a 3-DOF stage only (the 12-state stage is not run after a stalled
+/// 3-DOF one). A budget shared with the whole replan was measured and not kept: the 12-state
+/// stall before the ladder spends most of it, and the campaign lost 35 flights instead of 26
+/// (docs/simulation.md, session 12).
 fn fall_back(
     problem: &ReplanProblem,
     p: &PlannerSettings,
     f: &ReplanFallback,
     stalled: Replanned,
-    started: Instant,
     rec: &mut ReplanRecord,
 ) -> Result<(Replanned, Option<f64>), GpmError> {
     let ReentryCost::TargetMiss { altitude_m, .. } = problem.cost else {
@@ -189,13 +191,7 @@ fn fall_back(
     };
     let mut aimed = problem.clone();
     let mut drop_m = f.first_drop_m;
-    loop {
-        // The ladder shares the replan's wall-time budget (from `started`): the replan is
-        // due at its switch.
-        let left_s = p.time_limit_s - started.elapsed().as_secs_f64();
-        if drop_m > f.max_drop_m || left_s <= 0.0 {
-            return Ok((stalled, None));
-        }
+    while drop_m <= f.max_drop_m {
         if let ReentryCost::TargetMiss {
             altitude_m: ref mut a,
             ..
@@ -203,11 +199,7 @@ fn fall_back(
         {
             *a = altitude_m - drop_m;
         }
-        let budget = PlannerSettings {
-            time_limit_s: left_s,
-            ..*p
-        };
-        let solved = aimed.solve(&budget)?;
+        let solved = aimed.solve(p)?;
         if solved.plan.reference.status == Status::Converged {
             rec.iterations += stalled.plan.iterations();
             return Ok((solved, Some(drop_m)));
@@ -215,6 +207,7 @@ fn fall_back(
         rec.iterations += solved.plan.iterations();
         drop_m *= 2.0;
     }
+    Ok((stalled, None))
 }
 
 /// The replan's terminal conditions: the settings' own, the terminal speed raised by the
