@@ -10,7 +10,11 @@ use reentry::trajectory::planner::{PlannerSettings, Stages};
 use reentry::trajectory::replan::ReplanProblem;
 
 fn problems() -> Vec<(String, ReplanProblem)> {
-    let text = include_str!("data/replan_problems.jsonl");
+    named_problems(include_str!("data/replan_problems.jsonl"))
+}
+
+/// The problems of a JSON-lines capture, each named by its run and replan index.
+fn named_problems(text: &str) -> Vec<(String, ReplanProblem)> {
     text.lines()
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
@@ -120,16 +124,7 @@ fn every_captured_replan_converges_to_its_target() {
 /// margins (docs/trajectory.md, "What a stalled replan is"): run 50's at 1170 s and run 2's
 /// at 790 s, both short of energy for the 30 km target.
 fn stalled_problems() -> Vec<(String, ReplanProblem)> {
-    include_str!("data/stalled_replans.jsonl")
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: serde_json::Value = serde_json::from_str(l).expect("a JSON line");
-            let name = format!("run {} replan {}", v["run_id"], v["replan"]);
-            let p = serde_json::from_value(v["problem"].clone()).expect("a replan problem");
-            (name, p)
-        })
-        .collect()
+    named_problems(include_str!("data/stalled_replans.jsonl"))
 }
 
 /// `p` aimed `drop_m` below its target's altitude.
