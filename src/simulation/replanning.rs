@@ -102,13 +102,7 @@ pub(super) fn replan(
         None
     } else {
         let start = Instant::now();
-        let result = solve_spending_reserve(&mut problem, p, rs, reserve.is_some(), &mut rec)
-            .and_then(|solved| match rs.fallback {
-                Some(f) if solved.plan.reference.status == Status::Stalled => {
-                    fall_back(&problem, p, &f, solved, &mut rec)
-                }
-                _ => Ok((solved, None)),
-            });
+        let result = solve_or_fall_back(&mut problem, p, rs, reserve.is_some(), &mut rec);
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
         match result {
@@ -169,6 +163,25 @@ fn record_solved(
     rec.accepted = true;
     rec.path = ReplanPath::Switched;
     Some(plan.reference)
+}
+
+/// Solve `problem` (spending a stalled reserve), and when its target is out of reach (the
+/// solve stalled) fall back to the nearest reachable aim, if the settings have a fallback:
+/// the plan to fly and the drop of its aim, m (None: aimed at the target itself).
+fn solve_or_fall_back(
+    problem: &mut ReplanProblem,
+    p: &PlannerSettings,
+    rs: &ReplanSettings,
+    with_reserve: bool,
+    rec: &mut ReplanRecord,
+) -> Result<(Replanned, Option<f64>), GpmError> {
+    let solved = solve_spending_reserve(problem, p, rs, with_reserve, rec)?;
+    match rs.fallback {
+        Some(f) if solved.plan.reference.status == Status::Stalled => {
+            fall_back(problem, p, &f, solved, rec)
+        }
+        _ => Ok((solved, None)),
+    }
 }
 
 /// The fallback of a replan that stalled (`stalled`): the same problem aimed `first_drop_m`
