@@ -167,6 +167,20 @@ mod tests {
         [v.earth.radius_m + 58_000.0, 0.0, 0.0, 6300.0, 0.0, 0.5]
     }
 
+    /// The command box (α, β, σ within −4…34°, ±4°, ±88°, rad) and the braking decelerations
+    /// of the guidance moment's bound over the inertias (1.5 × the planning moments: 0.6, 3
+    /// and 3 °/s² for the default vehicle), rad/s².
+    fn box_and_brake(v: &Vehicle) -> ([f64; 3], [f64; 3], [f64; 3]) {
+        let d = f64::to_radians;
+        let m = v.planning_moment_max_n_m().map(|m| 1.5 * m);
+        let i = v.inertia_kg_m2();
+        (
+            [d(-4.0), d(-4.0), d(-88.0)],
+            [d(34.0), d(4.0), d(88.0)],
+            [m[1] / i[1], m[2] / i[2], m[0] / i[0]],
+        )
+    }
+
     /// A command at `angles` moving at the flow-angle `rates` (eq. 2), rad and rad/s.
     fn moving(v: &Vehicle, angles: [f64; 3], rates: [f64; 3]) -> CommandModel {
         let eta = CoeffFactors::NOMINAL;
@@ -179,8 +193,12 @@ mod tests {
         let v = Vehicle::default();
         let eta = CoeffFactors::NOMINAL;
         let d = f64::to_radians;
-        let (lo, hi) = ([d(-4.0), d(-4.0), d(-88.0)], [d(34.0), d(4.0), d(88.0)]);
-        let brake = [d(0.6), d(3.0), d(3.0)];
+        let (lo, hi, brake) = box_and_brake(&v);
+        assert!(
+            (brake[0] - d(0.6)).abs() < d(0.01),
+            "pitch braking {}",
+            brake[0].to_degrees()
+        );
         // 0.5° below the AOA ceiling at 2.2°/s: at 0.6°/s² it stops in 0.77° only if it
         // slows to √(2·0.6·0.5) = 0.77°/s first.
         let mut c = moving(&v, [d(33.5), 0.0, d(-40.0)], [d(2.2), 0.0, d(-1.0)]);
@@ -224,10 +242,15 @@ mod tests {
         let v = Vehicle::default();
         let eta = CoeffFactors::NOMINAL;
         let d = f64::to_radians;
-        let (lo, hi) = ([d(-4.0), d(-4.0), d(-88.0)], [d(34.0), d(4.0), d(88.0)]);
-        let brake = [d(0.6), d(3.0), d(3.0)];
+        let (lo, hi, brake) = box_and_brake(&v);
+        assert!(
+            (brake[0] - d(0.6)).abs() < d(0.01),
+            "pitch braking {}",
+            brake[0].to_degrees()
+        );
         let mut c = moving(&v, [d(28.0), 0.0, d(-40.0)], [d(2.2), 0.0, 0.0]);
-        c.moment_n_m = [0.0, 1.5 * 3.98, 0.0];
+        // The guidance moment's bound in pitch, toward the ceiling.
+        c.moment_n_m = [0.0, brake[0] * v.inertia_kg_m2()[1], 0.0];
         let p = pm(&v);
         let mut near_rate: f64 = 0.0;
         for _ in 0..1500 {
