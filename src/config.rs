@@ -107,6 +107,100 @@ pub fn require_within(path: &str, v: f64, lo: f64, hi: f64) -> Result<(), Invali
     }
 }
 
+/// The range one numeric setting must lie in, and why: the settings of a block list theirs in
+/// one table (`BOUNDS`), which their validation checks and docs/campaigns.md prints, so the
+/// documented bound and the enforced one are the same numbers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// Dotted key relative to the block's table.
+    pub key: &'static str,
+    /// Lowest value (excluded when `lo_open`).
+    pub lo: f64,
+    /// Highest value, included (∞: infinity itself is accepted; NaN never is).
+    pub hi: f64,
+    /// The lower end is excluded (a value that must be > lo).
+    pub lo_open: bool,
+    /// Why this bound, in a few words.
+    pub why: &'static str,
+}
+
+impl Bound {
+    /// `key` within `lo…hi`, both included.
+    pub const fn closed(key: &'static str, lo: f64, hi: f64, why: &'static str) -> Self {
+        Self {
+            key,
+            lo,
+            hi,
+            lo_open: false,
+            why,
+        }
+    }
+
+    /// `key` above `lo` (excluded) and at most `hi`.
+    pub const fn above(key: &'static str, lo: f64, hi: f64, why: &'static str) -> Self {
+        Self {
+            key,
+            lo,
+            hi,
+            lo_open: true,
+            why,
+        }
+    }
+
+    /// True when `v` lies within the bound (NaN never does).
+    pub fn holds(&self, v: f64) -> bool {
+        let above_lo = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        above_lo && v <= self.hi
+    }
+
+    /// The bound as the docs write it: `[lo, hi]` or `(lo, hi]`.
+    pub fn interval(&self) -> String {
+        let end = |x: f64| {
+            if x == f64::INFINITY {
+                "∞".to_string()
+            } else if x == f64::NEG_INFINITY {
+                "−∞".to_string()
+            } else {
+                format!("{x}")
+            }
+        };
+        let open = if self.lo_open { "(" } else { "[" };
+        format!("{open}{}, {}]", end(self.lo), end(self.hi))
+    }
+
+    /// `v` must lie within the bound; the error names the key.
+    pub fn check(&self, v: f64) -> Result<(), Invalid> {
+        if self.holds(v) {
+            Ok(())
+        } else {
+            Err(Invalid::new(
+                self.key,
+                format!(
+                    "must lie within {} ({}), got {v}",
+                    self.interval(),
+                    self.why
+                ),
+            ))
+        }
+    }
+}
+
+/// Check each `(key, value)` against the bound of that key in `table`; a key the table does not
+/// hold is a programming error, reported as such rather than passed.
+pub fn check_bounds(table: &[Bound], values: &[(&'static str, f64)]) -> Result<(), Invalid> {
+    for (key, v) in values {
+        match table.iter().find(|b| b.key == *key) {
+            Some(b) => b.check(*v)?,
+            None => return Err(Invalid::new(*key, "has no bound in its block's table")),
+        }
+    }
+    Ok(())
+}
+
 /// A J_GPM2 target point (altitude m, longitude and latitude deg): within the atmosphere the
 /// models cover, and away from the poles, where the spherical states are singular.
 pub fn validate_target(

@@ -131,7 +131,11 @@ fn a_replan_fallback_out_of_range_is_named() {
     let low = "[flight.replan.target]\naltitude_m = 10050.0\n";
     let text = format!("{base}first_drop_m = 1000.0\nmax_drop_m = 8000.0\n{low}");
     let e = Campaign::from_toml("c.toml", &text).expect_err(&text);
-    assert_eq!(e.key.as_deref(), Some("flight.replan.fallback"), "{e}");
+    assert_eq!(
+        e.key.as_deref(),
+        Some("flight.replan.fallback.max_drop_m"),
+        "{e}"
+    );
     let c = Campaign::from_toml(
         "c.toml",
         &format!("{base}first_drop_m = 1000.0\nmax_drop_m = 8000.0\n"),

@@ -65,6 +65,9 @@ pub struct Results {
     pub expected: Option<Expected>,
     /// Dispersed-quantity columns: every column the schema does not fix.
     pub quantities: Vec<String>,
+    /// Parts a manifest lists that are not in the directory, one sentence each: damage
+    /// (the writer never removes a part), which `check` refuses.
+    pub absent_parts: Vec<String>,
     /// The directory.
     pub dir: PathBuf,
 }
@@ -265,18 +268,25 @@ impl Results {
             reentry_schema::check_version(&p.display().to_string(), &id.schema_version)?;
         }
         // A manifest lists each part it saw written with its rows; a part on disk with other
-        // rows was replaced or edited. (A listed part that is gone is a missing shard's runs,
-        // reported as such; a part the manifest does not list is one written just before a
-        // kill, and is data.)
+        // rows was replaced or edited, and a listed part that is gone was removed (the writer
+        // never removes one; its runs may be elsewhere, so the count of missing runs alone
+        // does not tell). A part the manifest does not list is one written just before a
+        // kill, and is data.
+        let mut absent_parts = Vec::new();
         for (m, (_, parts)) in &listed {
             for (file, rows) in parts {
-                if let Some(&found) = rows_of.get(file)
-                    && found != *rows
-                {
-                    return Err(io(
-                        m,
-                        format!("lists {file} with {rows} rows, the file holds {found}"),
-                    ));
+                match rows_of.get(file) {
+                    Some(&found) if found != *rows => {
+                        return Err(io(
+                            m,
+                            format!("lists {file} with {rows} rows, the file holds {found}"),
+                        ));
+                    }
+                    Some(_) => {}
+                    None => absent_parts.push(format!(
+                        "{} lists {file} ({rows} rows), which is gone",
+                        m.display()
+                    )),
                 }
             }
         }
@@ -284,6 +294,7 @@ impl Results {
             frame,
             expected,
             quantities,
+            absent_parts,
             dir: dir.to_path_buf(),
         };
         if let Some(e) = &results.expected

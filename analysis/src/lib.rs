@@ -218,6 +218,8 @@ pub struct Summary {
     pub missing_shards: Vec<String>,
     /// Run ids stored more than once.
     pub duplicate_runs: Vec<u64>,
+    /// Parts a manifest lists that are gone, one sentence each.
+    pub absent_parts: Vec<String>,
     /// Successes.
     pub successes: usize,
     /// Success rate.
@@ -362,6 +364,7 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
             .map(ToString::to_string)
             .collect(),
         duplicate_runs: r.duplicate_runs()?,
+        absent_parts: r.absent_parts.clone(),
         successes: k,
         success_rate: if n == 0 {
             f64::NAN
@@ -391,6 +394,15 @@ pub fn check(
     if r.expected.is_none() {
         return Ok(Some(format!(
             "{dir} has no manifest: it is not a campaign's results"
+        )));
+    }
+    if let Some(first) = r.absent_parts.first() {
+        return Ok(Some(format!(
+            "{dir} is damaged: {first}{}",
+            match r.absent_parts.len() {
+                1 => String::new(),
+                k => format!(" ({} more listed parts are gone)", k - 1),
+            }
         )));
     }
     let n = r.frame.height();

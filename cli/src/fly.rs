@@ -91,6 +91,9 @@ fn inputs(a: &Args) -> Result<Inputs, String> {
             let c = FlightConfig::from_toml(&name, &text).map_err(|e| e.to_string())?;
             c.check_vehicle(&mission)
                 .map_err(|e| format!("{name}: {e}"))?;
+            c.validate_against(&mission).map_err(|e| {
+                reentry::config::ConfigError::from_invalid(&name, &text, e).to_string()
+            })?;
             (c, text, name)
         }
         None => {

@@ -69,6 +69,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A run's panic is its row's `error`, with the message; the hook need not print it too.
+    reentry::campaign::runner::quiet_run_panics();
     let result = match Cli::parse().command {
         Command::Simulate(a) => simulate::run(a),
         Command::Plan(a) => plan::run(a),

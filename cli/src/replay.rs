@@ -13,7 +13,8 @@ pub struct Args {
     /// Run id.
     #[arg(long)]
     run: u64,
-    /// Output directory (default DIR/replay-run-ID).
+    /// Output directory (default DIR-replay-run-ID beside DIR: never inside the dataset,
+    /// whose readers take every Parquet file under it).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Time-history sample rate, Hz.
@@ -29,9 +30,9 @@ pub struct Args {
 
 pub fn run(a: Args) -> Outcome {
     let hz = a.history_hz;
-    if !(hz.is_finite() && hz > 0.0) {
+    if !(hz > 0.0 && hz <= MAX_HISTORY_HZ) {
         return Err(Stop::Error(format!(
-            "--history-hz must be a positive number, got {hz}"
+            "--history-hz must lie within (0, {MAX_HISTORY_HZ}] Hz (at most the largest control rate), got {hz}"
         )));
     }
     let faults = faults(a.inject_faults.as_deref())?;
@@ -46,15 +47,29 @@ pub fn run(a: Args) -> Outcome {
             reentry::VERSION
         );
     }
-    let out = a
-        .out
-        .unwrap_or_else(|| a.dir.join(format!("replay-run-{}", a.run)));
+    let out = match a.out {
+        Some(o) => o,
+        None => beside(&a.dir, a.run)?,
+    };
     create_dir(&out)?;
     let r = replay(&stored, hz, &faults).map_err(|e| e.to_string())?;
     for p in write(&stored, &r, &out, a.no_plots)? {
         outln!("wrote {}", p.display());
     }
     verdict(&stored, &r, &a.dir)
+}
+
+/// Largest history rate, Hz: the flight's largest control rate.
+const MAX_HISTORY_HZ: f64 = 1000.0;
+
+/// The default output of a replay of run `run` of `dir`: `NAME-replay-run-ID` beside it.
+fn beside(dir: &Path, run: u64) -> Result<PathBuf, Stop> {
+    let full =
+        std::fs::canonicalize(dir).map_err(|e| Stop::Error(format!("{}: {e}", dir.display())))?;
+    let name = full
+        .file_name()
+        .map_or_else(|| "results".into(), |n| n.to_string_lossy().to_string());
+    Ok(full.with_file_name(format!("{name}-replay-run-{run}")))
 }
 
 fn write(

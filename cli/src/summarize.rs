@@ -56,6 +56,9 @@ fn header(s: &Summary, dir: &Path) -> Outcome {
     for gap in &s.missing_shards {
         outln!("incomplete: {gap}");
     }
+    for part in &s.absent_parts {
+        outln!("damaged: {part}");
+    }
     if let Some(first) = s.duplicate_runs.first() {
         outln!(
             "{} run ids are stored more than once (first: run {first})",

@@ -287,6 +287,28 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
             get(id, "reason")
         );
     }
+    // A state that overflowed has no terminal errors: all NaN, none a number among NaNs.
+    let nan = format!("{:016x}", f64::NAN.to_bits());
+    for c in [
+        "final_altitude_error_m",
+        "final_position_error_m",
+        "final_speed_error_mps",
+        "final_gamma_error_deg",
+        "final_heading_error_deg",
+    ] {
+        assert_eq!(get(4, c), nan, "run 4's {c}");
+    }
+    // The panic is the row's; the hook prints no raw panic line of its own.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked at"), "{err}");
+    let s = reentry().arg("summarize").arg(&out).output().unwrap();
+    let text = String::from_utf8_lossy(&s.stdout);
+    let pos = text
+        .lines()
+        .find(|l| l.starts_with("final_position_error_m"))
+        .unwrap_or_else(|| panic!("{text}"));
+    let n: usize = pos.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert_eq!(n, 4, "the percentiles count the 4 runs with errors: {pos}");
 }
 
 /// `reentry run FILE --out OUT` must fail in one sentence naming the file, `key` and `line`,
@@ -732,4 +754,162 @@ fn one_directory_holds_one_shard_count_and_one_writer_per_shard() {
     drop(lock);
     run(&c, &out, &["--shard", "1/3", "--resume"]);
     assert!(out.join("manifest-1-of-3.json").exists());
+}
+
+/// Run `cmd`, killing it if it has not ended within a minute (a reader that opens a FIFO
+/// blocks forever): its output, or a panic naming what hung.
+fn bounded(cmd: &mut Command, what: &str) -> std::process::Output {
+    let mut child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed().as_secs() > 60 {
+            let _ = child.kill();
+            panic!("{what} hung");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// A finished 4-run dataset (two parts) of the small campaign, its file and directory.
+fn finished(name: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let dir = tmp(name);
+    let c = small_campaign(&dir, 4, "random");
+    let out = dir.join("out");
+    run(&c, &out, &[]);
+    (dir, c, out)
+}
+
+/// A name in a dataset that is not a regular file (a FIFO under a part's or a manifest's
+/// name) is refused by every reader and by resume, naming it, instead of blocking on it.
+#[test]
+fn non_regular_files_in_a_dataset_are_refused_by_name() {
+    let (dir, c, out) = finished("fifo");
+    for name in ["part-0-of-1-00099.parquet", "manifest-1-of-1.json"] {
+        let d = dir.join(format!("with-{name}"));
+        std::fs::create_dir_all(&d).unwrap();
+        for e in std::fs::read_dir(&out).unwrap() {
+            let p = e.unwrap().path();
+            std::fs::copy(&p, d.join(p.file_name().unwrap())).unwrap();
+        }
+        let fifo = d.join(name);
+        let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+        assert!(made.success());
+        for (what, mut cmd) in [
+            ("summarize", {
+                let mut c = reentry();
+                c.arg("summarize").arg(&d);
+                c
+            }),
+            ("check", {
+                let mut c = reentry();
+                c.arg("check").arg(&d).arg("--min-success").arg("0.1");
+                c
+            }),
+            ("run --resume", {
+                let mut cmd = reentry();
+                cmd.arg("run").arg(&c).arg("--out").arg(&d).arg("--resume");
+                cmd
+            }),
+        ] {
+            let o = bounded(&mut cmd, &format!("{what} with a FIFO {name}"));
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success(), "{what} accepted a FIFO {name}");
+            assert!(
+                err.contains(name) && err.contains("not a regular file"),
+                "{what}: {err}"
+            );
+            assert!(!err.contains("offline reference"), "{what}: {err}");
+        }
+    }
+}
+
+/// A manifest that lists a part that is gone, and a part copied under another part's name,
+/// are damage: `check` fails naming the part, resume refuses naming the copy.
+#[test]
+fn manifests_and_parts_that_disagree_are_refused() {
+    let (_dir, c, out) = finished("disagree");
+    let manifest = out.join("manifest-0-of-1.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    m["parts"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"file": "part-0-of-1-00077.parquet", "rows": 2}));
+    std::fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let o = reentry()
+        .args(["check", "--min-success", "0.1"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "check passed with a listed part gone");
+    assert!(err.contains("part-0-of-1-00077.parquet"), "{err}");
+    let o = run_output(&c, &out, &["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "resume accepted a listed part gone");
+    assert!(err.contains("part-0-of-1-00077.parquet"), "{err}");
+    // The manifest restored, a part copied under a new name: resume refuses, naming it.
+    std::fs::write(&manifest, &text).unwrap();
+    std::fs::copy(
+        out.join("part-0-of-1-00000.parquet"),
+        out.join("part-0-of-1-00050.parquet"),
+    )
+    .unwrap();
+    let o = run_output(&c, &out, &["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "resume accepted a duplicated part");
+    assert!(err.contains("part-0-of-1-00050.parquet"), "{err}");
+    let after = std::fs::read_to_string(&manifest).unwrap();
+    assert!(!after.contains("00050"), "the copy reached the manifest");
+}
+
+/// An output that cannot be written fails before the offline solve, and a fault named for a
+/// run that does not exist is refused.
+#[test]
+fn an_unwritable_out_and_a_fault_beyond_the_runs_fail_before_any_work() {
+    let dir = tmp("early");
+    let c = small_campaign(&dir, 3, "random");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    for (out, extra) in [
+        (PathBuf::from("/dev/full/x"), &[][..]),
+        (file.join("below"), &[][..]),
+        (dir.join("fine"), &["--inject-faults", "panic:999999"][..]),
+    ] {
+        let o = run_output(&c, &out, extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{}: accepted", out.display());
+        assert!(!err.contains("offline reference"), "{err}");
+        assert_eq!(err.lines().count(), 1, "one sentence: {err}");
+    }
+    assert!(
+        !dir.join("fine").exists(),
+        "a refused campaign writes nothing"
+    );
+}
+
+/// `replay` writes beside the dataset by default, so the readers' globs over the dataset see
+/// its rows only.
+#[test]
+fn replay_writes_outside_the_dataset_by_default() {
+    let (dir, _c, out) = finished("replay-out");
+    let o = reentry()
+        .args(["replay", "--run", "0", "--no-plots"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.join("out-replay-run-0").join("run.parquet").exists());
+    let inside: Vec<PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert!(inside.is_empty(), "{inside:?}");
+    assert_eq!(rows(&out).len(), 4);
 }

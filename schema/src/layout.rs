@@ -50,7 +50,9 @@ pub fn lock_file_name(shard: Shard) -> String {
 }
 
 /// The files of `dir` whose names start with `prefix` and end with `suffix`, sorted: how
-/// the writer and the readers list a results directory.
+/// the writer and the readers list a results directory. A matching name that is not a
+/// regular file (a FIFO, a device, a directory; symbolic links are followed) is an error
+/// naming it: opening a FIFO blocks until someone writes to it, so a reader would hang.
 pub fn files_named(dir: &Path, prefix: &str, suffix: &str) -> std::io::Result<Vec<PathBuf>> {
     let mut v = Vec::new();
     for e in std::fs::read_dir(dir)? {
@@ -59,11 +61,33 @@ pub fn files_named(dir: &Path, prefix: &str, suffix: &str) -> std::io::Result<Ve
             .map(|n| n.to_string_lossy())
             .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
         {
+            require_regular(&p)?;
             v.push(p);
         }
     }
     v.sort();
     Ok(v)
+}
+
+/// `p` must be a regular file (after symbolic links); the error names it.
+pub fn require_regular(p: &Path) -> std::io::Result<()> {
+    let kind = std::fs::metadata(p)?.file_type();
+    if kind.is_file() {
+        Ok(())
+    } else {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "{} is not a regular file ({}); a results directory holds only files it wrote",
+                p.display(),
+                if kind.is_dir() {
+                    "a directory"
+                } else {
+                    "a FIFO, socket or device"
+                }
+            ),
+        ))
+    }
 }
 
 /// What identifies a campaign's results: the fields of every manifest.

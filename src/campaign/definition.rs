@@ -101,6 +101,9 @@ impl Default for SuccessCriteria {
 /// Latin-hypercube strata hold one permutation of the runs per dispersed quantity (8 bytes a
 /// run each), planned before the first run.
 pub use reentry_schema::MAX_RUNS;
+
+/// Longest campaign name, characters: it names the output directory and every part file.
+pub const MAX_NAME_CHARS: usize = 64;
 /// Most runs a part file may hold (its rows stay in memory until it is written).
 pub const MAX_PART_RUNS: usize = 100_000;
 
@@ -193,6 +196,7 @@ impl Campaign {
     /// Check everything; the error names the offending key by its dotted path.
     pub fn validate(&self) -> Result<(), Invalid> {
         if self.name.is_empty()
+            || self.name.len() > MAX_NAME_CHARS
             || !self
                 .name
                 .chars()
@@ -200,7 +204,9 @@ impl Campaign {
         {
             return Err(Invalid::new(
                 "name",
-                "must be non-empty letters, digits, '_' or '-' (it names the output directory)",
+                format!(
+                    "must be 1…{MAX_NAME_CHARS} letters, digits, '_' or '-' (it names the output directory)"
+                ),
             ));
         }
         if self.runs == 0 || self.runs > MAX_RUNS {
@@ -214,6 +220,9 @@ impl Campaign {
         self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
         self.mission.validate().map_err(|e| e.within("mission"))?;
         self.flight.validate().map_err(|e| e.within("flight"))?;
+        self.flight
+            .validate_against(&self.mission)
+            .map_err(|e| e.within("flight"))?;
         let s = &self.success;
         for (k, v) in [
             ("max_altitude_error_m", s.max_altitude_error_m),

@@ -95,6 +95,18 @@ impl RunOptions {
                 campaign.runs
             )));
         }
+        let f = &self.faults;
+        if let Some(id) = f
+            .panic_runs
+            .iter()
+            .chain(&f.nonfinite_runs)
+            .find(|&&id| id >= campaign.runs)
+        {
+            return Err(CampaignError::Options(format!(
+                "--inject-faults: run {id} does not exist (the campaign has runs 0…{})",
+                campaign.runs - 1
+            )));
+        }
         Ok(())
     }
 }
@@ -198,6 +210,24 @@ impl Faults {
     }
 }
 
+thread_local! {
+    /// Set while this thread flies a run inside [`fly_run`]'s `catch_unwind`.
+    static IN_RUN: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Keep the panic hook from printing the panics of runs: [`fly_run`] turns each into its row's
+/// `error` with the message, so the hook's raw `thread '…' panicked at` line on stderr only
+/// repeats it out of context. Panics anywhere else still reach the hook installed before.
+/// A binary calls this once; the library never changes the hook on its own.
+pub fn quiet_run_panics() {
+    let before = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !IN_RUN.with(std::cell::Cell::get) {
+            before(info);
+        }
+    }));
+}
+
 /// Fly one run; never panics (a panic inside becomes the row's `error`). `shared` is the
 /// reference's gain table computed once for the campaign (None: the run computes its own).
 pub fn fly_run(
@@ -214,12 +244,14 @@ pub fn fly_run(
         flight.truth_eta.d0 = 1e300;
     }
     let panics = faults.panic_runs.contains(&inputs.run_id);
+    IN_RUN.with(|r| r.set(true));
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         if panics {
             panic!("injected fault (--inject-faults)");
         }
         fly_shared(&flight, reference, reference_eta, shared)
     }));
+    IN_RUN.with(|r| r.set(false));
     let (status, success, reason, outcome) = match result {
         Err(p) => {
             let msg = p
@@ -460,6 +492,7 @@ pub fn run_campaign_observed(
     };
     // The directory's checks before the offline solve: a wrong --out costs nothing.
     Dataset::preflight(&opts.out, &manifest, opts.resume)?;
+    Dataset::probe_writable(&opts.out, &manifest)?;
     let t_ref = std::time::Instant::now();
     let plan = campaign
         .mission

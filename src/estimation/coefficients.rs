@@ -52,25 +52,60 @@ impl EstimatorSettings {
         1.0 / self.rate_hz
     }
 
-    /// Check the settings; the error names the field.
-    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
-        use crate::config::{Invalid, require_positive};
-        for (name, v) in [
+    /// The range of every setting (docs/campaigns.md prints them under `[flight.estimator]`).
+    pub const BOUNDS: &'static [crate::config::Bound] = &[
+        crate::config::Bound::above(
+            "rate_hz",
+            0.0,
+            1000.0,
+            "it must also divide the control rate",
+        ),
+        crate::config::Bound::above(
+            "position_sigma_m",
+            0.0,
+            1000.0,
+            "a navigation fix, not a guess",
+        ),
+        crate::config::Bound::above(
+            "speed_sigma_mps",
+            0.0,
+            100.0,
+            "a navigation fix, not a guess",
+        ),
+        crate::config::Bound::above("factor_sigma0", 0.0, 1.0, "a factor's prior lies around 1"),
+        crate::config::Bound::closed(
+            "factor_walk_per_sqrt_s",
+            0.0,
+            0.1,
+            "eq. 13: the factors are constant",
+        ),
+        crate::config::Bound::above(
+            "angle_sigma0_deg",
+            0.0,
+            10.0,
+            "γ and ψ start from the navigation state",
+        ),
+        crate::config::Bound::above("sigma_alpha", 0.0, 1.0, "the Merwe points' spread"),
+        crate::config::Bound::above("nis_gate", 0.0, 1000.0, "a χ² gate of 4 d.o.f."),
+    ];
+
+    /// Each bounded setting with its value, keyed as in [`Self::BOUNDS`].
+    pub fn bounded(&self) -> Vec<(&'static str, f64)> {
+        vec![
             ("rate_hz", self.rate_hz),
             ("position_sigma_m", self.position_sigma_m),
             ("speed_sigma_mps", self.speed_sigma_mps),
             ("factor_sigma0", self.factor_sigma0),
+            ("factor_walk_per_sqrt_s", self.factor_walk_per_sqrt_s),
             ("angle_sigma0_deg", self.angle_sigma0_deg),
             ("sigma_alpha", self.sigma_alpha),
             ("nis_gate", self.nis_gate),
-        ] {
-            require_positive(name, v)?;
-        }
-        crate::config::require_nonnegative("factor_walk_per_sqrt_s", self.factor_walk_per_sqrt_s)?;
-        if self.sigma_alpha > 1.0 {
-            return Err(Invalid::new("sigma_alpha", "must lie in (0, 1]"));
-        }
-        Ok(())
+        ]
+    }
+
+    /// Check the settings; the error names the field.
+    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
+        crate::config::check_bounds(Self::BOUNDS, &self.bounded())
     }
 }
 

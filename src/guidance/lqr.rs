@@ -121,10 +121,27 @@ impl LqrWeights {
         SMatrix::from_fn(|i, j| k_s[(i, j)] * du[i] / dx[j])
     }
 
-    /// Check the weights; the error names the field.
-    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
-        use crate::config::require_positive;
-        for (name, v) in [
+    /// The range of every weight (docs/campaigns.md prints them under
+    /// `[flight.guidance.weights]` and `[flight.guidance.terminal_weights]`): Bryson's rule
+    /// divides by each, and a weight beyond its range asks for an error no flight has.
+    pub const BOUNDS: &'static [crate::config::Bound] = &[
+        crate::config::Bound::above("radius_m", 0.0, 1e7, "an altitude error, m"),
+        crate::config::Bound::above("position_m", 0.0, 1e7, "a position error, m"),
+        crate::config::Bound::above("speed_mps", 0.0, 1e4, "a speed error, m/s"),
+        crate::config::Bound::above("path_angle_deg", 0.0, 180.0, "an angle error, deg"),
+        crate::config::Bound::above("flight_path_deg", 0.0, 180.0, "an angle error, deg"),
+        crate::config::Bound::above("flow_angle_deg", 0.0, 90.0, "a flow-angle error, deg"),
+        crate::config::Bound::above("sideslip_deg", 0.0, 90.0, "a flow-angle error, deg"),
+        crate::config::Bound::above("body_rate_deg_s", 0.0, 1000.0, "a body-rate error, deg/s"),
+        crate::config::Bound::above("moment_n_m.0", 0.0, 1e6, "a moment, N·m"),
+        crate::config::Bound::above("moment_n_m.1", 0.0, 1e6, "a moment, N·m"),
+        crate::config::Bound::above("moment_n_m.2", 0.0, 1e6, "a moment, N·m"),
+    ];
+
+    /// Each bounded weight with its value, keyed as in [`Self::BOUNDS`] (the flight-path
+    /// weight only when given).
+    pub fn bounded(&self) -> Vec<(&'static str, f64)> {
+        let mut v = vec![
             ("radius_m", self.radius_m),
             ("position_m", self.position_m),
             ("speed_mps", self.speed_mps),
@@ -132,16 +149,19 @@ impl LqrWeights {
             ("flow_angle_deg", self.flow_angle_deg),
             ("sideslip_deg", self.sideslip_deg),
             ("body_rate_deg_s", self.body_rate_deg_s),
-        ] {
-            require_positive(name, v)?;
-        }
+            ("moment_n_m.0", self.moment_n_m[0]),
+            ("moment_n_m.1", self.moment_n_m[1]),
+            ("moment_n_m.2", self.moment_n_m[2]),
+        ];
         if let Some(g) = self.flight_path_deg {
-            require_positive("flight_path_deg", g)?;
+            v.push(("flight_path_deg", g));
         }
-        for (i, v) in self.moment_n_m.iter().enumerate() {
-            require_positive(&format!("moment_n_m.{i}"), *v)?;
-        }
-        Ok(())
+        v
+    }
+
+    /// Check the weights; the error names the field.
+    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
+        crate::config::check_bounds(Self::BOUNDS, &self.bounded())
     }
 }
 

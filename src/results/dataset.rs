@@ -82,6 +82,15 @@ pub enum DatasetError {
         /// The lock file.
         lock: String,
     },
+    /// The parts of a shard and its manifest disagree, or two parts hold the same run: the
+    /// directory was edited or damaged, and resuming into it would make the damage data.
+    #[error("{file}: {message}; refusing to resume (restore the directory or give another --out)")]
+    Damaged {
+        /// The part file or manifest at fault.
+        file: String,
+        /// What disagrees.
+        message: String,
+    },
     /// Writing or reading failed.
     #[error(transparent)]
     Results(#[from] ResultsError),
@@ -161,6 +170,9 @@ impl Dataset {
         if mpath.exists() && !resume {
             return Err(DatasetError::Exists(dir.display().to_string()));
         }
+        if mpath.exists() {
+            layout::require_regular(&mpath).map_err(|e| io(&mpath, e))?;
+        }
         if dir.is_dir() {
             // The parts are the data, manifest or not: a directory whose manifest was lost
             // still holds another campaign's rows, and resume counts runs from the parts.
@@ -200,6 +212,31 @@ impl Dataset {
         Ok(())
     }
 
+    /// Make `dir` (if it is absent) and check that a file can be written in it, before
+    /// anything costly: a full disk, a read-only parent or a path through a device fails
+    /// here, not after the offline solve. The probe is a temporary file of the shard's,
+    /// removed at once (and as a leftover by [`Dataset::open`]).
+    pub fn probe_writable(dir: &Path, manifest: &Manifest) -> Result<(), DatasetError> {
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let probe = dir.join(format!(
+            "{}probe{}",
+            layout::part_prefix(manifest.shard),
+            layout::TMP_SUFFIX
+        ));
+        let written = std::fs::File::create(&probe).and_then(|mut f| {
+            use std::io::Write;
+            f.write_all(b"probe")?;
+            f.sync_all()
+        });
+        let removed = std::fs::remove_file(&probe);
+        written.map_err(|e| io(dir, format!("cannot write a file here: {e}")))?;
+        // Another process of the shard that takes the lock removes leftovers like this one.
+        match removed {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(&probe, e)),
+            _ => Ok(()),
+        }
+    }
+
     /// Open (create, or on `resume` continue) the directory `dir` for `manifest`'s shard.
     pub fn open(
         dir: &Path,
@@ -214,6 +251,9 @@ impl Dataset {
         // runs (or a user starting the same shard twice) must not interleave parts. The lock
         // is advisory (flock) and dies with the process, so a killed task leaves none behind.
         let lock_path = dir.join(layout::lock_file_name(manifest.shard));
+        if lock_path.exists() {
+            layout::require_regular(&lock_path).map_err(|e| io(&lock_path, e))?;
+        }
         let lock = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -235,6 +275,7 @@ impl Dataset {
         for p in files_named(dir, &prefix, layout::TMP_SUFFIX)? {
             std::fs::remove_file(&p).map_err(|e| io(&p, e))?;
         }
+        check_listed_parts(&dir.join(layout::manifest_file_name(manifest.shard)), dir)?;
         let mut ds = Self {
             _lock: lock,
             dir: dir.to_path_buf(),
@@ -277,6 +318,8 @@ impl Dataset {
                 })
             })
             .collect::<Result<_, DatasetError>>()?;
+        // Damage is refused before the manifest is rewritten from the parts on disk.
+        ds.completed_run_ids()?;
         ds.write_manifest()?;
         Ok(ds)
     }
@@ -285,11 +328,31 @@ impl Dataset {
         files_named(&self.dir, &self.prefix, layout::PART_SUFFIX)
     }
 
-    /// Run ids in the complete part files of this shard.
+    /// Run ids in the complete part files of this shard. A run held by two parts (a part
+    /// copied under another name) or a run of another shard is damage, refused by name.
     pub fn completed_run_ids(&self) -> Result<BTreeSet<u64>, DatasetError> {
+        let shard = self.file.manifest.shard;
         let mut ids = BTreeSet::new();
+        let mut holder: std::collections::BTreeMap<u64, PathBuf> = Default::default();
         for p in self.part_files()? {
-            ids.extend(part_run_ids(&p)?);
+            for id in part_run_ids(&p)? {
+                if !shard.contains(id) {
+                    return Err(DatasetError::Damaged {
+                        file: p.display().to_string(),
+                        message: format!("holds run {id}, which is not of shard {shard}"),
+                    });
+                }
+                if let Some(first) = holder.insert(id, p.clone()) {
+                    return Err(DatasetError::Damaged {
+                        file: p.display().to_string(),
+                        message: format!(
+                            "holds run {id}, which {} holds too (a copy of a part?)",
+                            first.display()
+                        ),
+                    });
+                }
+                ids.insert(id);
+            }
         }
         Ok(ids)
     }
@@ -320,6 +383,40 @@ impl Dataset {
         std::fs::write(&tmp, text).map_err(|e| io(&tmp, e))?;
         std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))
     }
+}
+
+/// The manifest at `mpath` (if any) must agree with the parts of `dir`: every part it lists
+/// is there with the rows it lists. (A part it does not list is one written just before a
+/// kill, and is data.)
+fn check_listed_parts(mpath: &Path, dir: &Path) -> Result<(), DatasetError> {
+    if !mpath.exists() {
+        return Ok(());
+    }
+    layout::require_regular(mpath).map_err(|e| io(mpath, e))?;
+    let text = std::fs::read_to_string(mpath).map_err(|e| io(mpath, e))?;
+    let listed = ManifestFile::parse(&text).map_err(|e| io(mpath, e))?;
+    for entry in &listed.parts {
+        let part = dir.join(&entry.file);
+        let damaged = |message: String| DatasetError::Damaged {
+            file: mpath.display().to_string(),
+            message,
+        };
+        if !part.exists() {
+            return Err(damaged(format!(
+                "lists {} ({} rows), which is gone",
+                entry.file, entry.rows
+            )));
+        }
+        layout::require_regular(&part).map_err(|e| io(&part, e))?;
+        let rows = part_rows(&part)?;
+        if rows != entry.rows {
+            return Err(damaged(format!(
+                "lists {} with {} rows, the file holds {rows}",
+                entry.file, entry.rows
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Run ids of one part file.

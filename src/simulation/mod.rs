@@ -9,6 +9,7 @@ mod limits;
 pub mod outcome;
 pub mod replan_policy;
 mod replanning;
+pub mod validation;
 
 /// Tolerance of the loop's tick comparisons, s: times computed from step counts land within
 /// rounding of the scheduled ones (1200 steps of 0.1 s is 120 s only to ~1e-13), and a tick
@@ -25,3 +26,4 @@ pub use gains::SharedGains;
 pub use outcome::{
     FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, ReplanStatus, TerminalErrors,
 };
+pub use validation::FLIGHT_BOUNDS;

@@ -68,8 +68,24 @@ pub struct TerminalErrors {
 }
 
 impl TerminalErrors {
-    /// Errors of `x` against `x_ref`.
+    /// No errors: those of a state that is not a state (non-finite), every one NaN.
+    pub const UNDEFINED: Self = Self {
+        altitude_m: f64::NAN,
+        position_m: f64::NAN,
+        east_m: f64::NAN,
+        north_m: f64::NAN,
+        speed_mps: f64::NAN,
+        flight_path_deg: f64::NAN,
+        heading_deg: f64::NAN,
+    };
+
+    /// Errors of `x` against `x_ref`; all NaN when `x` is not finite (a state that overflowed
+    /// has no distance to the reference, and one finite error among NaN ones would reach the
+    /// campaign's percentiles as if it were one).
     pub fn between(x: &[f64; 12], x_ref: &[f64; 12]) -> Self {
+        if x.iter().any(|v| !v.is_finite()) {
+            return Self::UNDEFINED;
+        }
         let position_m = x_ref[0] * central_angle(x[1], x[2], x_ref[1], x_ref[2]);
         let azimuth = bearing(x_ref[1], x_ref[2], x[1], x[2]);
         Self {
