@@ -189,6 +189,32 @@ impl Bound {
     }
 }
 
+/// Declare a settings struct's bounds once, field by field: `bounded_settings!(Type {
+/// field: closed(lo, hi, "why"), other: above(lo, hi, "why") })` gives `Type::BOUNDS` (the
+/// table docs/campaigns.md prints), `Type::bounded` (each field with its value, keyed by its
+/// name) and `Type::validate` (every field against its bound), so a key is written once.
+macro_rules! bounded_settings {
+    ($ty:ty { $($field:ident : $kind:ident($lo:expr, $hi:expr, $why:expr)),* $(,)? }) => {
+        impl $ty {
+            /// The range of every setting (docs/campaigns.md prints them).
+            pub const BOUNDS: &'static [$crate::config::Bound] = &[
+                $($crate::config::Bound::$kind(stringify!($field), $lo, $hi, $why)),*
+            ];
+
+            /// Each bounded setting with its value, keyed as in [`Self::BOUNDS`].
+            pub fn bounded(&self) -> Vec<(&'static str, f64)> {
+                vec![$((stringify!($field), self.$field)),*]
+            }
+
+            /// Check every setting against its bound; the error names the field.
+            pub fn validate(&self) -> Result<(), $crate::config::Invalid> {
+                $crate::config::check_bounds(Self::BOUNDS, &self.bounded())
+            }
+        }
+    };
+}
+pub(crate) use bounded_settings;
+
 /// Check each `(key, value)` against the bound of that key in `table`; a key the table does not
 /// hold is a programming error, reported as such rather than passed.
 pub fn check_bounds(table: &[Bound], values: &[(&'static str, f64)]) -> Result<(), Invalid> {

@@ -157,7 +157,7 @@ fn every_flight_setting_beyond_its_bound_is_named_with_its_line() {
             "flight.replan.event.altitude_error_m",
         ),
         (
-            "[flight.replan.planner]\ntime_limit_s = inf\n[flight.replan.event]\n",
+            "[flight.replan.planner]\ntime_limit_s = 61.0\n[flight.replan.event]\n",
             "flight.replan.planner.time_limit_s",
         ),
         (
@@ -241,6 +241,8 @@ fn settings_on_their_bounds_are_accepted() {
         "[flight.rates]\ncontrol_hz = 1000.0\nguidance_hz = 1000.0\n",
         "[flight.replan.event]\nmax_replans = 20\nmin_interval_s = 10.0\ncheck_interval_s = 1.0\nwindow_s = 10.0\n",
         "[flight.replan.event]\naltitude_error_m = inf\n",
+        "[flight.replan.planner]\ntime_limit_s = 60.0\n[flight.replan.event]\n",
+        "[flight.replan]\niteration_s = 0.0\n[flight.replan.event]\n",
         "[flight]\nestimate_snapshot_s = 4000.0\nhistory_hz = 50.0\n",
         "[flight.envelope]\naltitude_min_m = 0.0\naltitude_max_m = 60000.0\n",
     ] {

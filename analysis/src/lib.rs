@@ -396,15 +396,6 @@ pub fn check(
             "{dir} has no manifest: it is not a campaign's results"
         )));
     }
-    if let Some(first) = r.absent_parts.first() {
-        return Ok(Some(format!(
-            "{dir} is damaged: {first}{}",
-            match r.absent_parts.len() {
-                1 => String::new(),
-                k => format!(" ({} more listed parts are gone)", k - 1),
-            }
-        )));
-    }
     let n = r.frame.height();
     if n == 0 {
         return Ok(Some(format!("{dir} holds no runs")));
@@ -425,6 +416,16 @@ pub fn check(
                 String::new()
             } else {
                 format!(": {}", gaps.join(", "))
+            }
+        )));
+    }
+    // Every run present, and still a listed part gone: the manifest and the parts disagree.
+    if let Some(first) = r.absent_parts.first() {
+        return Ok(Some(format!(
+            "{dir} is damaged: {first}{}",
+            match r.absent_parts.len() {
+                1 => String::new(),
+                k => format!(" ({} more listed parts are gone)", k - 1),
             }
         )));
     }

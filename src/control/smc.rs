@@ -57,34 +57,14 @@ impl Default for SmcGains {
     }
 }
 
-impl SmcGains {
-    /// The range of every gain (docs/campaigns.md prints them under `[flight.control]`).
-    pub const BOUNDS: &'static [crate::config::Bound] = &[
-        crate::config::Bound::above("k01_per_s", 0.0, 1000.0, "eq. 29's reaching gain"),
-        crate::config::Bound::above("k02_rad_s", 0.0, 1000.0, "eq. 29's switching gain"),
-        crate::config::Bound::above("k11_per_s", 0.0, 1000.0, "eq. 32's reaching gain"),
-        crate::config::Bound::above("k12_rad_s2", 0.0, 1000.0, "eq. 32's switching gain"),
-        crate::config::Bound::above("boundary_angle_deg", 0.0, 90.0, "a flow-angle layer"),
-        crate::config::Bound::above("boundary_rate_deg_s", 0.0, 1000.0, "a body-rate layer"),
-    ];
-
-    /// Each bounded gain with its value, keyed as in [`Self::BOUNDS`].
-    pub fn bounded(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("k01_per_s", self.k01_per_s),
-            ("k02_rad_s", self.k02_rad_s),
-            ("k11_per_s", self.k11_per_s),
-            ("k12_rad_s2", self.k12_rad_s2),
-            ("boundary_angle_deg", self.boundary_angle_deg),
-            ("boundary_rate_deg_s", self.boundary_rate_deg_s),
-        ]
-    }
-
-    /// Check the gains; the error names the field.
-    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
-        crate::config::check_bounds(Self::BOUNDS, &self.bounded())
-    }
-}
+crate::config::bounded_settings!(SmcGains {
+    k01_per_s: above(0.0, 1000.0, "eq. 29's reaching gain"),
+    k02_rad_s: above(0.0, 1000.0, "eq. 29's switching gain"),
+    k11_per_s: above(0.0, 1000.0, "eq. 32's reaching gain"),
+    k12_rad_s2: above(0.0, 1000.0, "eq. 32's switching gain"),
+    boundary_angle_deg: above(0.0, 90.0, "a flow-angle layer"),
+    boundary_rate_deg_s: above(0.0, 1000.0, "a body-rate layer"),
+});
 
 /// sat(s/Φ): the boundary-layer replacement of sign(s).
 #[inline]

@@ -51,63 +51,18 @@ impl EstimatorSettings {
     pub fn dt_s(&self) -> f64 {
         1.0 / self.rate_hz
     }
-
-    /// The range of every setting (docs/campaigns.md prints them under `[flight.estimator]`).
-    pub const BOUNDS: &'static [crate::config::Bound] = &[
-        crate::config::Bound::above(
-            "rate_hz",
-            0.0,
-            1000.0,
-            "it must also divide the control rate",
-        ),
-        crate::config::Bound::above(
-            "position_sigma_m",
-            0.0,
-            1000.0,
-            "a navigation fix, not a guess",
-        ),
-        crate::config::Bound::above(
-            "speed_sigma_mps",
-            0.0,
-            100.0,
-            "a navigation fix, not a guess",
-        ),
-        crate::config::Bound::above("factor_sigma0", 0.0, 1.0, "a factor's prior lies around 1"),
-        crate::config::Bound::closed(
-            "factor_walk_per_sqrt_s",
-            0.0,
-            0.1,
-            "eq. 13: the factors are constant",
-        ),
-        crate::config::Bound::above(
-            "angle_sigma0_deg",
-            0.0,
-            10.0,
-            "γ and ψ start from the navigation state",
-        ),
-        crate::config::Bound::above("sigma_alpha", 0.0, 1.0, "the Merwe points' spread"),
-        crate::config::Bound::above("nis_gate", 0.0, 1000.0, "a χ² gate of 4 d.o.f."),
-    ];
-
-    /// Each bounded setting with its value, keyed as in [`Self::BOUNDS`].
-    pub fn bounded(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("rate_hz", self.rate_hz),
-            ("position_sigma_m", self.position_sigma_m),
-            ("speed_sigma_mps", self.speed_sigma_mps),
-            ("factor_sigma0", self.factor_sigma0),
-            ("factor_walk_per_sqrt_s", self.factor_walk_per_sqrt_s),
-            ("angle_sigma0_deg", self.angle_sigma0_deg),
-            ("sigma_alpha", self.sigma_alpha),
-            ("nis_gate", self.nis_gate),
-        ]
-    }
-
-    /// Check the settings; the error names the field.
-    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
-        crate::config::check_bounds(Self::BOUNDS, &self.bounded())
-    }
 }
+
+crate::config::bounded_settings!(EstimatorSettings {
+    rate_hz: above(0.0, 1000.0, "it must also divide the control rate"),
+    position_sigma_m: above(0.0, 1000.0, "a navigation fix, not a guess"),
+    speed_sigma_mps: above(0.0, 100.0, "a navigation fix, not a guess"),
+    factor_sigma0: above(0.0, 1.0, "a factor's prior lies around 1"),
+    factor_walk_per_sqrt_s: closed(0.0, 0.1, "eq. 13: the factors are constant"),
+    angle_sigma0_deg: above(0.0, 10.0, "γ and ψ start from the navigation state"),
+    sigma_alpha: above(0.0, 1.0, "the Merwe points' spread"),
+    nis_gate: above(0.0, 1000.0, "a χ² gate of 4 d.o.f."),
+});
 
 /// The navigation measurement of eq. 16: (r, θ, φ, V).
 pub type Measurement = [f64; 4];

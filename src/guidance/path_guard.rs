@@ -28,7 +28,6 @@
 //! aerodynamic factors. A campaign sizes the margins from its dispersions
 //! (docs/guidance.md).
 
-use crate::config::Invalid;
 use crate::dynamics::point_mass::PointMassTerms;
 use crate::vehicle::{CoeffFactors, HEATING_K_Q, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -89,37 +88,15 @@ impl Default for PathGuardSettings {
     }
 }
 
-impl PathGuardSettings {
-    /// Range checks; the error names the field.
-    pub fn validate(&self) -> Result<(), Invalid> {
-        crate::config::check_bounds(Self::BOUNDS, &self.bounded())
-    }
-
-    /// The range of every setting (docs/campaigns.md prints them under
-    /// `[flight.guidance.path_guard]`).
-    pub const BOUNDS: &'static [crate::config::Bound] = &[
-        crate::config::Bound::closed("heat_rate_margin", 0.0, 0.5, "a share of the limit"),
-        crate::config::Bound::closed("dynamic_pressure_margin", 0.0, 0.5, "a share of the limit"),
-        crate::config::Bound::closed("load_factor_margin", 0.0, 0.5, "a share of the limit"),
-        crate::config::Bound::closed("bandwidth_rad_s", 1e-3, 1.0, "below the attitude loop's"),
-        crate::config::Bound::closed("bank_rate_deg_s", 0.1, 100.0, "a command rate"),
-        crate::config::Bound::closed("alpha_rate_deg_s", 0.1, 100.0, "a command rate"),
-        crate::config::Bound::closed("damping", 0.1, 10.0, "the barrier's ζ"),
-    ];
-
-    /// Each bounded setting with its value, keyed as in [`Self::BOUNDS`].
-    pub fn bounded(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("heat_rate_margin", self.heat_rate_margin),
-            ("dynamic_pressure_margin", self.dynamic_pressure_margin),
-            ("load_factor_margin", self.load_factor_margin),
-            ("bandwidth_rad_s", self.bandwidth_rad_s),
-            ("bank_rate_deg_s", self.bank_rate_deg_s),
-            ("alpha_rate_deg_s", self.alpha_rate_deg_s),
-            ("damping", self.damping),
-        ]
-    }
-}
+crate::config::bounded_settings!(PathGuardSettings {
+    heat_rate_margin: closed(0.0, 0.5, "a share of the limit"),
+    dynamic_pressure_margin: closed(0.0, 0.5, "a share of the limit"),
+    load_factor_margin: closed(0.0, 0.5, "a share of the limit"),
+    bandwidth_rad_s: closed(1e-3, 1.0, "below the attitude loop's"),
+    bank_rate_deg_s: closed(0.1, 100.0, "a command rate"),
+    alpha_rate_deg_s: closed(0.1, 100.0, "a command rate"),
+    damping: closed(0.1, 10.0, "the barrier's ζ"),
+});
 
 /// Which path limit sets the altitude floor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

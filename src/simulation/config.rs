@@ -350,6 +350,13 @@ pub struct ReplanSettings {
     /// flying that reference during the solve, so at the switch it stands at the new
     /// reference's first point instead of one window late on it.
     pub plan_from_switch: bool,
+    /// The flight computer's time per SCP iteration of a replan, s: a replan's reference is
+    /// available `iterations × iteration_s` after its start (and switched to then if that is
+    /// later than its switch time). Charged by iterations, not by the simulating machine's
+    /// wall time, so that a flight is the same on every machine, at every load and in its
+    /// replay. 0.15 s is one core of the development machine (0.12–0.25 s an iteration
+    /// measured over dispersed replans, 12-state and 3-DOF together).
+    pub iteration_s: f64,
     /// An energy reserve until the low-speed coefficients are seen, if any.
     pub energy_reserve: Option<EnergyReserve>,
     /// Where a replan whose target is out of reach aims instead, if anywhere.
@@ -369,6 +376,7 @@ impl Default for ReplanSettings {
             terminal: TerminalConditions::default(),
             limit_margin_deg: 1.0,
             plan_from_switch: false,
+            iteration_s: 0.15,
             energy_reserve: None,
             fallback: None,
             planner: PlannerSettings::online(),

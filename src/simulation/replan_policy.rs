@@ -16,7 +16,8 @@ pub(super) struct Pending {
     pub(super) reference: Solution<12, 3>,
     /// The factors it was planned with.
     pub(super) eta: CoeffFactors,
-    /// When the flight computer has the solution: the solve's start plus its wall time, s.
+    /// When the flight computer has the solution: the solve's start plus its iterations'
+    /// time ([`ReplanSettings::iteration_s`](super::ReplanSettings::iteration_s)), s.
     pub(super) available_s: f64,
     /// The switch time asked for, s.
     pub(super) switch_s: f64,

@@ -110,7 +110,7 @@ pub(super) fn replan(
                 record_solved(&mut rec, cfg, solved, drop_m).map(|reference| Pending {
                     reference,
                     eta: *eta,
-                    available_s: t + wall_s,
+                    available_s: t + rec.iterations as f64 * rs.iteration_s,
                     switch_s,
                     record: records.len(),
                 })

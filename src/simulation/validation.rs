@@ -82,6 +82,7 @@ impl FlightConfig {
             ("guidance.leash_deg", g.leash_deg),
             ("guidance.limit_margin_deg", g.limit_margin_deg),
             ("replan.limit_margin_deg", rs.limit_margin_deg),
+            ("replan.iteration_s", rs.iteration_s),
             ("replan.target.altitude_m", rs.target.altitude_m),
             ("replan.target.longitude_deg", rs.target.longitude_deg),
             ("replan.target.latitude_deg", rs.target.latitude_deg),
@@ -225,12 +226,12 @@ impl FlightConfig {
                 ));
             }
         }
-        if rs.enabled() && rs.planner.time_limit_s > MAX_REPLAN_TIME_LIMIT_S {
+        let budget_s = rs.planner.time_limit_s;
+        if rs.enabled() && budget_s.is_finite() && budget_s > MAX_REPLAN_TIME_LIMIT_S {
             return Err(Invalid::new(
                 "replan.planner.time_limit_s",
                 format!(
-                    "must be at most {MAX_REPLAN_TIME_LIMIT_S} s in a flight (the replan budget: docs/campaigns.md), got {}",
-                    rs.planner.time_limit_s
+                    "must be at most {MAX_REPLAN_TIME_LIMIT_S} s in a flight, or inf (none: the iteration caps bound a replan; docs/campaigns.md), got {budget_s}"
                 ),
             ));
         }
@@ -276,8 +277,8 @@ impl FlightConfig {
 /// Longest delay between a scheduled replan's start and its switch, s: the solve's window.
 pub const MAX_SWITCH_DELAY_S: f64 = 600.0;
 
-/// Largest wall-time budget of one replan's plan in a flight, s: with at most 22 replans a
-/// flight (one scheduled, one release, 20 events) this bounds what replanning can cost a run.
+/// Largest finite wall-time budget of one replan's plan in a flight, s (a budget is optional:
+/// the iteration caps bound a replan's work without one).
 pub const MAX_REPLAN_TIME_LIMIT_S: f64 = 60.0;
 
 /// Narrowest flow-angle box, deg, a margin may leave for the commands and the replans.
@@ -407,6 +408,12 @@ pub const FLIGHT_BOUNDS: &[Bound] = &[
         0.0,
         10.0,
         "it must leave every flow-angle box 2° wide",
+    ),
+    Bound::closed(
+        "replan.iteration_s",
+        0.0,
+        10.0,
+        "a flight computer's time per SCP iteration (0: instantaneous)",
     ),
     Bound::closed(
         "replan.target.altitude_m",

@@ -150,9 +150,12 @@ impl PlannerSettings {
     /// Shorter segments make each subproblem cheaper (its factorization grows with the cube of
     /// the points per segment). A replan may start beyond a path limit: the limits are elastic
     /// for its first 60 s (the dispersed replans recover within 20–42 s). It gives up after
-    /// 40 SQP iterations a stage, after 16 accepted infeasible ones with a flat merit
-    /// (`stalled`) or after 8 s (`time_limit`), whichever comes first: the switch window is
-    /// 10 s. Measured in docs/trajectory.md.
+    /// 40 SQP iterations a stage or after 16 accepted infeasible ones with a flat merit
+    /// (`stalled`), whichever comes first. No wall-time budget: a budget in seconds would make
+    /// a flight's outcome depend on the machine and its load, and a replay differ from the
+    /// campaign; the flight charges a replan its iterations instead (`[flight.replan]
+    /// iteration_s`).
+    /// Measured in docs/trajectory.md.
     pub fn online() -> Self {
         Self {
             segments: 15,
@@ -162,7 +165,6 @@ impl PlannerSettings {
             stall_window: 1,
             max_iterations: 40,
             recovery_s: 60.0,
-            time_limit_s: 8.0,
             stall_after: 16,
             reseed_miss_m: 1000.0,
             ..Self::offline()
