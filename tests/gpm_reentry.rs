@@ -81,7 +81,7 @@ fn offline_max_latitude_converges_near_the_independent_3dof_optimum() {
     assert_eq!(twelve.status, Status::Converged, "{}", twelve.message);
     let lat3 = three.final_state()[2].to_degrees();
     let lat12 = twelve.final_state()[2].to_degrees();
-    // DESIGN.md §3: an independent 3-DOF optimum with these limits reaches ≈45.1° N.
+    // docs/numerics.md: an independent 3-DOF optimum with these limits reaches ≈45.1° N.
     assert!((lat3 - 45.1).abs() < 0.2, "3-DOF optimum {lat3}");
     // The 12-state problem has more constraints: its optimum is at or below the 3-DOF one
     // (to the solvers' tolerance), and within 1.5° of 45.1° N.
@@ -148,7 +148,7 @@ fn check_limits(sol: &Solution<12, 3>, problem: &ReentryProblem, heating_active:
     assert!(worst[1] <= v.limits.dynamic_pressure_max_pa * tol);
     assert!(worst[2] <= v.limits.load_factor_max * tol);
     if heating_active {
-        // The heating limit is the active one (DESIGN.md §3).
+        // The heating limit is the active one (docs/numerics.md).
         assert!(
             worst[0] >= 0.99 * v.limits.heat_rate_max_w_m2,
             "heating not active: {}",

@@ -1,4 +1,4 @@
-//! The spherical point-mass equations (DESIGN.md §4) against an independent formulation:
+//! The spherical point-mass equations (docs/dynamics.md) against an independent formulation:
 //! Newton's law in the rotating Earth-fixed frame, in Cartesian coordinates, with gravity,
 //! Coriolis, centripetal and aerodynamic forces, integrated separately and converted.
 

@@ -1,7 +1,7 @@
 //! Dispersions: distributions, the catalogue of dispersed quantities, and reproducible sampling.
 //!
 //! Every value is drawn by inverting its distribution's CDF at a uniform number u. u comes
-//! from a generator seeded by (master seed, run id, quantity name) alone (DESIGN.md §6), so a
+//! from a generator seeded by (master seed, run id, quantity name) alone (docs/campaigns.md, reproducibility), so a
 //! run's inputs do not depend on threads, shards, order, or on other quantities being added.
 //! Latin hypercube sampling replaces u by (π(run) + u)/runs with π a permutation of the strata
 //! drawn from (master seed, quantity name).

@@ -1,4 +1,4 @@
-//! The truth model of the flight: rotating-Earth point-mass equations (DESIGN.md §4, the
+//! The truth model of the flight: rotating-Earth point-mass equations (docs/dynamics.md, the
 //! standard form of the paper's eq. 1), the attitude equations (eq. 2), the 12-state 6-DOF
 //! model with moments as inputs (the right-hand side F of eqs. 21–22) with exact Jacobians, the
 //! second-order actuators, and a fixed-step RK4 integrator with event location.

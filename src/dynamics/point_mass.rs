@@ -1,4 +1,4 @@
-//! Rotating-Earth point-mass equations of motion (DESIGN.md §4; Vinh, Busemann & Culp 1980).
+//! Rotating-Earth point-mass equations of motion (docs/dynamics.md; Vinh, Busemann & Culp 1980).
 //!
 //! This replaces the paper's typeset eq. 1, which has three errors: ω_e r² for ω_e² r in dV/dt,
 //! the missing Coriolis term 2ω_e V cos φ sin ψ in dγ/dt, and a sign in dφ/dt inconsistent with

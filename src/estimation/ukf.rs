@@ -10,7 +10,7 @@ use nalgebra::{SMatrix, SVector};
 /// Merwe scaled sigma-point parameters (Van der Merwe 2004).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SigmaParams {
-    /// Spread α, in (0, 1]. DESIGN.md §5: 0.1…1 for 12 states; α = 1e-3 gives weights of
+    /// Spread α, in (0, 1]. docs/numerics.md: 0.1…1 for 12 states; α = 1e-3 gives weights of
     /// ±1e6 that cancel badly.
     pub alpha: f64,
     /// Prior-distribution parameter β (2 is optimal for Gaussians).

@@ -310,7 +310,7 @@ pub fn wrap_pi(a: f64) -> f64 {
 
 /// Gains K(t) of the finite-horizon LQR along the reference, on a uniform time grid.
 ///
-/// The remedy DESIGN.md §5 names for what the pointwise CARE of eq. 26 cannot do: the frozen
+/// The remedy docs/numerics.md names for what the pointwise CARE of eq. 26 cannot do: the frozen
 /// system has a mode the moments barely reach (along-track position: being late can only be
 /// made up by flying faster, which the frozen dynamics do not see pay off), so the pointwise
 /// gain lets it drift, hundreds of metres over the flight. The Riccati differential equation

@@ -1,7 +1,7 @@
 //! Continuous algebraic Riccati equation (eq. 26): AᵀP + PA − PBR⁻¹BᵀP + Q = 0.
 //!
 //! Matrix sign function of the Hamiltonian (Newton iteration with determinant scaling), then
-//! Newton–Kleinman refinement (DESIGN.md §5). Written here: nalgebra has no CARE solver, and
+//! Newton–Kleinman refinement (docs/numerics.md). Written here: nalgebra has no CARE solver, and
 //! the method is a few dozen lines on top of its LU and QR.
 
 use nalgebra::DMatrix;

@@ -1,5 +1,5 @@
 //! The hp mesh: segments of the normalized time s ∈ [0, 1], each with its own number of
-//! Legendre–Gauss collocation points (GPOPS-II style; see DESIGN.md §5 for why one global
+//! Legendre–Gauss collocation points (GPOPS-II style; see docs/numerics.md for why one global
 //! interval is too dense for Clarabel).
 
 use super::legendre::{barycentric_weights, differentiation_matrix, gauss_points};

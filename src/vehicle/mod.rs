@@ -294,7 +294,7 @@ impl Default for ActuatorParams {
     }
 }
 
-/// Every parameter of the vehicle and its environment, with the defaults of DESIGN.md §3.
+/// Every parameter of the vehicle and its environment, with the defaults of docs/vehicle.md.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Vehicle {
@@ -567,7 +567,7 @@ mod tests {
     #[test]
     fn paper_coefficient_check_point() {
         // Paper section 4.3: α = 10°, V = 6000 m/s gives C_L = 0.3170 with an exponential
-        // part of 0.038; DESIGN.md §3 gives C_D = 0.0965 and L/D = 3.29 there.
+        // part of 0.038; docs/vehicle.md gives C_D = 0.0965 and L/D = 3.29 there.
         let v = Vehicle::default();
         let a = 10f64.to_radians();
         let cl = v.aero.cl(a, 6000.0, &CoeffFactors::NOMINAL);
