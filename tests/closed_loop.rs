@@ -270,3 +270,34 @@ fn a_low_lift_dispersed_flight_stays_inside_every_path_limit() {
         o.target_miss_m
     );
 }
+
+/// A replan's reference is available `iterations × iteration_s` after its start, whatever the
+/// simulating machine's wall time: with 2 s an iteration the paper's first replan (from 120 s,
+/// asked for 130 s) outlasts its window and switches at the first guidance tick after
+/// 120 s + 2 s × its iterations,
+/// and twice the same flight switch at the same instant.
+#[test]
+fn a_replan_is_switched_to_after_its_iterations_not_its_wall_time() {
+    let mut cfg = PaperScenario::OnlineReplan.config();
+    cfg.replan.iteration_s = 2.0;
+    let reference = &offline().reference;
+    let fly_it = || fly(&cfg, reference, &CoeffFactors::NOMINAL).expect("valid");
+    let (a, b) = (fly_it(), fly_it());
+    let first = &a.replans[0];
+    let available_s = first.start_s + 2.0 * first.iterations as f64;
+    assert!(
+        available_s > 130.0,
+        "the replan must outlast its window here: {first:?}"
+    );
+    let expected_s = available_s;
+    let guidance_period_s = 1.0 / cfg.rates.guidance_hz;
+    assert!(
+        first.accepted
+            && first.switch_s >= expected_s - 1e-9
+            && first.switch_s < expected_s + guidance_period_s + 1e-9,
+        "{first:?}, expected the switch at {expected_s} s"
+    );
+    assert!((first.delay_s - (first.switch_s - 130.0).max(0.0)).abs() < 1e-9);
+    assert_eq!(first.switch_s, b.replans[0].switch_s);
+    assert_eq!(a.terminal, b.terminal);
+}
