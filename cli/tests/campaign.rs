@@ -913,3 +913,28 @@ fn replay_writes_outside_the_dataset_by_default() {
     assert!(inside.is_empty(), "{inside:?}");
     assert_eq!(rows(&out).len(), 4);
 }
+
+/// A dispersion that draws a flight beyond a flight setting's bound (an unbounded normal of
+/// the initial altitude with σ = 8 km against the ±10 km bound) is refused before the first
+/// run, naming the run and the key.
+#[test]
+fn a_draw_beyond_a_flight_bound_is_refused_before_any_run() {
+    let dir = tmp("draws");
+    let c = dir.join("wide.toml");
+    std::fs::write(
+        &c,
+        "name = \"wide\"\nruns = 40\nseed = 3\nsampling = \"latin_hypercube\"\n\n\
+         [dispersions]\ninitial_altitude_m = { dist = \"normal\", mean = 0.0, sigma = 8000.0 }\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = run_output(&c, &out, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "accepted");
+    assert!(
+        err.contains("run ") && err.contains("flight.initial_offset.altitude_m"),
+        "{err}"
+    );
+    assert!(!err.contains("offline reference"), "{err}");
+    assert!(!out.exists(), "a refused campaign writes nothing");
+}

@@ -58,6 +58,17 @@ pub enum CampaignError {
     /// A run option out of its range.
     #[error("{0}")]
     Options(String),
+    /// A run's drawn flight lies outside a flight setting's bound (a dispersion reaching
+    /// beyond what a flight may be); found before the first run.
+    #[error(
+        "run {run}: its dispersions draw a flight outside the bounds: {source} (narrow the dispersion)"
+    )]
+    Draw {
+        /// The run.
+        run: u64,
+        /// The bound it breaks, with the flight key.
+        source: crate::config::Invalid,
+    },
     /// Writing a part failed: the campaign stopped there.
     #[error(
         "{source}; stopped after {flown} of the {to_fly} runs to fly (the complete parts stay; --resume continues from them)"
@@ -471,6 +482,21 @@ pub fn run_campaign(
     run_campaign_observed(campaign, text, opts, &mut |_| {})
 }
 
+/// Every run of `shard` as drawn: its flight within the flight's bounds, checked before the
+/// first run (the dispersions' supports are checked at validation; an unbounded normal can
+/// still draw beyond a bound, and a campaign must not fail halfway for it).
+fn validate_draws(campaign: &Campaign, shard: Shard) -> Result<(), CampaignError> {
+    let strata = campaign.strata();
+    for id in (0..campaign.runs).filter(|id| shard.contains(*id)) {
+        let flight = campaign.inputs(id, strata.as_ref()).flight;
+        flight.validate().map_err(|e| CampaignError::Draw {
+            run: id,
+            source: e.within("flight"),
+        })?;
+    }
+    Ok(())
+}
+
 /// [`run_campaign`], calling `on_run` on the calling thread after each run is flown (a
 /// progress display; the library draws none itself).
 pub fn run_campaign_observed(
@@ -480,6 +506,7 @@ pub fn run_campaign_observed(
     on_run: &mut dyn FnMut(Progress),
 ) -> Result<CampaignSummary, CampaignError> {
     opts.validate(campaign)?;
+    validate_draws(campaign, opts.shard)?;
     let start = std::time::Instant::now();
     let manifest = Manifest {
         campaign: campaign.name.clone(),
