@@ -482,13 +482,19 @@ pub fn run_campaign(
     run_campaign_observed(campaign, text, opts, &mut |_| {})
 }
 
+/// The Latin hypercube strata of a campaign's quantities ([`Campaign::strata`]).
+type Strata = std::collections::BTreeMap<String, Vec<u64>>;
+
 /// Every run of `shard` as drawn: its flight within the flight's bounds, checked before the
 /// first run (the dispersions' supports are checked at validation; an unbounded normal can
 /// still draw beyond a bound, and a campaign must not fail halfway for it).
-fn validate_draws(campaign: &Campaign, shard: Shard) -> Result<(), CampaignError> {
-    let strata = campaign.strata();
+fn validate_draws(
+    campaign: &Campaign,
+    shard: Shard,
+    strata: Option<&Strata>,
+) -> Result<(), CampaignError> {
     for id in (0..campaign.runs).filter(|id| shard.contains(*id)) {
-        let flight = campaign.inputs(id, strata.as_ref()).flight;
+        let flight = campaign.inputs(id, strata).flight;
         flight.validate().map_err(|e| CampaignError::Draw {
             run: id,
             source: e.within("flight"),
@@ -506,7 +512,9 @@ pub fn run_campaign_observed(
     on_run: &mut dyn FnMut(Progress),
 ) -> Result<CampaignSummary, CampaignError> {
     opts.validate(campaign)?;
-    validate_draws(campaign, opts.shard)?;
+    // The strata once: the draws' check and the runs use the same.
+    let strata = campaign.strata();
+    validate_draws(campaign, opts.shard, strata.as_ref())?;
     let start = std::time::Instant::now();
     let manifest = Manifest {
         campaign: campaign.name.clone(),
@@ -538,7 +546,6 @@ pub fn run_campaign_observed(
         .count() as u64;
     let already = in_shard - todo.len() as u64;
 
-    let strata = campaign.strata();
     // The gain table of the undispersed flight; runs whose dispersions change the vehicle
     // model or the guidance compute their own. A failure here is each run's to report.
     let shared = SharedGains::new(&campaign.flight, &reference)

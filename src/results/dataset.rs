@@ -127,6 +127,8 @@ pub struct Dataset {
     file: ManifestFile,
     next_part: usize,
     metadata: Vec<(String, String)>,
+    /// Run ids in the shard's complete parts when it was opened (checked for damage then).
+    done: BTreeSet<u64>,
 }
 
 impl Dataset {
@@ -285,6 +287,7 @@ impl Dataset {
                 parts: Vec::new(),
             },
             next_part: 0,
+            done: BTreeSet::new(),
             metadata: vec![
                 (meta::CAMPAIGN.into(), campaign_text.to_string()),
                 (meta::CAMPAIGN_HASH.into(), manifest.campaign_hash.clone()),
@@ -319,7 +322,7 @@ impl Dataset {
             })
             .collect::<Result<_, DatasetError>>()?;
         // Damage is refused before the manifest is rewritten from the parts on disk.
-        ds.completed_run_ids()?;
+        ds.done = ds.read_run_ids()?;
         ds.write_manifest()?;
         Ok(ds)
     }
@@ -328,9 +331,15 @@ impl Dataset {
         files_named(&self.dir, &self.prefix, layout::PART_SUFFIX)
     }
 
-    /// Run ids in the complete part files of this shard. A run held by two parts (a part
-    /// copied under another name) or a run of another shard is damage, refused by name.
+    /// Run ids in the complete part files of this shard when it was opened (what resume
+    /// skips).
     pub fn completed_run_ids(&self) -> Result<BTreeSet<u64>, DatasetError> {
+        Ok(self.done.clone())
+    }
+
+    /// Read the run ids of the shard's complete parts. A run held by two parts (a part copied
+    /// under another name) or a run of another shard is damage, refused by name.
+    fn read_run_ids(&self) -> Result<BTreeSet<u64>, DatasetError> {
         let shard = self.file.manifest.shard;
         let mut ids = BTreeSet::new();
         let mut holder: std::collections::BTreeMap<u64, PathBuf> = Default::default();
