@@ -176,3 +176,36 @@ fn a_target_out_of_reach_stalls_and_a_lower_aim_converges() {
     assert_eq!(r.plan.reference.status, Status::Stalled);
     assert_eq!(r.plan.reference.iterations, 0, "no 12-state iteration");
 }
+
+/// Penalty escalation (`PlannerSettings::penalty_escalations`): run 50's replan stalls at an
+/// infeasible stationary point of the ℓ1 merit (56 m from the target, defects of ~1e-4 buying
+/// the rest); with its exact-penalty weights raised once it goes on to the feasible plan
+/// nearest the target. That plan ends 367 m away; an independent re-solve of the same problem
+/// from the stalled iterate with fixed weights of 1e4 (docs/trajectory.md, session 11) found
+/// 389 m, a point the same distance off within the mesh's resolution.
+#[test]
+fn an_escalated_penalty_turns_a_stall_into_the_nearest_reachable_plan() {
+    let settings = PlannerSettings {
+        heat_rate_margin: 0.12,
+        dynamic_pressure_margin: 0.12,
+        penalty_escalations: 1,
+        max_iterations: 80,
+        ..PlannerSettings::online()
+    };
+    let set = stalled_problems();
+    let (name, p50) = &set[0];
+    assert_eq!(name, "run 50 replan 1");
+    let r = p50.solve(&settings).expect("solves");
+    let sol = &r.plan.reference;
+    assert_eq!(sol.status, Status::Converged, "{name}: {}", sol.message);
+    assert!(
+        sol.max_defect <= settings.defect_tolerance,
+        "defect {:.1e}",
+        sol.max_defect
+    );
+    let miss = p50.cost.target_miss_m(&p50.vehicle, &sol.final_state());
+    assert!(
+        (300.0..450.0).contains(&miss),
+        "{name} ends {miss:.1} m from the target"
+    );
+}

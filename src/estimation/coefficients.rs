@@ -274,6 +274,11 @@ impl CoefficientEstimator {
         std::array::from_fn(|i| s[6 + i])
     }
 
+    /// Covariance of the estimated factors (in [`CoeffFactors::to_array`]'s order).
+    pub fn factor_covariance(&self) -> [[f64; 6]; 6] {
+        std::array::from_fn(|i| std::array::from_fn(|j| self.ukf.p[(6 + i, 6 + j)]))
+    }
+
     /// Estimated point-mass state (r, θ, φ, V, γ, ψ).
     pub fn state(&self) -> [f64; 6] {
         std::array::from_fn(|i| self.ukf.x[i])

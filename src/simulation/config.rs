@@ -256,7 +256,8 @@ pub struct ScheduledReplan {
 /// `release_below_mps` aim at the terminal speed plus `speed_mps`, and one replan when the
 /// speed falls below `release_below_mps` (where the low-speed coefficient terms η_D2 and η_L2
 /// act and the estimator sees them) aims at the terminal speed itself. A replan that cannot
-/// reach its target with the reserve is solved again without it.
+/// reach its target with the reserve is solved again without it. The reserve can also be
+/// kept in the factors the replans plan with (`caution_sigma`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnergyReserve {
@@ -264,6 +265,17 @@ pub struct EnergyReserve {
     pub speed_mps: f64,
     /// Speed below which the reserve is released, m/s.
     pub release_below_mps: f64,
+    /// Caution of the factors the replans before the release plan with, a multiple of the
+    /// estimator's σ (0, the default: the estimates themselves). Such a replan plans with
+    /// the estimates moved, within the filter's covariance, towards the lower lift-to-drag
+    /// ratio along the rest of the flight by this many standard deviations of that ratio
+    /// (`cautious_factors` in the replanning module). Terms the filter has seen (the
+    /// high-speed, high-α ones) hardly move, so the reference stays true to the vehicle it
+    /// flies; terms it has not (C_L2 and C_D2, which act at low speed) move by up to this
+    /// many of their σ, so the plan keeps the energy a lower late lift-to-drag ratio would
+    /// need, and the release replan, planned with the estimates, spends what is left.
+    #[serde(default)]
+    pub caution_sigma: f64,
 }
 
 /// The fallback of a replan whose target is out of reach (its solve stalled): the nearest

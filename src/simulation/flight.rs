@@ -332,6 +332,7 @@ impl<'a> Loop<'a> {
                 t,
                 &x_hat,
                 &est.eta_hat,
+                &f.ukf.factor_covariance(),
                 &f.active.reference,
                 Asked {
                     switch_s,

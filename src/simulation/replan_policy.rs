@@ -207,6 +207,7 @@ mod tests {
     #[test]
     fn the_reserve_is_released_once_below_its_speed_after_the_scheduled_replan() {
         let r = EnergyReserve {
+            caution_sigma: 0.0,
             speed_mps: 40.0,
             release_below_mps: 2500.0,
         };

@@ -27,14 +27,17 @@ pub(super) struct Asked {
     pub(super) reserve_released: bool,
 }
 
-/// Replan at `t` from `x0` with the factors `eta`, for a switch at `when.switch_s`, along the
+/// Replan at `t` from `x0` with the estimated factors `eta` (covariance `eta_cov`; cautious,
+/// [`cautious_factors`], while an energy reserve with a caution is carried), for a switch at `when.switch_s`, along the
 /// `active` reference; the record is pushed to `records`, the solved reference returned to
 /// wait for its switch (None: skipped, not converged or failed).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn replan(
     cfg: &FlightConfig,
     t: f64,
     x0: &[f64; 12],
     eta: &CoeffFactors,
+    eta_cov: &[[f64; 6]; 6],
     active: &Solution<12, 3>,
     when: Asked,
     records: &mut Vec<ReplanRecord>,
@@ -64,6 +67,17 @@ pub(super) fn replan(
     let reserve = rs
         .energy_reserve
         .filter(|r| !reserve_released && x_plan[idx::V] >= r.release_below_mps);
+    let estimates = *eta;
+    let eta = &match reserve {
+        Some(r) if r.caution_sigma > 0.0 => cautious_factors(
+            &cfg.vehicle,
+            &remaining_flow(active, t_plan),
+            eta,
+            eta_cov,
+            r.caution_sigma,
+        ),
+        _ => *eta,
+    };
     let mut problem = ReplanProblem {
         vehicle: planning,
         eta: *eta,
@@ -102,14 +116,15 @@ pub(super) fn replan(
         None
     } else {
         let start = Instant::now();
-        let result = solve_or_fall_back(&mut problem, p, rs, reserve.is_some(), &mut rec);
+        let with_reserve = reserve.map(|_| &estimates);
+        let result = solve_or_fall_back(&mut problem, p, rs, with_reserve, &mut rec);
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
         match result {
             Ok((solved, drop_m)) => {
                 record_solved(&mut rec, cfg, solved, drop_m).map(|reference| Pending {
                     reference,
-                    eta: *eta,
+                    eta: problem.eta,
                     available_s: t + rec.iterations as f64 * rs.iteration_s,
                     switch_s,
                     record: records.len(),
@@ -172,7 +187,7 @@ fn solve_or_fall_back(
     problem: &mut ReplanProblem,
     p: &PlannerSettings,
     rs: &ReplanSettings,
-    with_reserve: bool,
+    with_reserve: Option<&CoeffFactors>,
     rec: &mut ReplanRecord,
 ) -> Result<(Replanned, Option<f64>), GpmError> {
     let solved = solve_spending_reserve(problem, p, rs, with_reserve, rec)?;
@@ -233,27 +248,93 @@ fn aimed_terminal(rs: &ReplanSettings, reserve: Option<&EnergyReserve>) -> Termi
     terminal
 }
 
-/// Solve `problem`; when it carries the reserve (`with_reserve`) and stalls, the target is out
-/// of reach with it, and the problem is solved again at the settings' own terminal conditions
+/// Solve `problem`; when it carries the reserve (`with_reserve`: the estimated factors, which
+/// a cautious reserve moved) and stalls, the target is out of reach with it, and the problem
+/// is solved again at the settings' own terminal conditions with the estimates themselves
 /// (the reserve is there to be spent), which the record's note says.
 fn solve_spending_reserve(
     problem: &mut ReplanProblem,
     p: &PlannerSettings,
     rs: &ReplanSettings,
-    with_reserve: bool,
+    with_reserve: Option<&CoeffFactors>,
     rec: &mut ReplanRecord,
 ) -> Result<Replanned, GpmError> {
     let result = problem.solve(p);
     let stalled = matches!(&result, Ok(r) if r.plan.reference.status == Status::Stalled);
-    if !(with_reserve && stalled) {
+    let Some(estimates) = with_reserve.filter(|_| stalled) else {
         return result;
-    }
+    };
     if let Ok(first) = &result {
         rec.iterations += first.plan.iterations();
     }
     problem.terminal = rs.terminal;
+    problem.eta = *estimates;
     rec.note = "reserve released: the target was out of reach with it".into();
     problem.solve(p)
+}
+
+/// Samples of the rest of the active reference over which a cautious replan measures the
+/// lift-to-drag ratio (the drift test's count).
+const CAUTION_SAMPLES: usize = 24;
+
+/// (α, V), rad and m/s, at `CAUTION_SAMPLES + 1` evenly spaced times of the rest of `active`
+/// from `t`.
+fn remaining_flow(active: &Solution<12, 3>, t: f64) -> Vec<(f64, f64)> {
+    let t0 = t.min(active.tf_s);
+    (0..=CAUTION_SAMPLES)
+        .map(|s| {
+            let x = active.state_at(t0 + (active.tf_s - t0) * s as f64 / CAUTION_SAMPLES as f64);
+            (x[idx::ALPHA], x[idx::V])
+        })
+        .collect()
+}
+
+/// The factors a cautious replan plans with (eq. 12's η): the estimates `eta` moved by `k`
+/// standard deviations of the mean lift-to-drag ratio over the flow conditions `flow` ((α, V),
+/// rad and m/s: the rest of the flight), in the direction the filter's factor covariance `cov`
+/// allows most, δη = −k·P·g / √(gᵀ·P·g), with g the gradient of that mean ratio: the point of
+/// the k-σ ellipsoid where the ratio is lowest. A direction the filter has seen has little
+/// variance and hardly moves; the low-speed terms it has not seen move by up to k of their σ.
+/// Each factor stays at least `MIN_FACTOR`.
+pub(super) fn cautious_factors(
+    v: &Vehicle,
+    flow: &[(f64, f64)],
+    eta: &CoeffFactors,
+    cov: &[[f64; 6]; 6],
+    k: f64,
+) -> CoeffFactors {
+    const MIN_FACTOR: f64 = 0.05;
+    if k <= 0.0 || flow.is_empty() {
+        return *eta;
+    }
+    let g = mean_lift_to_drag_gradient(v, flow, eta);
+    let pg: [f64; 6] = std::array::from_fn(|i| (0..6).map(|j| cov[i][j] * g[j]).sum());
+    let var: f64 = (0..6).map(|i| g[i] * pg[i]).sum();
+    if !(var > 0.0 && var.is_finite()) {
+        return *eta;
+    }
+    let e = eta.to_array();
+    let scale = k / var.sqrt();
+    CoeffFactors::from_array(std::array::from_fn(|i| {
+        (e[i] - scale * pg[i]).max(MIN_FACTOR)
+    }))
+}
+
+/// Gradient with respect to the factors (in [`CoeffFactors::to_array`]'s order) of the mean
+/// L/D = C_L/C_D over `flow` at `eta`. C_L and C_D are linear in the factors (eq. 12), so each
+/// factor's term is the coefficient with that factor alone at 1.
+fn mean_lift_to_drag_gradient(v: &Vehicle, flow: &[(f64, f64)], eta: &CoeffFactors) -> [f64; 6] {
+    let unit = |i: usize| CoeffFactors::from_array(std::array::from_fn(|j| f64::from(i == j)));
+    let mut g = [0.0; 6];
+    for &(alpha, speed) in flow {
+        let (cl, cd) = (v.aero.cl(alpha, speed, eta), v.aero.cd(alpha, speed, eta));
+        for (i, gi) in g.iter_mut().enumerate() {
+            let u = unit(i);
+            let (dcl, dcd) = (v.aero.cl(alpha, speed, &u), v.aero.cd(alpha, speed, &u));
+            *gi += (dcl * cd - cl * dcd) / (cd * cd);
+        }
+    }
+    g.map(|gi| gi / flow.len() as f64)
 }
 
 /// Distance from `x` to the replan target, m (altitude difference and great-circle distance at
@@ -268,5 +349,89 @@ fn target_cost(rs: &crate::simulation::config::ReplanSettings) -> ReentryCost {
         altitude_m: rs.target.altitude_m,
         longitude_deg: rs.target.longitude_deg,
         latitude_deg: rs.target.latitude_deg,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mean L/D over `flow` at `eta`.
+    fn mean_ld(v: &Vehicle, flow: &[(f64, f64)], eta: &CoeffFactors) -> f64 {
+        flow.iter()
+            .map(|&(a, s)| v.aero.cl(a, s, eta) / v.aero.cd(a, s, eta))
+            .sum::<f64>()
+            / flow.len() as f64
+    }
+
+    /// A late glide: α 10°, 3000 down to 800 m/s.
+    fn late_flow() -> Vec<(f64, f64)> {
+        (0..=10)
+            .map(|k| (10f64.to_radians(), 3000.0 - 220.0 * k as f64))
+            .collect()
+    }
+
+    #[test]
+    fn a_cautious_plan_lowers_the_mean_lift_to_drag_ratio_by_k_sigma() {
+        let v = Vehicle::default();
+        let flow = late_flow();
+        let eta = CoeffFactors::NOMINAL;
+        // The filter has seen the high-speed terms (σ 0.002) but not C_D2 and C_L2 (σ 0.3,
+        // its prior); C_L0 and C_L1 correlated as a near-constant α makes them.
+        let mut cov = [[0.0; 6]; 6];
+        for (i, s) in [0.002, 0.002, 0.3, 0.002, 0.002, 0.3].iter().enumerate() {
+            cov[i][i] = s * s;
+        }
+        cov[3][4] = 0.9 * 0.002 * 0.002;
+        cov[4][3] = cov[3][4];
+        // To first order the ratio falls by k·√(gᵀPg): at k = 0.05 the curvature of 1/C_D
+        // is under 0.5 % of it (at 0.5 it is 4 %).
+        let g = mean_lift_to_drag_gradient(&v, &flow, &eta);
+        let sigma: f64 = (0..6)
+            .map(|i| (0..6).map(|j| g[i] * cov[i][j] * g[j]).sum::<f64>())
+            .sum::<f64>()
+            .sqrt();
+        let small = cautious_factors(&v, &flow, &eta, &cov, 0.05);
+        let drop = mean_ld(&v, &flow, &eta) - mean_ld(&v, &flow, &small);
+        assert!(
+            (drop - 0.05 * sigma).abs() < 0.005 * 0.05 * sigma,
+            "L/D fell by {drop:.5}, k·σ = {:.5}",
+            0.05 * sigma
+        );
+        let k = 0.5;
+        let moved = cautious_factors(&v, &flow, &eta, &cov, k);
+        // Less lift and more drag at low speed, the seen terms hardly moved.
+        let (m, e) = (moved.to_array(), eta.to_array());
+        assert!(m[2] > e[2] + 0.05 && m[5] < e[5] - 0.05, "{m:?}");
+        for i in [0, 1, 3, 4] {
+            assert!((m[i] - e[i]).abs() < 0.01, "factor {i} moved to {}", m[i]);
+        }
+        // The gradient against central differences of the ratio itself.
+        for i in 0..6 {
+            let h = 1e-6;
+            let (mut up, mut dn) = (e, e);
+            up[i] += h;
+            dn[i] -= h;
+            let fd = (mean_ld(&v, &flow, &CoeffFactors::from_array(up))
+                - mean_ld(&v, &flow, &CoeffFactors::from_array(dn)))
+                / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                "∂/∂η{i}: {fd} vs {}",
+                g[i]
+            );
+        }
+    }
+
+    #[test]
+    fn without_caution_or_variance_the_estimates_are_planned_with() {
+        let v = Vehicle::default();
+        let eta = CoeffFactors::from_array([1.1, 0.9, 1.05, 0.95, 1.02, 0.97]);
+        let cov = [[0.0; 6]; 6];
+        assert_eq!(cautious_factors(&v, &late_flow(), &eta, &cov, 1.0), eta);
+        let mut some = cov;
+        some[2][2] = 0.01;
+        assert_eq!(cautious_factors(&v, &late_flow(), &eta, &some, 0.0), eta);
+        assert_eq!(cautious_factors(&v, &[], &eta, &some, 1.0), eta);
     }
 }

@@ -125,6 +125,7 @@ impl FlightConfig {
                     "replan.energy_reserve.release_below_mps",
                     e.release_below_mps,
                 ),
+                ("replan.energy_reserve.caution_sigma", e.caution_sigma),
             ]);
         }
         if let Some(f) = &rs.fallback {
@@ -508,6 +509,12 @@ pub const FLIGHT_BOUNDS: &[Bound] = &[
         100.0,
         f64::INFINITY,
         "∞: off",
+    ),
+    Bound::closed(
+        "replan.energy_reserve.caution_sigma",
+        0.0,
+        3.0,
+        "a multiple of the estimator's σ (0: the estimates themselves)",
     ),
     Bound::closed(
         "replan.energy_reserve.speed_mps",

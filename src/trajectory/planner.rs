@@ -104,6 +104,11 @@ pub struct PlannerSettings {
     /// Accepted iterations after which an infeasible solve whose merit is flat stops as
     /// `stalled` ([`ScpSettings::stall_after`]); 0: never.
     pub stall_after: usize,
+    /// Escalations of the exact-penalty weights before a stage ends `stalled`
+    /// ([`ScpSettings::penalty_escalations`]); 0: none.
+    pub penalty_escalations: usize,
+    /// Factor of each escalation ([`ScpSettings::penalty_escalation_factor`]).
+    pub penalty_escalation_factor: f64,
 }
 
 impl PlannerSettings {
@@ -138,6 +143,8 @@ impl PlannerSettings {
             exact_hessian: true,
             time_limit_s: f64::INFINITY,
             stall_after: 0,
+            penalty_escalations: 0,
+            penalty_escalation_factor: 1e2,
         }
     }
 
@@ -356,6 +363,8 @@ pub fn plan_stages(
         expand_ratio: settings.expand_ratio_3dof,
         stall_window: settings.stall_window,
         stall_after: settings.stall_after,
+        penalty_escalations: settings.penalty_escalations,
+        penalty_escalation_factor: settings.penalty_escalation_factor,
         time_limit_s: settings.time_limit_s,
         recovery_weight: settings.recovery_weight,
         qp_tolerance: settings.qp_tolerance,

@@ -37,6 +37,12 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         // The merit itself at each accepted iterate (the stall test of infeasible solves).
         let mut merit_history: Vec<f64> = Vec::new();
         let tol = self.settings;
+        // The exact-penalty weights' floor and cap, raised by each escalation.
+        let mut penalty_floor = tol
+            .min_virtual_control_weight
+            .min(tol.virtual_control_weight);
+        let mut penalty_cap = tol.virtual_control_weight;
+        let mut escalations = 0;
         for it in 0..self.settings.max_iterations {
             if start.elapsed().as_secs_f64() > self.settings.time_limit_s {
                 status = Status::TimeLimit;
@@ -192,12 +198,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 // its minimum at the solution, but no larger, so that second-order defects of
                 // rows that hardly matter do not throttle every step.
                 if let Some(y) = &self.duals {
-                    let w = self.settings.virtual_control_weight;
-                    let floor = self.settings.min_virtual_control_weight.min(w);
                     let (up, down) = (tol.penalty_multiplier_factor, tol.penalty_decrease_limit);
                     for r in 0..self.n_vc {
                         let target = (up * y[r].abs()).max(down * self.row_penalty[r]);
-                        self.row_penalty[r] = target.clamp(floor, w);
+                        self.row_penalty[r] = target.clamp(penalty_floor, penalty_cap);
                     }
                     let (_, dpen) = self.defects(&z, &nodes);
                     let (_, vsum) = self.path_violation(problem, &nodes);
@@ -246,6 +250,21 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 && merit_history[n_m - 1 - span] - merit
                     <= tol.stall_improvement * (1.0 + merit.abs())
             {
+                if escalations < tol.penalty_escalations {
+                    escalations += 1;
+                    let f = tol.penalty_escalation_factor;
+                    penalty_floor *= f;
+                    penalty_cap *= f;
+                    for w in &mut self.row_penalty {
+                        *w = (*w * f).clamp(penalty_floor, penalty_cap);
+                    }
+                    let (_, dpen) = self.defects(&z, &nodes);
+                    let (_, vsum) = self.path_violation(problem, &nodes);
+                    merit = self.merit(&z, &nodes, &bnd, dpen, vsum);
+                    merit_history.clear();
+                    accepted_merits.clear();
+                    continue;
+                }
                 status = Status::Stalled;
                 message = format!(
                     "merit flat over {span} accepted iterations with dynamics defect \

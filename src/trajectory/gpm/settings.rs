@@ -108,6 +108,17 @@ pub struct ScpSettings {
     /// ... and falls by at most this factor per accepted step (early multipliers are rough,
     /// and a penalty that collapses lets the iterates wander).
     pub penalty_decrease_limit: f64,
+    /// How many times a stalled solve raises its exact-penalty weights before it ends
+    /// `stalled` (0: never). A solve can stall at an infeasible stationary point of the ℓ1
+    /// merit: weights that follow the multipliers down make a dynamics defect cheaper than
+    /// the objective's last improvement (a replan whose target is out of reach buys its last
+    /// 55 m of miss with a defect of ~1e-2). Raising every row's weight, floor and cap by
+    /// `penalty_escalation_factor` makes the defect dearer than any objective gain, and the
+    /// iterates go on to the feasible plan nearest the target (docs/trajectory.md).
+    pub penalty_escalations: usize,
+    /// Factor on the exact-penalty weights (each row's, the floor and the cap) at each
+    /// escalation (> 1).
+    pub penalty_escalation_factor: f64,
 }
 
 impl ScpSettings {
@@ -200,6 +211,7 @@ impl ScpSettings {
             ("reject_factor", self.reject_factor),
             ("loose_trust_factor", self.loose_trust_factor),
             ("penalty_multiplier_factor", self.penalty_multiplier_factor),
+            ("penalty_escalation_factor", self.penalty_escalation_factor),
         ] {
             require_within(name, v, 1.0, f64::MAX)?;
         }
@@ -259,6 +271,8 @@ impl Default for ScpSettings {
             stationary_prediction: 1e-10,
             penalty_multiplier_factor: 2.0,
             penalty_decrease_limit: 0.5,
+            penalty_escalations: 0,
+            penalty_escalation_factor: 1e2,
         }
     }
 }
