@@ -9,7 +9,7 @@ use crate::dynamics::idx;
 use crate::trajectory::Solution;
 use crate::trajectory::Status;
 use crate::trajectory::gpm::GpmError;
-use crate::trajectory::planner::PlannerSettings;
+use crate::trajectory::planner::{PlannerSettings, Stages};
 use crate::trajectory::reentry::{ReentryCost, TerminalConditions};
 use crate::trajectory::replan::{ReplanGuess, ReplanProblem, Replanned};
 use crate::vehicle::{CoeffFactors, Vehicle};
@@ -259,18 +259,46 @@ fn solve_spending_reserve(
     with_reserve: Option<&CoeffFactors>,
     rec: &mut ReplanRecord,
 ) -> Result<Replanned, GpmError> {
-    let result = problem.solve(p);
-    let stalled = matches!(&result, Ok(r) if r.plan.reference.status == Status::Stalled);
+    let first = solve_reseeding_a_stall(problem, p, rec)?;
+    let stalled = first.plan.reference.status == Status::Stalled;
     let Some(estimates) = with_reserve.filter(|_| stalled) else {
-        return result;
+        return Ok(first);
     };
-    if let Ok(first) = &result {
-        rec.iterations += first.plan.iterations();
-    }
+    rec.iterations += first.plan.iterations();
     problem.terminal = rs.terminal;
     problem.eta = *estimates;
     rec.note = "reserve released: the target was out of reach with it".into();
-    problem.solve(p)
+    problem.solve(&both_stages(p))
+}
+
+/// Solve `problem`; when its seed reached the target (a previous replan's reference: the
+/// 12-state stage alone, [`Stages::TwelveStateOnly`]) and that stalls, solve it again through
+/// both stages, the first solve's iterations charged to `rec`. Measured on 12 stalled event
+/// replans of lost or short flights (docs/trajectory.md, session 14): the 3-DOF stage shows
+/// a target out of reach in 0.25–0.5 s where the 12-state stage from the old seed took
+/// 3.5–5.5 s to stall, and it finds the plan of one of them (run 523 at 1310 s, 1.2 m) that
+/// the old seed's neighbourhood did not.
+fn solve_reseeding_a_stall(
+    problem: &ReplanProblem,
+    p: &PlannerSettings,
+    rec: &mut ReplanRecord,
+) -> Result<Replanned, GpmError> {
+    let first = problem.solve(p)?;
+    if first.plan.reference.status != Status::Stalled
+        || problem.stages(p) != Stages::TwelveStateOnly
+    {
+        return Ok(first);
+    }
+    rec.iterations += first.plan.iterations();
+    problem.solve(&both_stages(p))
+}
+
+/// `p` with both stages for every problem (no reseeding from a seed that reaches the target).
+fn both_stages(p: &PlannerSettings) -> PlannerSettings {
+    PlannerSettings {
+        reseed_miss_m: 0.0,
+        ..*p
+    }
 }
 
 /// Samples of the rest of the active reference over which a cautious replan measures the

@@ -245,6 +245,9 @@ impl PlannerSettings {
         if self.stall_after == 1 || self.stall_after > 1000 {
             return bad("stall_after", "must be 0 (never) or lie within 2…1000");
         }
+        if self.penalty_escalations > 10 {
+            return bad("penalty_escalations", "must lie within 0…10");
+        }
         for (k, v, lo, hi) in [
             ("moment_weight", self.moment_weight, 0.0, 1e3),
             ("trust_weight_12", self.trust_weight_12, 1e-9, 1e6),
@@ -264,6 +267,12 @@ impl PlannerSettings {
             ("recovery_weight", self.recovery_weight, 1e-6, 1e2),
             ("start_segment_s", self.start_segment_s, 0.0, 600.0),
             ("reseed_miss_m", self.reseed_miss_m, 0.0, 1e6),
+            (
+                "penalty_escalation_factor",
+                self.penalty_escalation_factor,
+                1.0,
+                1e6,
+            ),
             ("qp_tolerance", self.qp_tolerance, 1e-12, 1e-3),
             (
                 "qp_refinement_tolerance",
