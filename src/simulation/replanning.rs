@@ -59,25 +59,12 @@ pub(super) fn replan(
     } else {
         (t, *x0)
     };
-    let mut planning = cfg.vehicle;
-    let m = rs.limit_margin_deg;
-    planning.limits.alpha_min_deg += m;
-    planning.limits.alpha_max_deg -= m;
-    planning.limits.bank_max_deg -= m;
+    let planning = planning_vehicle(&cfg.vehicle, rs.limit_margin_deg);
     let reserve = rs
         .energy_reserve
         .filter(|r| !reserve_released && x_plan[idx::V] >= r.release_below_mps);
     let estimates = *eta;
-    let eta = &match reserve {
-        Some(r) if r.caution_sigma > 0.0 => cautious_factors(
-            &cfg.vehicle,
-            &remaining_flow(active, t_plan),
-            eta,
-            eta_cov,
-            r.caution_sigma,
-        ),
-        _ => *eta,
-    };
+    let eta = &planned_factors(cfg, reserve.as_ref(), active, t_plan, eta, eta_cov);
     let mut problem = ReplanProblem {
         vehicle: planning,
         eta: *eta,
@@ -142,6 +129,38 @@ pub(super) fn replan(
     }
     records.push(rec);
     out
+}
+
+/// The vehicle the replan plans for: `v` with its α and σ limits tightened by `margin_deg`
+/// (they bind at the collocation points only).
+fn planning_vehicle(v: &Vehicle, margin_deg: f64) -> Vehicle {
+    let mut planning = *v;
+    planning.limits.alpha_min_deg += margin_deg;
+    planning.limits.alpha_max_deg -= margin_deg;
+    planning.limits.bank_max_deg -= margin_deg;
+    planning
+}
+
+/// The factors a replan plans with: the estimates `eta`, made cautious ([`cautious_factors`])
+/// while a `reserve` with a caution is carried.
+fn planned_factors(
+    cfg: &FlightConfig,
+    reserve: Option<&EnergyReserve>,
+    active: &Solution<12, 3>,
+    t_plan: f64,
+    eta: &CoeffFactors,
+    eta_cov: &[[f64; 6]; 6],
+) -> CoeffFactors {
+    match reserve {
+        Some(r) if r.caution_sigma > 0.0 => cautious_factors(
+            &cfg.vehicle,
+            &remaining_flow(active, t_plan),
+            eta,
+            eta_cov,
+            r.caution_sigma,
+        ),
+        _ => *eta,
+    }
 }
 
 /// What a solved replan writes to its record; its reference when it is to be flown: converged
