@@ -132,8 +132,22 @@ impl ReplanPolicy {
     }
 }
 
-/// Samples of the remaining reference the drift is evaluated on.
+/// Samples of the remaining reference the drift (and a cautious replan's lift-to-drag ratio)
+/// is evaluated on.
 const DRIFT_SAMPLES: usize = 24;
+
+/// (α, V), rad and m/s, of `reference` at `DRIFT_SAMPLES + 1` evenly spaced times from `t` to
+/// its end: the flow conditions the rest of the flight will see.
+pub(super) fn remaining_flow(
+    reference: &Solution<12, 3>,
+    t: f64,
+) -> [(f64, f64); DRIFT_SAMPLES + 1] {
+    use crate::dynamics::idx;
+    std::array::from_fn(|k| {
+        let x = reference.state_at(t + (reference.tf_s - t) * k as f64 / DRIFT_SAMPLES as f64);
+        (x[idx::ALPHA], x[idx::V])
+    })
+}
 
 /// Largest relative change of C_L or C_D along the rest of `reference` (from `t`) between the
 /// factors it was planned with and the estimates, counting only factors that moved by more
@@ -147,7 +161,6 @@ pub(super) fn coefficient_drift(
     estimate_std: &[f64; 6],
     significance: f64,
 ) -> f64 {
-    use crate::dynamics::idx;
     let p = planned.to_array();
     let e = estimate.to_array();
     let moved = CoeffFactors::from_array(std::array::from_fn(|i| {
@@ -157,11 +170,9 @@ pub(super) fn coefficient_drift(
             p[i]
         }
     }));
-    (0..=DRIFT_SAMPLES)
-        .map(|k| {
-            let tk = t + (reference.tf_s - t) * k as f64 / DRIFT_SAMPLES as f64;
-            let x = reference.state_at(tk);
-            let (alpha, speed) = (x[idx::ALPHA], x[idx::V]);
+    remaining_flow(reference, t)
+        .into_iter()
+        .map(|(alpha, speed)| {
             let (cla, cda) = (
                 v.aero.cl(alpha, speed, planned),
                 v.aero.cd(alpha, speed, planned),

@@ -4,7 +4,7 @@
 
 use super::config::{EnergyReserve, FlightConfig, ReplanFallback, ReplanSettings};
 use super::outcome::{ReplanPath, ReplanRecord, ReplanStatus};
-use super::replan_policy::Pending;
+use super::replan_policy::{Pending, remaining_flow};
 use crate::dynamics::idx;
 use crate::trajectory::Solution;
 use crate::trajectory::Status;
@@ -63,11 +63,9 @@ pub(super) fn replan(
     let reserve = rs
         .energy_reserve
         .filter(|r| !reserve_released && x_plan[idx::V] >= r.release_below_mps);
-    let estimates = *eta;
-    let eta = &planned_factors(cfg, reserve.as_ref(), active, t_plan, eta, eta_cov);
     let mut problem = ReplanProblem {
         vehicle: planning,
-        eta: *eta,
+        eta: planned_factors(&cfg.vehicle, reserve.as_ref(), active, t_plan, eta, eta_cov),
         t0_s: t_plan,
         x0: x_plan,
         cost: target_cost(rs),
@@ -103,7 +101,7 @@ pub(super) fn replan(
         None
     } else {
         let start = Instant::now();
-        let with_reserve = reserve.map(|_| &estimates);
+        let with_reserve = reserve.map(|_| eta);
         let result = solve_or_fall_back(&mut problem, p, rs, with_reserve, &mut rec);
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
@@ -144,7 +142,7 @@ fn planning_vehicle(v: &Vehicle, margin_deg: f64) -> Vehicle {
 /// The factors a replan plans with: the estimates `eta`, made cautious ([`cautious_factors`])
 /// while a `reserve` with a caution is carried.
 fn planned_factors(
-    cfg: &FlightConfig,
+    v: &Vehicle,
     reserve: Option<&EnergyReserve>,
     active: &Solution<12, 3>,
     t_plan: f64,
@@ -153,7 +151,7 @@ fn planned_factors(
 ) -> CoeffFactors {
     match reserve {
         Some(r) if r.caution_sigma > 0.0 => cautious_factors(
-            &cfg.vehicle,
+            v,
             &remaining_flow(active, t_plan),
             eta,
             eta_cov,
@@ -318,22 +316,6 @@ fn both_stages(p: &PlannerSettings) -> PlannerSettings {
         reseed_miss_m: 0.0,
         ..*p
     }
-}
-
-/// Samples of the rest of the active reference over which a cautious replan measures the
-/// lift-to-drag ratio (the drift test's count).
-const CAUTION_SAMPLES: usize = 24;
-
-/// (α, V), rad and m/s, at `CAUTION_SAMPLES + 1` evenly spaced times of the rest of `active`
-/// from `t`.
-fn remaining_flow(active: &Solution<12, 3>, t: f64) -> Vec<(f64, f64)> {
-    let t0 = t.min(active.tf_s);
-    (0..=CAUTION_SAMPLES)
-        .map(|s| {
-            let x = active.state_at(t0 + (active.tf_s - t0) * s as f64 / CAUTION_SAMPLES as f64);
-            (x[idx::ALPHA], x[idx::V])
-        })
-        .collect()
 }
 
 /// The factors a cautious replan plans with (eq. 12's η): the estimates `eta` moved by `k`

@@ -203,9 +203,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                         let target = (up * y[r].abs()).max(down * self.row_penalty[r]);
                         self.row_penalty[r] = target.clamp(penalty_floor, penalty_cap);
                     }
-                    let (_, dpen) = self.defects(&z, &nodes);
-                    let (_, vsum) = self.path_violation(problem, &nodes);
-                    merit = self.merit(&z, &nodes, &bnd, dpen, vsum);
+                    merit = self.rescored_merit(problem, &z, &nodes, &bnd);
                 }
                 if ratio > tol.expand_ratio {
                     self.trust_weight =
@@ -258,9 +256,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     for w in &mut self.row_penalty {
                         *w = (*w * f).clamp(penalty_floor, penalty_cap);
                     }
-                    let (_, dpen) = self.defects(&z, &nodes);
-                    let (_, vsum) = self.path_violation(problem, &nodes);
-                    merit = self.merit(&z, &nodes, &bnd, dpen, vsum);
+                    merit = self.rescored_merit(problem, &z, &nodes, &bnd);
                     merit_history.clear();
                     accepted_merits.clear();
                     continue;
@@ -454,6 +450,20 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         viol_sum: f64,
     ) -> f64 {
         self.cost(z, nodes, b) / self.spec.cost_scale + defect_sum + viol_sum
+    }
+
+    /// The merit at an accepted iterate under the present row penalties, which an accepted
+    /// step's penalty update or an escalation has just changed.
+    fn rescored_merit<P: OptimalControlProblem<NX, NU>>(
+        &self,
+        problem: &P,
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        b: &BoundaryEval<NX>,
+    ) -> f64 {
+        let (_, defect_sum) = self.defects(z, nodes);
+        let (_, viol_sum) = self.path_violation(problem, nodes);
+        self.merit(z, nodes, b, defect_sum, viol_sum)
     }
 
     /// Re-solve the last subproblem with its constraints shifted by the second-order
