@@ -1,6 +1,6 @@
 """Open a campaign's results directory with Python polars and pyarrow and check the schema
-documented in docs/results.md (schema version 5), and run the docs' polars, pyarrow and DuckDB
-one-liners on it. Exit status 1 on any mismatch.
+documented in docs/results.md (schema version 6), and run the docs' polars, pyarrow and DuckDB
+one-liners on it, the per-replan list columns' among them. Exit status 1 on any mismatch.
 
 Usage: python3 analysis/check_results.py RESULTS_DIR [--runs N]
 """
@@ -48,9 +48,9 @@ REQUIRED = {
     "replan_count": pl.Float64,
     "replan_wall_s": pl.Float64,
     "replan_iterations": pl.Float64,
-    "replan_status": pl.String,
-    "replan_path": pl.String,
-    "replan_each_wall_s": pl.String,
+    "replan_status": pl.List(pl.String),
+    "replan_path": pl.List(pl.String),
+    "replan_each_wall_s": pl.List(pl.Float64),
     "replan_max_wall_s": pl.Float64,
     "replan_start_excess_max_pct": pl.Float64,
     "ukf_cl_error_pct_100s": pl.Float64,
@@ -65,6 +65,13 @@ ONE_LINERS = [
     'pyarrow.dataset.dataset("DIR", format="parquet", exclude_invalid_files=True)',
     "duckdb.sql(\"SELECT * FROM read_parquet('DIR/part-*.parquet')\")",
 ]
+
+# docs/results.md's per-replan one-liners (list columns, one row per replan), with DIR.
+LIST_ONE_LINERS = {
+    "polars": 'pl.read_parquet("DIR/part-*.parquet").select(pl.col("replan_each_wall_s").explode().drop_nulls())',
+    "pyarrow": 'pyarrow.compute.list_flatten(pyarrow.dataset.dataset("DIR", format="parquet", exclude_invalid_files=True).to_table()["replan_each_wall_s"])',
+    "duckdb": "duckdb.sql(\"SELECT unnest(replan_each_wall_s) AS wall_s FROM read_parquet('DIR/part-*.parquet')\")",
+}
 
 
 def fail(msg):
@@ -112,6 +119,28 @@ def main():
     }
     if set(counts.values()) != {df.height}:
         fail(f"the readers disagree on the row count: {counts}, expected {df.height}")
+    # The per-replan lists: each run's lists as long as its replan count, and the three
+    # readers' one-liners of docs/results.md give one row per replan.
+    for line in LIST_ONE_LINERS.values():
+        if line.replace("DIR", "results/dispersion") not in doc:
+            fail(f"docs/results.md no longer shows `{line}`")
+    replans = int(df["replan_count"].sum())
+    for col in ["replan_status", "replan_path", "replan_each_wall_s"]:
+        lengths = df[col].list.len().to_list()
+        if lengths != [int(c) for c in df["replan_count"].to_list()]:
+            fail(f"{col}: list lengths {lengths} differ from replan_count")
+    import pyarrow
+    import pyarrow.compute  # noqa: F401 (the one-liner names it)
+    import pyarrow.dataset  # noqa: F401
+
+    run = {name: eval(line.replace("DIR", root)) for name, line in LIST_ONE_LINERS.items()}
+    flat = {
+        "polars": run["polars"].height,
+        "pyarrow": len(run["pyarrow"]),
+        "duckdb": len(run["duckdb"].fetchall()),
+    }
+    if set(flat.values()) != {replans}:
+        fail(f"the per-replan one-liners disagree: {flat}, expected {replans} replans")
     # The key-value metadata of docs/results.md, in the footer and in the Arrow schema.
     keys = [b"campaign", b"campaign_hash", b"schema_version", b"reentry_version", b"master_seed"]
     for where, meta in [
@@ -121,7 +150,7 @@ def main():
         for key in keys:
             if not meta or key not in meta:
                 fail(f"metadata key {key.decode()} missing from the {where}")
-        if meta[b"schema_version"] != b"5":
+        if meta[b"schema_version"] != b"6":
             fail(f"schema version {meta[b'schema_version']!r} in the {where}")
     manifests = glob.glob(os.path.join(root, "manifest-*.json"))
     if not manifests:
@@ -131,7 +160,7 @@ def main():
             json.load(f)
     rate = df["success"].mean()
     print(
-        f"{root}: {df.height} runs, {len(df.columns)} columns, success rate {rate:.3f}, "
+        f"{root}: {df.height} runs, {replans} replans, {len(df.columns)} columns, success rate {rate:.3f}, "
         f"statuses {dict(df.group_by('status').len().iter_rows())}"
     )
 

@@ -339,6 +339,39 @@ impl Results {
         Ok(ca.iter().map(|v| v.map(str::to_string)).collect())
     }
 
+    /// A list-of-strings column, one list per row (empty for a null row).
+    pub fn str_lists(&self, name: &str) -> Result<Vec<Vec<String>>, AnalysisError> {
+        let ca = self.series(name)?.list().map_err(|e| self.pol(e))?;
+        let mut out = Vec::with_capacity(ca.len());
+        for row in ca.amortized_iter() {
+            out.push(match row {
+                Some(s) => {
+                    let items = s.as_ref().str().map_err(|e| self.pol(e))?;
+                    items.iter().map(|v| v.unwrap_or_default().to_string()).collect()
+                }
+                None => Vec::new(),
+            });
+        }
+        Ok(out)
+    }
+
+    /// A list-of-floats column, one list per row (empty for a null row, NaN for a null item).
+    pub fn f64_lists(&self, name: &str) -> Result<Vec<Vec<f64>>, AnalysisError> {
+        let ca = self.series(name)?.list().map_err(|e| self.pol(e))?;
+        let mut out = Vec::with_capacity(ca.len());
+        for row in ca.amortized_iter() {
+            out.push(match row {
+                Some(s) => {
+                    let s = s.as_ref().cast(&DataType::Float64).map_err(|e| self.pol(e))?;
+                    let items = s.f64().map_err(|e| self.pol(e))?;
+                    items.iter().map(|v| v.unwrap_or(f64::NAN)).collect()
+                }
+                None => Vec::new(),
+            });
+        }
+        Ok(out)
+    }
+
     /// A boolean column.
     pub fn bools(&self, name: &str) -> Result<Vec<bool>, AnalysisError> {
         let ca = self.series(name)?.bool().map_err(|e| self.pol(e))?;

@@ -7,7 +7,9 @@
 //! neither the simulation library nor the command line, which brings the two together.
 
 mod dataset;
+pub mod drivers;
 pub mod flight_plot;
+pub mod gate;
 pub mod plot;
 pub mod stats;
 
@@ -15,7 +17,6 @@ pub use dataset::{Expected, MAX_SHARDS, Results, ShardGap};
 
 use polars::prelude::*;
 use reentry_schema::run as cols;
-use reentry_schema::status::split_list;
 use reentry_schema::{ReplanPath, ReplanStatus, RunStatus};
 use serde::Serialize;
 use std::path::Path;
@@ -83,6 +84,67 @@ impl Percentiles {
     }
 }
 
+/// A one-sided distribution-free upper tolerance bound of one quantity (Wilks): with
+/// probability `confidence`, at least `coverage` of the flights lie at or below `bound`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ToleranceBound {
+    /// Column.
+    pub column: String,
+    /// Finite values counted.
+    pub n: usize,
+    /// Coverage γ (e.g. 0.9973).
+    pub coverage: f64,
+    /// Confidence β (e.g. 0.9).
+    pub confidence: f64,
+    /// Rank k (1-based, upwards) of the order statistic that is the bound; None when the
+    /// campaign has too few runs.
+    pub rank: Option<u64>,
+    /// X_(k); None with too few runs.
+    pub bound: Option<f64>,
+    /// Runs the bound needs at least (the maximum is the bound from there).
+    pub runs_needed: u64,
+}
+
+impl ToleranceBound {
+    /// The bound of `values` (NaN ignored) of `column`.
+    fn of(column: &str, values: &[f64], coverage: f64, confidence: f64) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        let rank = stats::upper_tolerance_rank(v.len() as u64, coverage, confidence);
+        Self {
+            column: column.to_string(),
+            n: v.len(),
+            coverage,
+            confidence,
+            rank,
+            bound: rank.map(|k| v[k as usize - 1]),
+            runs_needed: stats::tolerance_runs_needed(coverage, confidence),
+        }
+    }
+}
+
+/// What `summarize` computes beyond the counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SummaryOptions {
+    /// Confidence of the success-rate interval (two-sided).
+    pub confidence: f64,
+    /// Coverage of the tolerance bounds.
+    pub tolerance_coverage: f64,
+    /// Confidence of the tolerance bounds.
+    pub tolerance_confidence: f64,
+}
+
+impl SummaryOptions {
+    /// Interval at `confidence`, tolerance bounds at 99.73 % / 90 % (the "3σ" of a normal).
+    pub fn at(confidence: f64) -> Self {
+        Self {
+            confidence,
+            tolerance_coverage: 0.9973,
+            tolerance_confidence: 0.9,
+        }
+    }
+}
+
 /// One of the worst runs.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct WorstRun {
@@ -107,8 +169,8 @@ pub struct Driver {
     pub rank_corr_failure: f64,
 }
 
-/// The replans of a campaign, one entry per replan over all runs (from the comma-separated
-/// `replan_status`, `replan_path` and `replan_each_wall_s` columns).
+/// The replans of a campaign, one entry per replan over all runs (from the list columns
+/// `replan_status`, `replan_path` and `replan_each_wall_s`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ReplanStats {
     /// Replans asked of the planner (skipped ones excluded).
@@ -134,18 +196,14 @@ fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
     if !has(cols::REPLAN_STATUS.name) || !has(cols::REPLAN_EACH_WALL_S.name) {
         return Ok(None);
     }
-    let status = r.strs(cols::REPLAN_STATUS.name)?;
-    let walls = r.strs(cols::REPLAN_EACH_WALL_S.name)?;
+    let status = r.str_lists(cols::REPLAN_STATUS.name)?;
+    let walls = r.f64_lists(cols::REPLAN_EACH_WALL_S.name)?;
     let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
     let mut asked_walls = Vec::new();
     let (mut asked, mut converged, mut skipped) = (0, 0, 0);
-    for (st, w) in status.iter().zip(&walls) {
-        let Some(st) = st else { continue };
-        let ws: Vec<f64> = split_list(w.as_deref())
-            .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
-            .collect();
-        for (k, one) in split_list(Some(st)).enumerate() {
-            *counts.entry(one.to_string()).or_default() += 1;
+    for (st, ws) in status.iter().zip(&walls) {
+        for (k, one) in st.iter().enumerate() {
+            *counts.entry(one.clone()).or_default() += 1;
             // An entry this schema does not name is counted under its own name, not as
             // converged or skipped.
             let parsed = one.parse::<ReplanStatus>().ok();
@@ -163,11 +221,11 @@ fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
     if asked + skipped == 0 {
         return Ok(None);
     }
-    // Datasets without the path column (older writers, hand-made tests) have no fallbacks.
+    // Datasets without the path column (hand-made tests) have no fallbacks.
     let fallbacks = if has(cols::REPLAN_PATH.name) {
-        r.strs(cols::REPLAN_PATH.name)?
+        r.str_lists(cols::REPLAN_PATH.name)?
             .iter()
-            .flat_map(|p| split_list(p.as_deref()))
+            .flatten()
             .filter(|p| p.parse::<ReplanPath>().ok() == Some(ReplanPath::Fallback))
             .count()
     } else {
@@ -243,12 +301,49 @@ pub struct Summary {
     pub worst: Vec<WorstRun>,
     /// Dispersed quantities by |rank correlation| with the position error, largest first.
     pub drivers: Vec<Driver>,
+    /// Upper tolerance bounds of the terminal errors (magnitudes) and path-limit excesses.
+    pub tolerance_bounds: Vec<ToleranceBound>,
+    /// Failure rate per quantile bin of each dispersed quantity, with its permutation test,
+    /// most significant first.
+    pub failure_drivers: Vec<drivers::FailureDriver>,
+    /// First-order sensitivity indices of the terminal errors and path excesses, per output
+    /// largest first.
+    pub sensitivities: Vec<drivers::Sensitivity>,
     /// The replans, if any run replanned.
     pub replans: Option<ReplanStats>,
 }
 
-/// Summarize `r` at `confidence` (e.g. 0.95).
+/// Summarize `r` at `confidence` (e.g. 0.95), tolerance bounds at 99.73 % / 90 %.
 pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError> {
+    summarize_with(r, &SummaryOptions::at(confidence))
+}
+
+/// The outputs of the tolerance bounds and sensitivity indices: terminal errors as magnitudes,
+/// path excesses signed.
+fn continuous_outputs(r: &Results) -> Result<Vec<(String, Vec<f64>)>, AnalysisError> {
+    let mut out = Vec::new();
+    for c in [
+        cols::FINAL_ALTITUDE_ERROR_M.name,
+        cols::FINAL_POSITION_ERROR_M.name,
+        cols::FINAL_SPEED_ERROR_MPS.name,
+        cols::FINAL_GAMMA_ERROR_DEG.name,
+        cols::FINAL_HEADING_ERROR_DEG.name,
+    ] {
+        out.push((c.to_string(), r.f64s(c)?.into_iter().map(f64::abs).collect()));
+    }
+    for c in [
+        cols::HEAT_RATE_EXCESS_PCT.name,
+        cols::DYNAMIC_PRESSURE_EXCESS_PCT.name,
+        cols::LOAD_FACTOR_EXCESS_PCT.name,
+    ] {
+        out.push((c.to_string(), r.f64s(c)?));
+    }
+    Ok(out)
+}
+
+/// Summarize `r` with `opts`.
+pub fn summarize_with(r: &Results, opts: &SummaryOptions) -> Result<Summary, AnalysisError> {
+    let confidence = opts.confidence;
     let n = r.frame.height();
     // A summary of nothing would print NaN rates under an unknown name and exit 0.
     let Some(expected) = &r.expected else {
@@ -330,6 +425,17 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
                 .collect(),
         });
     }
+    let outputs = continuous_outputs(r)?;
+    let tolerance_bounds = outputs
+        .iter()
+        .map(|(c, v)| {
+            ToleranceBound::of(c, v, opts.tolerance_coverage, opts.tolerance_confidence)
+        })
+        .collect();
+    let named: Vec<(String, Vec<f64>)> = r.quantities.iter().cloned().zip(inputs.clone()).collect();
+    let failed: Vec<bool> = success.iter().map(|s| !s).collect();
+    let failure_drivers = drivers::failure_drivers(&named, &failed);
+    let sensitivities = drivers::sensitivities(&outputs, &named);
     let failure: Vec<f64> = success.iter().map(|s| if *s { 0.0 } else { 1.0 }).collect();
     for (q, v) in r.quantities.iter().zip(&inputs) {
         drivers.push(Driver {
@@ -380,6 +486,9 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
         inside_path_limits,
         worst,
         drivers,
+        tolerance_bounds,
+        failure_drivers,
+        sensitivities,
         replans,
     })
 }
@@ -455,4 +564,40 @@ pub fn check(
         )));
     }
     Ok(None)
+}
+
+/// The sequential gate over a dataset: its runs' outcomes in run-id order from run 0, up to the
+/// first id it does not hold.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GateReport {
+    /// The gate after the prefix (decided at its `runs`, or Undecided after all of it).
+    pub state: gate::GateState,
+    /// Runs of the prefix (0…n−1 all present).
+    pub prefix_runs: u64,
+    /// The campaign's runs.
+    pub campaign_runs: u64,
+    /// The first run id the dataset lacks, if the prefix ends before the campaign does.
+    pub first_missing: Option<u64>,
+}
+
+/// Run the sequential `gate` over `r`'s prefix of run ids.
+pub fn gate_report(r: &Results, g: gate::Gate) -> Result<GateReport, AnalysisError> {
+    let campaign_runs = r.expected.as_ref().map_or(0, |e| e.runs);
+    let (ids, success) = (r.run_ids()?, r.bools(cols::SUCCESS.name)?);
+    let mut by_id: Vec<(u64, bool)> = ids.into_iter().zip(success).collect();
+    by_id.sort_by_key(|p| p.0);
+    by_id.dedup_by_key(|p| p.0);
+    let prefix: Vec<bool> = by_id
+        .iter()
+        .enumerate()
+        .take_while(|(k, (id, _))| *id == *k as u64)
+        .map(|(_, (_, ok))| *ok)
+        .collect();
+    let prefix_runs = prefix.len() as u64;
+    Ok(GateReport {
+        state: g.run(prefix),
+        prefix_runs,
+        campaign_runs,
+        first_missing: (prefix_runs < campaign_runs).then_some(prefix_runs),
+    })
 }

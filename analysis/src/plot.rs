@@ -7,6 +7,8 @@
 //! - `terminal_ecdf`: empirical CDFs of the absolute terminal errors (the percentiles of
 //!   `reentry summarize` read off them);
 //! - `replan_wall_time`: histogram of the replan wall time per run;
+//! - `failure_drivers`: the failure rate per quantile bin of the three strongest failure
+//!   drivers of the summary (permutation tests), with Wilson intervals.
 //! - `success_vs_driver`: success rate with its Wilson interval in bins of the dispersed
 //!   quantity most rank-correlated with failure.
 //!
@@ -489,6 +491,89 @@ impl Figure for SuccessVsDriver {
     }
 }
 
+/// The failure rate per quantile bin of the strongest failure drivers (the summary's
+/// permutation tests), one panel each, with the bins' Wilson 95 % intervals.
+struct FailureDrivers {
+    drivers: Vec<crate::drivers::FailureDriver>,
+    failures: usize,
+    runs: usize,
+}
+
+impl FailureDrivers {
+    /// One panel: the driver's bins at their value ranges' mid-points.
+    fn panel<DB: DrawingBackend>(
+        d: &crate::drivers::FailureDriver,
+        area: &DrawingArea<DB, Shift>,
+    ) -> Draw {
+        let mids: Vec<f64> = d.bins.iter().map(|b| 0.5 * (b.low + b.high)).collect();
+        let (x0, x1) = span(mids.iter().copied()).unwrap_or((0.0, 1.0));
+        let top = d
+            .bins
+            .iter()
+            .map(|b| b.interval.1)
+            .fold(0.0, f64::max)
+            .clamp(0.05, 1.0);
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!(
+                    "{}: p {:.4} (Holm {:.4}){}",
+                    d.quantity,
+                    d.p_value,
+                    d.p_holm,
+                    if d.significant { ", significant" } else { "" }
+                ),
+                ("sans-serif", 15),
+            )
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(x0..x1, 0.0..1.1 * top)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(format!("{} (bin mid-point)", d.quantity))
+            .y_desc("failure rate")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(d.bins.iter().zip(&mids).map(|(b, x)| {
+                let rate = b.failures as f64 / b.runs.max(1) as f64;
+                ErrorBar::new_vertical(*x, b.interval.0, rate, b.interval.1, RED, 10)
+            }))
+            .map_err(e)?;
+        chart
+            .draw_series(LineSeries::new(
+                d.bins
+                    .iter()
+                    .zip(&mids)
+                    .map(|(b, x)| (*x, b.failures as f64 / b.runs.max(1) as f64)),
+                RED.mix(0.5).stroke_width(1),
+            ))
+            .map_err(e)?;
+        Ok(())
+    }
+}
+
+impl Figure for FailureDrivers {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Draw {
+        root.fill(&WHITE).map_err(e)?;
+        let title = format!(
+            "failure rate per quantile bin of the strongest drivers ({} failures in {} runs; bars: Wilson 95 %)",
+            self.failures, self.runs
+        );
+        if self.drivers.is_empty() || self.failures == 0 {
+            return no_data(root, &title, "no failure, or no dispersed quantity");
+        }
+        let root = root.titled(&title, ("sans-serif", 18)).map_err(e)?;
+        let panels = root.split_evenly((1, self.drivers.len()));
+        for (d, area) in self.drivers.iter().zip(&panels) {
+            Self::panel(d, area)?;
+        }
+        Ok(())
+    }
+}
+
 /// Write every campaign figure of `r` into `out` as PNG and SVG; returns the files.
 pub fn campaign_figures(
     r: &Results,
@@ -651,6 +736,12 @@ pub fn campaign_figures(
         },
     };
     files.extend(write_both(&fig, out, "success_vs_driver", (900, 560))?);
+    let fig = FailureDrivers {
+        drivers: summary.failure_drivers.iter().take(3).cloned().collect(),
+        failures: summary.runs - summary.successes,
+        runs: summary.runs,
+    };
+    files.extend(write_both(&fig, out, "failure_drivers", (1500, 520))?);
     Ok(files)
 }
 

@@ -4,6 +4,8 @@
 
 mod output;
 
+mod gate;
+
 mod check;
 mod estimate;
 mod fly;
@@ -87,6 +89,10 @@ fn main() -> ExitCode {
         Err(Stop::Error(msg)) => {
             errln!("error: {msg}");
             ExitCode::FAILURE
+        }
+        Err(Stop::Undecided(msg)) => {
+            errln!("{msg}");
+            ExitCode::from(output::UNDECIDED_EXIT)
         }
     }
 }

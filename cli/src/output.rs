@@ -9,7 +9,13 @@ pub enum Stop {
     /// Standard output was closed (`reentry summarize DIR | head -1`): stop quietly, as Unix
     /// tools do. Everything written to files before is complete.
     Closed,
+    /// The sequential gate reached the campaign's last run without a verdict: one sentence on
+    /// stderr and exit status [`UNDECIDED_EXIT`].
+    Undecided(String),
 }
+
+/// Exit status of a gate that could not decide (1 is a failure or an error, 2 a usage error).
+pub const UNDECIDED_EXIT: u8 = 3;
 
 impl From<String> for Stop {
     fn from(message: String) -> Self {

@@ -1,9 +1,15 @@
-//! `reentry run`: a campaign into a results directory, with a progress bar.
+//! `reentry run`: a campaign into a results directory, with a progress bar on a terminal and
+//! plain progress lines in a log, optionally stopped early by the sequential gate.
 
-use crate::outln;
-use crate::output::{Outcome, faults, read};
+use crate::gate::{GateArgs, conclude};
+use crate::output::{Outcome, Stop, faults, read};
+use crate::{errln, outln};
 use reentry::campaign::{Campaign, Progress, RunOptions, Shard, run_campaign_observed};
-use std::path::PathBuf;
+use reentry_analysis::gate::{Decision, SequentialGate};
+use std::io::IsTerminal as _;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -24,6 +30,83 @@ pub struct Args {
     /// Test route to the failure paths: `panic:ID,nonfinite:ID,write:PART` (docs/campaigns.md).
     #[arg(long, hide = true)]
     inject_faults: Option<String>,
+    #[command(flatten)]
+    gate: GateArgs,
+}
+
+/// Plain progress lines for a log (stderr not a terminal): at each tenth of the runs and at
+/// most every [`LogLines::EVERY`] otherwise.
+struct LogLines {
+    start: Instant,
+    last: Instant,
+    next_tenth: u64,
+}
+
+impl LogLines {
+    const EVERY: Duration = Duration::from_secs(30);
+
+    fn new() -> Self {
+        let now = Instant::now();
+        Self {
+            start: now,
+            last: now,
+            next_tenth: 1,
+        }
+    }
+
+    /// The line after `p`, if one is due.
+    fn line(&mut self, p: &Progress) -> Option<String> {
+        let tenth = if p.to_fly == 0 {
+            10
+        } else {
+            10 * p.flown / p.to_fly
+        };
+        let now = Instant::now();
+        if tenth < self.next_tenth && now.duration_since(self.last) < Self::EVERY {
+            return None;
+        }
+        self.next_tenth = self.next_tenth.max(tenth + 1);
+        self.last = now;
+        let elapsed = now.duration_since(self.start).as_secs_f64();
+        let eta = elapsed / p.flown.max(1) as f64 * (p.to_fly - p.flown.min(p.to_fly)) as f64;
+        Some(format!(
+            "progress: {}/{} runs ({:.0} %), {} successes ({:.1} %), {} elapsed, ETA {}",
+            p.flown,
+            p.to_fly,
+            100.0 * p.flown as f64 / p.to_fly.max(1) as f64,
+            p.successes,
+            100.0 * p.successes as f64 / p.flown.max(1) as f64,
+            clock(elapsed),
+            clock(eta)
+        ))
+    }
+}
+
+/// "1 h 02 min", "12 min 05 s", "42 s".
+fn clock(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match (s / 3600, s / 60 % 60, s % 60) {
+        (0, 0, sec) => format!("{sec} s"),
+        (0, min, sec) => format!("{min} min {sec:02} s"),
+        (h, min, _) => format!("{h} h {min:02} min"),
+    }
+}
+
+/// The gate fed with the runs already in `out` (a resumed campaign): every stored outcome, in
+/// id order.
+fn gate_with_stored(gate: SequentialGate, out: &Path) -> Result<SequentialGate, String> {
+    let mut gate = gate;
+    let r = reentry_analysis::Results::load(out)
+        .map_err(|e| format!("--gate: cannot read the runs already in {}: {e}", out.display()))?;
+    let (ids, ok) = (
+        r.run_ids().map_err(|e| e.to_string())?,
+        r.bools(reentry_schema::run::SUCCESS.name)
+            .map_err(|e| e.to_string())?,
+    );
+    for (id, ok) in ids.into_iter().zip(ok) {
+        gate.push(id, ok);
+    }
+    Ok(gate)
 }
 
 pub fn run(a: Args) -> Outcome {
@@ -36,6 +119,24 @@ pub fn run(a: Args) -> Outcome {
     let out = a
         .out
         .unwrap_or_else(|| reentry::campaign::runner::default_out(&c));
+    let gate = a.gate.gate()?;
+    if gate.is_some() && shard != Shard::ALL {
+        return Err(Stop::Error(format!(
+            "--gate with --shard {shard}: the gate decides on runs 0, 1, 2, … in order, which one shard does not hold; run the shards, then `reentry check DIR --gate P`"
+        )));
+    }
+    let mut sequential = gate.map(SequentialGate::new);
+    if a.resume
+        && let Some(g) = sequential.take()
+    {
+        sequential = Some(gate_with_stored(g, &out)?);
+    }
+    if let (Some(g), Some(sg)) = (&gate, &sequential)
+        && sg.state().decision != Decision::Undecided
+    {
+        outln!("{}: the runs already in {} decide the gate", c.name, out.display());
+        return conclude(g, &sg.state(), "");
+    }
     let opts = RunOptions {
         out: out.clone(),
         threads: a.threads,
@@ -50,10 +151,22 @@ pub fn run(a: Args) -> Outcome {
     ) {
         bar.set_style(style);
     }
+    let mut log = (!std::io::stderr().is_terminal()).then(LogLines::new);
     let mut on_run = |p: Progress| {
         bar.set_length(p.to_fly);
         bar.set_position(p.flown);
         bar.set_message(format!("{} successes", p.successes));
+        if let Some(line) = log.as_mut().and_then(|l| l.line(&p)) {
+            errln!("{line}");
+        }
+        let decided = sequential
+            .as_mut()
+            .is_some_and(|g| g.push(p.run_id, p.success).decision != Decision::Undecided);
+        if decided {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
     };
     let result = run_campaign_observed(&c, &text, &opts, &mut on_run);
     bar.finish_and_clear();
@@ -80,5 +193,12 @@ pub fn run(a: Args) -> Outcome {
         s.flown as f64 / fly_s
     );
     outln!("results in {}", out.display());
-    Ok(())
+    match (&gate, &sequential) {
+        (Some(g), Some(sg)) => conclude(
+            g,
+            &sg.state(),
+            &format!("every one of the campaign's {} runs flown", c.runs),
+        ),
+        _ => Ok(()),
+    }
 }

@@ -100,7 +100,7 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
     t.f64("path_guard_s", f(&|_| 0.0));
     t.f64("replan_planned_excess_max_pct", f(&|_| f64::NAN));
     t.f64("replan_wall_s", f(&|r| r.position_m / 10.0));
-    t.opt_str("replan_status", vec![None; rows.len()]);
+    t.str_list("replan_status", vec![Vec::new(); rows.len()]);
     t
 }
 
@@ -256,6 +256,36 @@ fn summaries_are_right() {
     assert_eq!(d0["quantity"], "eta_d0");
     assert!((d0["rank_corr_position_error"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!(d0["rank_corr_failure"].as_f64().unwrap() > 0.7);
+    // The failures (runs 15…19, the top values of eta_d0) make it the one significant driver:
+    // 4 of 4 in its top quintile, 1 of 4 in the next.
+    let f0 = &s["failure_drivers"][0];
+    assert_eq!(f0["quantity"], "eta_d0");
+    assert_eq!(f0["significant"], true, "{f0}");
+    let fails: Vec<u64> = f0["bins"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["failures"].as_u64().unwrap())
+        .collect();
+    assert_eq!(fails, vec![0, 0, 0, 1, 4]);
+    assert_eq!(s["failure_drivers"][1]["significant"], false);
+    // 20 runs are too few for a 99.73 % / 90 % tolerance bound: it says how many it needs.
+    let t = &s["tolerance_bounds"][0];
+    assert!(t["bound"].is_null() && t["runs_needed"] == 852, "{t}");
+    let o = reentry(
+        &["summarize", "--json", "--coverage", "0.9", "--tolerance-confidence", "0.8"],
+        &dir,
+    );
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pos = s["tolerance_bounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["column"] == "final_position_error_m")
+        .unwrap();
+    // 90 % / 80 % on 20 values: the rank 20 (P(Bin(20, 0.9) ≤ 19) = 0.878 ≥ 0.8, ≤ 18: 0.608).
+    assert_eq!(pos["rank"], 20, "{pos}");
+    assert!((pos["bound"].as_f64().unwrap() - 20.0).abs() < 1e-12);
     // The text form works too.
     let o = reentry(&["summarize"], &dir);
     assert!(o.status.success());
@@ -369,6 +399,7 @@ fn plot_writes_every_figure_as_png_and_svg() {
         ("terminal_ecdf", (1500, 900)),
         ("replan_wall_time", (900, 560)),
         ("success_vs_driver", (900, 560)),
+        ("failure_drivers", (1500, 520)),
     ] {
         let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
         assert_eq!(png_size(&png), size, "{stem}");
@@ -497,6 +528,7 @@ fn plot_draws_a_campaign_without_dispersions() {
         "terminal_ecdf",
         "replan_wall_time",
         "success_vs_driver",
+        "failure_drivers",
     ] {
         for ext in ["png", "svg"] {
             let f = dir.join("plots").join(format!("{stem}.{ext}"));

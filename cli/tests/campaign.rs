@@ -1,7 +1,7 @@
 //! The campaign engine through the binary: reproducibility across threads and shards, resume
 //! after SIGKILL, per-run failures, and the corpus of bad campaign files.
 
-use arrow::array::{Array, BooleanArray, Float64Array, StringArray, UInt64Array};
+use arrow::array::{Array, BooleanArray, Float64Array, ListArray, StringArray, UInt64Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -118,6 +118,11 @@ fn rows(dir: &Path) -> BTreeMap<u64, Vec<(String, String)>> {
                         a.value(r).to_string()
                     } else if let Some(a) = any.downcast_ref::<StringArray>() {
                         a.value(r).to_string()
+                    } else if let Some(a) = any.downcast_ref::<ListArray>() {
+                        let item = a.value(r);
+                        let s = item.as_any().downcast_ref::<StringArray>().unwrap();
+                        let v: Vec<&str> = (0..s.len()).map(|j| s.value(j)).collect();
+                        format!("[{}]", v.join(","))
                     } else {
                         panic!("unexpected column type of {name}")
                     };
@@ -937,4 +942,85 @@ fn a_draw_beyond_a_flight_bound_is_refused_before_any_run() {
     );
     assert!(!err.contains("offline reference"), "{err}");
     assert!(!out.exists(), "a refused campaign writes nothing");
+}
+
+/// The gate's line ("gate PASS: …") of a command's standard output or error.
+fn gate_line(o: &std::process::Output) -> String {
+    let all = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    all.lines()
+        .find(|l| l.contains("gate "))
+        .unwrap_or_else(|| panic!("no gate line in {all}"))
+        .trim_start_matches("error: ")
+        .to_string()
+}
+
+#[test]
+fn the_sequential_gate_decides_on_a_prefix_whatever_the_threads() {
+    let dir = tmp("gate");
+    let c = small_campaign(&dir, 12, "random");
+    let full = dir.join("full");
+    run(&c, &full, &["--threads", "2"]);
+    let all = rows(&full);
+    let success: Vec<bool> = all
+        .values()
+        .map(|r| r.iter().find(|(n, _)| n == "success").unwrap().1 == "true")
+        .collect();
+    // The campaign's outcomes decide the gate early at a threshold far from their rate.
+    let k = success.iter().filter(|s| **s).count();
+    let threshold = if k * 2 >= success.len() { "0.3" } else { "0.7" };
+    let args = ["--gate", threshold, "--alpha", "0.2"];
+    let mut lines = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.join(format!("gate-t{threads}"));
+        let o = run_output(&c, &out, &[&["--threads", threads][..], &args].concat());
+        lines.push((gate_line(&o), o.status.code()));
+        // What it flew is a normal dataset: its rows are the full campaign's.
+        let flown = rows(&out);
+        assert!(flown.len() < 12, "the gate stopped nothing: {}", flown.len());
+        for (id, row) in &flown {
+            assert_eq!(Some(row), all.get(id), "run {id}");
+        }
+        // `check --gate` on it gives the same verdict; `--resume` completes the campaign.
+        let o = reentry()
+            .args(["check"])
+            .arg(&out)
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!((gate_line(&o), o.status.code()), lines[0], "check on t{threads}");
+        run(&c, &out, &["--resume"]);
+        assert_eq!(rows(&out), all);
+    }
+    assert_eq!(lines[0], lines[1], "1 and 2 threads");
+    assert!(lines[0].0.contains("PASS") || lines[0].0.contains("FAIL"), "{:?}", lines[0]);
+    // At a threshold equal to the rate, eight runs cannot decide at α = 0.01: UNDECIDED, exit 3.
+    let eight = small_campaign(&dir, 8, "random");
+    let out = dir.join("undecided");
+    let o = run_output(&eight, &out, &["--gate", "0.5", "--alpha", "0.01"]);
+    assert!(gate_line(&o).contains("UNDECIDED"), "{}", gate_line(&o));
+    assert_eq!(o.status.code(), Some(3));
+    assert_eq!(rows(&out).len(), 8);
+    // A gate on one shard is refused before any work.
+    let o = run_output(&c, &dir.join("shard"), &["--shard", "0/2", "--gate", "0.8"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"));
+    assert!(!dir.join("shard").exists());
+}
+
+#[test]
+fn a_run_logs_progress_lines_when_stderr_is_not_a_terminal() {
+    let dir = tmp("progress");
+    let c = small_campaign(&dir, 10, "random");
+    let o = run_output(&c, &dir.join("out"), &["--threads", "2"]);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("progress: ")).collect();
+    // One line at each tenth: 10 runs, 10 lines, the last one complete.
+    assert_eq!(lines.len(), 10, "{err}");
+    assert!(lines[9].starts_with("progress: 10/10 runs (100 %)"), "{}", lines[9]);
+    assert!(lines.iter().all(|l| l.contains("successes") && l.contains("ETA")));
 }

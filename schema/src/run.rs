@@ -14,6 +14,10 @@ pub enum Kind {
     Str,
     /// UTF-8 string, null where a value does not exist.
     OptStr,
+    /// List of UTF-8 strings (Arrow List<Utf8>), never null; empty where there is none.
+    StrList,
+    /// List of 64-bit floats (Arrow List<Float64>), never null; empty where there is none.
+    F64List,
 }
 
 /// One column of the run table.
@@ -77,9 +81,9 @@ columns! {
     REPLAN_COUNT: F64 = "replan_count", "replans asked";
     REPLAN_WALL_S: F64 = "replan_wall_s", "total wall time of the replans, s";
     REPLAN_ITERATIONS: F64 = "replan_iterations", "total SQP iterations of the replans";
-    REPLAN_STATUS: OptStr = "replan_status", "each replan's ReplanStatus, comma-separated in replan order; null without replans";
-    REPLAN_PATH: OptStr = "replan_path", "each replan's ReplanPath, comma-separated; null without replans";
-    REPLAN_EACH_WALL_S: OptStr = "replan_each_wall_s", "each replan's wall time, s, comma-separated; null without replans";
+    REPLAN_STATUS: StrList = "replan_status", "each replan's ReplanStatus, in replan order; empty without replans";
+    REPLAN_PATH: StrList = "replan_path", "each replan's ReplanPath, in replan order; empty without replans";
+    REPLAN_EACH_WALL_S: F64List = "replan_each_wall_s", "each replan's wall time, s, in replan order; empty without replans";
     REPLAN_MAX_WALL_S: F64 = "replan_max_wall_s", "the longest replan of the run, s (0 without replans)";
     REPLAN_START_EXCESS_MAX_PCT: F64 = "replan_start_excess_max_pct", "largest path-limit excess a replan started from, % of the planning limit (NaN without a solved replan)";
     REPLAN_PLANNED_EXCESS_MAX_PCT: F64 = "replan_planned_excess_max_pct", "largest path-limit excess of an accepted replan's planned path, % of the planning limit (NaN without one)";

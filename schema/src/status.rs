@@ -113,24 +113,6 @@ names!(
     Error => "error",
 );
 
-/// Separator of the per-replan list columns (`replan_status`, `replan_path`,
-/// `replan_each_wall_s`), in replan order.
-pub const LIST_SEPARATOR: char = ',';
-
-/// One per-replan list cell from its entries (None, stored as null, without replans).
-pub fn join_list<I: IntoIterator<Item = String>>(entries: I) -> Option<String> {
-    let v: Vec<String> = entries.into_iter().collect();
-    (!v.is_empty()).then(|| v.join(&LIST_SEPARATOR.to_string()))
-}
-
-/// The entries of one per-replan list cell (none for null or an empty cell).
-pub fn split_list(cell: Option<&str>) -> impl Iterator<Item = &str> {
-    cell.into_iter()
-        .flat_map(|s| s.split(LIST_SEPARATOR))
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,15 +139,5 @@ mod tests {
             serde_json::from_str::<RunStatus>("\"failed\"").unwrap(),
             RunStatus::Failed
         );
-        assert_eq!(
-            join_list(["converged".to_string(), "stalled".to_string()]).as_deref(),
-            Some("converged,stalled")
-        );
-        assert_eq!(join_list(Vec::<String>::new()), None);
-        assert_eq!(
-            split_list(Some("converged,stalled")).collect::<Vec<_>>(),
-            ["converged", "stalled"]
-        );
-        assert_eq!(split_list(None).count(), 0);
     }
 }

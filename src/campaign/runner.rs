@@ -8,9 +8,10 @@ use crate::results::dataset::{Dataset, DatasetError, Manifest};
 use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;
 use crate::vehicle::CoeffFactors;
-use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 use reentry_schema::RunStatus;
@@ -41,6 +42,10 @@ pub struct Progress {
     pub to_fly: u64,
     /// Successes among those flown.
     pub successes: u64,
+    /// The run just flown.
+    pub run_id: u64,
+    /// Whether it succeeded.
+    pub success: bool,
 }
 
 /// Errors that stop a campaign (a run's own failure never does).
@@ -419,27 +424,30 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
         col::REPLAN_ITERATIONS.name,
         f(&|o| o.replans.iter().map(|r| r.iterations as f64).sum()),
     );
-    // Per-replan values as comma-separated lists in replan order (null without replans).
+    // Per replan, in replan order; an empty list for a run without replans (or without an
+    // outcome).
     let per_replan = |f: &dyn Fn(&crate::simulation::ReplanRecord) -> String| {
+        rows.iter()
+            .map(|r| r.outcome.as_ref().map_or_else(Vec::new, |o| o.replans.iter().map(f).collect()))
+            .collect::<Vec<Vec<String>>>()
+    };
+    t.str_list(
+        col::REPLAN_STATUS.name,
+        per_replan(&|x| x.status.as_str().to_string()),
+    );
+    t.str_list(
+        col::REPLAN_PATH.name,
+        per_replan(&|x| x.path.as_str().to_string()),
+    );
+    t.f64_list(
+        col::REPLAN_EACH_WALL_S.name,
         rows.iter()
             .map(|r| {
                 r.outcome
                     .as_ref()
-                    .and_then(|o| reentry_schema::status::join_list(o.replans.iter().map(f)))
+                    .map_or_else(Vec::new, |o| o.replans.iter().map(|x| x.wall_s).collect())
             })
-            .collect::<Vec<_>>()
-    };
-    t.opt_str(
-        col::REPLAN_STATUS.name,
-        per_replan(&|x| x.status.as_str().to_string()),
-    );
-    t.opt_str(
-        col::REPLAN_PATH.name,
-        per_replan(&|x| x.path.as_str().to_string()),
-    );
-    t.opt_str(
-        col::REPLAN_EACH_WALL_S.name,
-        per_replan(&|x| format!("{:.4}", x.wall_s)),
+            .collect(),
     );
     t.f64(
         col::REPLAN_MAX_WALL_S.name,
@@ -479,7 +487,7 @@ pub fn run_campaign(
     text: &str,
     opts: &RunOptions,
 ) -> Result<CampaignSummary, CampaignError> {
-    run_campaign_observed(campaign, text, opts, &mut |_| {})
+    run_campaign_observed(campaign, text, opts, &mut |_| ControlFlow::Continue(()))
 }
 
 /// The Latin hypercube strata of a campaign's quantities ([`Campaign::strata`]).
@@ -504,12 +512,17 @@ fn validate_draws(
 }
 
 /// [`run_campaign`], calling `on_run` on the calling thread after each run is flown (a
-/// progress display; the library draws none itself).
+/// progress display, a sequential gate; the library draws none itself). When it answers
+/// `Break`, no further run starts; the runs in flight end and are written, so the dataset
+/// stays complete and resumable.
+///
+/// Runs start in run-id order (each worker takes the next id), so what has been flown at any
+/// moment is, but for the runs in flight, a prefix of the campaign's ids.
 pub fn run_campaign_observed(
     campaign: &Campaign,
     text: &str,
     opts: &RunOptions,
-    on_run: &mut dyn FnMut(Progress),
+    on_run: &mut dyn FnMut(Progress) -> ControlFlow<()>,
 ) -> Result<CampaignSummary, CampaignError> {
     opts.validate(campaign)?;
     // The strata once: the draws' check and the runs use the same.
@@ -563,9 +576,9 @@ pub fn run_campaign_observed(
     let (tx, rx) = mpsc::channel::<RunRow>();
     let part_runs = campaign.output.part_runs;
     let (mut successes, mut errors, mut flown) = (0u64, 0u64, 0u64);
-    // Set on the first write error: the workers start no further run (the complete parts
-    // stay; `--resume` continues from them).
-    let stop = std::sync::atomic::AtomicBool::new(false);
+    // Set on the first write error or when the observer asks: the workers start no further
+    // run (the complete parts stay; `--resume` continues from them).
+    let stop = AtomicBool::new(false);
     let faults = &opts.faults;
     let mut parts_written = 0usize;
     let mut write = |dataset: &mut Dataset, rows: &[RunRow]| -> Result<(), DatasetError> {
@@ -584,20 +597,31 @@ pub fn run_campaign_observed(
     };
     let write_result = std::thread::scope(|scope| -> Result<(), DatasetError> {
         let stop = &stop;
+        let (todo, strata, reference, shared) = (&todo, &strata, &reference, &shared);
         let producer = scope.spawn(move || {
-            pool.install(|| {
-                todo.par_iter().for_each_with(tx, |tx, &id| {
-                    if stop.load(std::sync::atomic::Ordering::Relaxed) {
-                        return;
-                    }
-                    let inputs = campaign.inputs(id, strata.as_ref());
-                    let row = fly_run(campaign, &reference, &eta, shared.as_ref(), inputs, faults);
-                    // The receiver outlives the producers unless writing failed.
-                    if tx.send(row).is_err() {
-                        stop.store(true, std::sync::atomic::Ordering::Relaxed);
-                    }
-                });
-            })
+            // A queue in id order rather than rayon's splitting of the range, which would fly
+            // both halves at once and leave no prefix behind a stop.
+            let next = AtomicUsize::new(0);
+            pool.scope(|s| {
+                for _ in 0..pool.current_num_threads() {
+                    let (tx, next) = (tx.clone(), &next);
+                    s.spawn(move |_| {
+                        while !stop.load(Ordering::Relaxed) {
+                            let Some(&id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                                break;
+                            };
+                            let inputs = campaign.inputs(id, strata.as_ref());
+                            let row =
+                                fly_run(campaign, reference, &eta, shared.as_ref(), inputs, faults);
+                            // The receiver outlives the producers unless writing failed.
+                            if tx.send(row).is_err() {
+                                stop.store(true, Ordering::Relaxed);
+                            }
+                        }
+                    });
+                }
+                drop(tx);
+            });
         });
         let mut buffer: Vec<RunRow> = Vec::with_capacity(part_runs);
         let mut result = Ok(());
@@ -605,17 +629,22 @@ pub fn run_campaign_observed(
             flown += 1;
             successes += row.success as u64;
             errors += (row.status == RunStatus::Error) as u64;
-            on_run(Progress {
+            let asked = on_run(Progress {
                 flown,
                 to_fly: n_todo,
                 successes,
+                run_id: row.inputs.run_id,
+                success: row.success,
             });
+            if asked.is_break() {
+                stop.store(true, Ordering::Relaxed);
+            }
             buffer.push(row);
             if buffer.len() >= part_runs {
                 result = write(&mut dataset, &buffer);
                 buffer.clear();
                 if result.is_err() {
-                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                    stop.store(true, Ordering::Relaxed);
                     break;
                 }
             }

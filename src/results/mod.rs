@@ -5,7 +5,10 @@
 
 pub mod dataset;
 
-use arrow::array::{ArrayRef, BooleanArray, Float64Array, StringArray, UInt64Array};
+use arrow::array::{
+    ArrayRef, BooleanArray, Float64Array, Float64Builder, ListArray, ListBuilder, StringArray,
+    StringBuilder, UInt64Array,
+};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 use parquet::arrow::ArrowWriter;
@@ -49,6 +52,10 @@ pub enum Column {
     OptStr(Vec<Option<String>>),
     /// Unsigned 64-bit integers.
     U64(Vec<u64>),
+    /// A list of UTF-8 strings per row (Arrow List<Utf8>, never null; empty for none).
+    StrList(Vec<Vec<String>>),
+    /// A list of 64-bit floats per row (Arrow List<Float64>, never null; empty for none).
+    F64List(Vec<Vec<f64>>),
 }
 
 impl Column {
@@ -58,6 +65,8 @@ impl Column {
             Column::Bool(v) => v.len(),
             Column::Str(v) => v.len(),
             Column::OptStr(v) => v.len(),
+            Column::StrList(v) => v.len(),
+            Column::F64List(v) => v.len(),
             Column::U64(v) => v.len(),
         }
     }
@@ -98,6 +107,20 @@ impl Table {
     /// Append an unsigned integer column.
     pub fn u64(&mut self, name: &str, values: Vec<u64>) -> &mut Self {
         self.columns.push((name.to_string(), Column::U64(values)));
+        self
+    }
+
+    /// Append a column of string lists.
+    pub fn str_list(&mut self, name: &str, values: Vec<Vec<String>>) -> &mut Self {
+        self.columns
+            .push((name.to_string(), Column::StrList(values)));
+        self
+    }
+
+    /// Append a column of float lists.
+    pub fn f64_list(&mut self, name: &str, values: Vec<Vec<f64>>) -> &mut Self {
+        self.columns
+            .push((name.to_string(), Column::F64List(values)));
         self
     }
 
@@ -143,6 +166,8 @@ impl Table {
                     Column::Bool(_) => DataType::Boolean,
                     Column::Str(_) | Column::OptStr(_) => DataType::Utf8,
                     Column::U64(_) => DataType::UInt64,
+                    Column::StrList(_) => list_type(DataType::Utf8),
+                    Column::F64List(_) => list_type(DataType::Float64),
                 };
                 Field::new(n, dt, matches!(c, Column::OptStr(_)))
             })
@@ -157,6 +182,24 @@ impl Table {
                     Column::Str(v) => Arc::new(StringArray::from(v.clone())),
                     Column::OptStr(v) => Arc::new(StringArray::from(v.clone())),
                     Column::U64(v) => Arc::new(UInt64Array::from(v.clone())),
+                    Column::StrList(v) => {
+                        let mut b = ListBuilder::new(StringBuilder::new())
+                            .with_field(Arc::new(list_item(DataType::Utf8)));
+                        for row in v {
+                            row.iter().for_each(|x| b.values().append_value(x));
+                            b.append(true);
+                        }
+                        Arc::new(b.finish())
+                    }
+                    Column::F64List(v) => {
+                        let mut b = ListBuilder::new(Float64Builder::new())
+                            .with_field(Arc::new(list_item(DataType::Float64)));
+                        for row in v {
+                            b.values().append_slice(row);
+                            b.append(true);
+                        }
+                        Arc::new(b.finish())
+                    }
                 }
             })
             .collect();
@@ -193,6 +236,22 @@ impl Table {
     }
 }
 
+/// The item field of this module's list columns: "item", never null (the name pyarrow and
+/// polars give a list's items).
+fn list_item(item: DataType) -> Field {
+    Field::new("item", item, false)
+}
+
+/// Arrow List of `item`.
+fn list_type(item: DataType) -> DataType {
+    DataType::List(Arc::new(list_item(item)))
+}
+
+/// Floats equal as stored: bit for bit, with any NaN equal to any NaN.
+fn same_f64(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
 /// One stored value of a table row.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
@@ -204,14 +263,19 @@ pub enum Value {
     Bool(bool),
     /// A string (None for null).
     Str(Option<String>),
+    /// A list of strings.
+    StrList(Vec<String>),
+    /// A list of floats.
+    F64List(Vec<f64>),
 }
 
 impl Value {
     /// Equal as stored: floats bit for bit, with any NaN equal to any NaN.
     pub fn same(&self, other: &Value) -> bool {
         match (self, other) {
-            (Value::F64(a), Value::F64(b)) => {
-                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+            (Value::F64(a), Value::F64(b)) => same_f64(*a, *b),
+            (Value::F64List(a), Value::F64List(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same_f64(*x, *y))
             }
             _ => self == other,
         }
@@ -227,6 +291,11 @@ impl std::fmt::Display for Value {
             Value::Bool(v) => write!(f, "{v}"),
             Value::Str(Some(v)) => write!(f, "{v}"),
             Value::Str(None) => write!(f, "null"),
+            Value::StrList(v) => write!(f, "[{}]", v.join(", ")),
+            Value::F64List(v) => {
+                let items: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
+                write!(f, "[{}]", items.join(", "))
+            }
         }
     }
 }
@@ -296,6 +365,8 @@ impl Table {
                         Column::Bool(v) => Value::Bool(v[i]),
                         Column::Str(v) => Value::Str(Some(v[i].clone())),
                         Column::OptStr(v) => Value::Str(v[i].clone()),
+                        Column::StrList(v) => Value::StrList(v[i].clone()),
+                        Column::F64List(v) => Value::F64List(v[i].clone()),
                     };
                     (n.clone(), v)
                 })
@@ -327,6 +398,12 @@ impl Table {
                 DataType::Boolean => Column::Bool(Vec::new()),
                 DataType::Utf8 if f.is_nullable() => Column::OptStr(Vec::new()),
                 DataType::Utf8 => Column::Str(Vec::new()),
+                DataType::List(item) if item.data_type() == &DataType::Utf8 => {
+                    Column::StrList(Vec::new())
+                }
+                DataType::List(item) if item.data_type() == &DataType::Float64 => {
+                    Column::F64List(Vec::new())
+                }
                 other => return Err(fmt(&format!("column {}: unread type {other}", f.name()))),
             };
             t.columns.push((f.name().clone(), empty));
@@ -362,6 +439,22 @@ impl Table {
                         v.extend(
                             (0..s.len()).map(|i| (!s.is_null(i)).then(|| s.value(i).to_string())),
                         );
+                    }
+                    Column::StrList(v) => {
+                        let l = a.downcast_ref::<ListArray>().ok_or_else(bad)?;
+                        for i in 0..l.len() {
+                            let item = l.value(i);
+                            let s = item.as_any().downcast_ref::<StringArray>().ok_or_else(bad)?;
+                            v.push((0..s.len()).map(|j| s.value(j).to_string()).collect());
+                        }
+                    }
+                    Column::F64List(v) => {
+                        let l = a.downcast_ref::<ListArray>().ok_or_else(bad)?;
+                        for i in 0..l.len() {
+                            let item = l.value(i);
+                            let x = item.as_any().downcast_ref::<Float64Array>().ok_or_else(bad)?;
+                            v.push(x.values().to_vec());
+                        }
                     }
                 }
             }
