@@ -347,7 +347,10 @@ impl Results {
             out.push(match row {
                 Some(s) => {
                     let items = s.as_ref().str().map_err(|e| self.pol(e))?;
-                    items.iter().map(|v| v.unwrap_or_default().to_string()).collect()
+                    items
+                        .iter()
+                        .map(|v| v.unwrap_or_default().to_string())
+                        .collect()
                 }
                 None => Vec::new(),
             });
@@ -362,7 +365,10 @@ impl Results {
         for row in ca.amortized_iter() {
             out.push(match row {
                 Some(s) => {
-                    let s = s.as_ref().cast(&DataType::Float64).map_err(|e| self.pol(e))?;
+                    let s = s
+                        .as_ref()
+                        .cast(&DataType::Float64)
+                        .map_err(|e| self.pol(e))?;
                     let items = s.f64().map_err(|e| self.pol(e))?;
                     items.iter().map(|v| v.unwrap_or(f64::NAN)).collect()
                 }

@@ -11,6 +11,7 @@
 use crate::stats::wilson;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Hypergeometric};
 use serde::Serialize;
 
 /// Quantile bins of the failure table (quintiles).
@@ -90,7 +91,9 @@ pub fn quantile_bins(x: &[f64], bins: usize) -> (Vec<usize>, usize) {
         distinct[..distinct.len().saturating_sub(1)].to_vec()
     } else {
         let n = sorted.len();
-        let mut e: Vec<f64> = (1..bins).map(|k| sorted[(k * n).div_ceil(bins) - 1]).collect();
+        let mut e: Vec<f64> = (1..bins)
+            .map(|k| sorted[(k * n).div_ceil(bins) - 1])
+            .collect();
         e.dedup();
         e
     };
@@ -132,9 +135,58 @@ pub fn holm(p: &[f64]) -> Vec<f64> {
     out
 }
 
+/// Random relabellings of which runs failed, as failures per bin.
+struct Relabel<'a> {
+    bin: &'a [usize],
+    runs: &'a [usize],
+    total: usize,
+    order: Vec<usize>,
+    /// Shuffle (few failures) rather than draw per bin.
+    shuffle: bool,
+}
+
+impl<'a> Relabel<'a> {
+    fn new(bin: &'a [usize], runs: &'a [usize], total: usize) -> Self {
+        Self {
+            bin,
+            runs,
+            total,
+            order: (0..bin.len()).collect(),
+            shuffle: total <= 8 * runs.len(),
+        }
+    }
+
+    /// Failures per bin of one uniformly drawn set of `total` failing runs: by a partial
+    /// Fisher–Yates shuffle when the failures are few (O(failures)), else bin after bin from
+    /// the hypergeometric law of what is left (O(bins), exact too).
+    fn draw(&mut self, counts: &mut [usize], rng: &mut ChaCha8Rng) {
+        counts.iter_mut().for_each(|c| *c = 0);
+        if self.shuffle {
+            for i in 0..self.total {
+                let j = rng.random_range(i..self.order.len());
+                self.order.swap(i, j);
+                counts[self.bin[self.order[i]]] += 1;
+            }
+            return;
+        }
+        let (mut left, mut fails_left) = (self.bin.len() as u64, self.total as u64);
+        for (c, &m) in counts.iter_mut().zip(self.runs) {
+            *c = Hypergeometric::new(left, fails_left, m as u64)
+                .map_or(0, |h| h.sample(rng) as usize);
+            left -= m as u64;
+            fails_left -= *c as u64;
+        }
+    }
+}
+
 /// The failure table of one quantity: bins, χ² and its permutation p-value (Holm fields left
 /// for [`failure_drivers`]).
-fn failure_driver(quantity: &str, x: &[f64], failed: &[bool], rng: &mut ChaCha8Rng) -> FailureDriver {
+fn failure_driver(
+    quantity: &str,
+    x: &[f64],
+    failed: &[bool],
+    rng: &mut ChaCha8Rng,
+) -> FailureDriver {
     let (xs, fs): (Vec<f64>, Vec<bool>) = x
         .iter()
         .zip(failed)
@@ -153,18 +205,13 @@ fn failure_driver(quantity: &str, x: &[f64], failed: &[bool], rng: &mut ChaCha8R
     }
     let total: usize = fails.iter().sum();
     let observed = chi2(&fails, &runs, total);
-    // Under independence every choice of `total` failing runs is equally likely: draw them by
-    // a partial Fisher–Yates shuffle and count how often χ² is at least the observed one.
-    let mut perm: Vec<usize> = (0..xs.len()).collect();
-    let mut at_least = 0usize;
+    // Under independence every choice of `total` failing runs is equally likely: count how
+    // often such a choice gives a χ² at least the observed one.
+    let mut relabel = Relabel::new(&bin, &runs, total);
     let mut counts = vec![0usize; nb];
+    let mut at_least = 0usize;
     for _ in 0..PERMUTATIONS {
-        counts.iter_mut().for_each(|c| *c = 0);
-        for i in 0..total {
-            let j = rng.random_range(i..perm.len());
-            perm.swap(i, j);
-            counts[bin[perm[i]]] += 1;
-        }
+        relabel.draw(&mut counts, rng);
         at_least += (chi2(&counts, &runs, total) >= observed - 1e-9) as usize;
     }
     FailureDriver {
@@ -242,7 +289,13 @@ pub fn sensitivity_bins(n: usize) -> usize {
 
 /// The first-order index of `y` to `x` with its bootstrap interval and permutation p-value
 /// (Holm fields left for [`sensitivities`]).
-pub fn sensitivity(output: &str, quantity: &str, x: &[f64], y: &[f64], rng: &mut ChaCha8Rng) -> Sensitivity {
+pub fn sensitivity(
+    output: &str,
+    quantity: &str,
+    x: &[f64],
+    y: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> Sensitivity {
     let (xs, ys): (Vec<f64>, Vec<f64>) = x
         .iter()
         .zip(y)
@@ -252,7 +305,11 @@ pub fn sensitivity(output: &str, quantity: &str, x: &[f64], y: &[f64], rng: &mut
     let n = xs.len();
     let (bin, nb) = quantile_bins(&xs, sensitivity_bins(n));
     let all: Vec<usize> = (0..n).collect();
-    let index = if n >= 4 { omega_squared(&ys, &bin, nb, &all) } else { f64::NAN };
+    let index = if n >= 4 {
+        omega_squared(&ys, &bin, nb, &all)
+    } else {
+        f64::NAN
+    };
     let mut boot = Vec::with_capacity(BOOTSTRAPS);
     let mut rows = vec![0usize; n];
     let mut at_least = 0usize;
@@ -296,7 +353,10 @@ pub fn sensitivity(output: &str, quantity: &str, x: &[f64], y: &[f64], rng: &mut
 
 /// The indices of each output to each quantity, per output largest first, Holm-corrected over
 /// the quantities of each output (seeded).
-pub fn sensitivities(outputs: &[(String, Vec<f64>)], quantities: &[(String, Vec<f64>)]) -> Vec<Sensitivity> {
+pub fn sensitivities(
+    outputs: &[(String, Vec<f64>)],
+    quantities: &[(String, Vec<f64>)],
+) -> Vec<Sensitivity> {
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_5e75);
     let mut out = Vec::new();
     for (o, y) in outputs {
@@ -304,14 +364,19 @@ pub fn sensitivities(outputs: &[(String, Vec<f64>)], quantities: &[(String, Vec<
             .iter()
             .map(|(q, x)| sensitivity(o, q, x, y, &mut rng))
             .collect();
-        let ps: Vec<f64> = one.iter().map(|s| if s.p_value.is_nan() { 1.0 } else { s.p_value }).collect();
+        let ps: Vec<f64> = one
+            .iter()
+            .map(|s| if s.p_value.is_nan() { 1.0 } else { s.p_value })
+            .collect();
         for (s, p) in one.iter_mut().zip(holm(&ps)) {
             s.p_holm = p;
             s.significant = p < FAMILY_ALPHA;
         }
         one.sort_by(|a, b| {
             let key = |x: f64| if x.is_nan() { f64::NEG_INFINITY } else { x };
-            key(b.index).total_cmp(&key(a.index)).then(a.quantity.cmp(&b.quantity))
+            key(b.index)
+                .total_cmp(&key(a.index))
+                .then(a.quantity.cmp(&b.quantity))
         });
         out.extend(one);
     }
@@ -323,10 +388,62 @@ mod tests {
     use super::*;
 
     #[test]
+    fn both_relabellings_give_the_hypergeometric_moments() {
+        // Bins of 50, 50 and 100 runs, 100 failures: per bin mean 100·m/200 and variance
+        // 100·(m/200)·(1 − m/200)·(200 − 100)/(200 − 1).
+        let runs = [50usize, 50, 100];
+        let bin: Vec<usize> = (0..200)
+            .map(|i| {
+                if i < 50 {
+                    0
+                } else if i < 100 {
+                    1
+                } else {
+                    2
+                }
+            })
+            .collect();
+        for shuffle in [true, false] {
+            let mut r = Relabel::new(&bin, &runs, 100);
+            r.shuffle = shuffle;
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let mut counts = [0usize; 3];
+            let (mut sum, mut sq) = ([0.0; 3], [0.0; 3]);
+            let draws = 20_000;
+            for _ in 0..draws {
+                r.draw(&mut counts, &mut rng);
+                assert_eq!(counts.iter().sum::<usize>(), 100);
+                for b in 0..3 {
+                    sum[b] += counts[b] as f64;
+                    sq[b] += (counts[b] * counts[b]) as f64;
+                }
+            }
+            for (b, &m) in runs.iter().enumerate() {
+                let f = m as f64 / 200.0;
+                let mean = sum[b] / draws as f64;
+                let var = sq[b] / draws as f64 - mean * mean;
+                let want = 100.0 * f * (1.0 - f) * 100.0 / 199.0;
+                assert!(
+                    (mean - 100.0 * f).abs() < 0.1,
+                    "{shuffle} bin {b}: mean {mean}"
+                );
+                assert!(
+                    (var / want - 1.0).abs() < 0.05,
+                    "{shuffle} bin {b}: var {var} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn holm_by_hand() {
         // Sorted 0.01, 0.02, 0.04 → 3·0.01, max(2·0.02, 0.03), max(0.04, 0.04).
         let a = holm(&[0.04, 0.01, 0.02]);
-        assert!((a[1] - 0.03).abs() < 1e-15 && (a[2] - 0.04).abs() < 1e-15 && (a[0] - 0.04).abs() < 1e-15);
+        assert!(
+            (a[1] - 0.03).abs() < 1e-15
+                && (a[2] - 0.04).abs() < 1e-15
+                && (a[0] - 0.04).abs() < 1e-15
+        );
     }
 
     #[test]
@@ -350,7 +467,12 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let x: Vec<f64> = (0..1000).map(|_| rng.random::<f64>()).collect();
         let mut quantities: Vec<(String, Vec<f64>)> = (0..19)
-            .map(|k| (format!("noise{k}"), (0..1000).map(|_| rng.random::<f64>()).collect()))
+            .map(|k| {
+                (
+                    format!("noise{k}"),
+                    (0..1000).map(|_| rng.random::<f64>()).collect(),
+                )
+            })
             .collect();
         let failed: Vec<bool> = x
             .iter()

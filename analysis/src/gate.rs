@@ -14,9 +14,15 @@
 //! therefore reduces to two boundaries per n, the fewest successes that PASS and the most
 //! that FAIL, found once by bisection on s (the evidence is monotone in s).
 //!
-//! Why a mixture and not Wald's SPRT: the SPRT needs an alternative p₁ and its error bounds
-//! hold at p₀ and p₁ only; the mixture needs no indifference zone, its PASS error is ≤ α for
-//! every p ≤ P, and its FAIL error ≤ α for every p ≥ P (docs/analysis.md).
+//! With an indifference zone δ ([`Gate::with_indifference`]) the evidence is instead Wald's
+//! likelihood ratio of p₁ = P + δ against P (Wald 1945), with the same Ville thresholds: PASS
+//! when LR ≥ 1/α (error ≤ α for every p ≤ P), FAIL when 1/LR ≥ 1/α (error ≤ α for every
+//! p ≥ P + δ; between P and P + δ a FAIL says only that p is not above P + δ).
+//!
+//! The two trade generality for speed (docs/analysis.md): the mixture needs no zone and its
+//! FAIL means p < P, but it spreads its bet up to θ = 1, which one failure refutes; the SPRT
+//! bets on P + δ and needs fewer runs where the rate lies near it (simulated at P = 0.8: at
+//! p = 0.9 a median of 60 runs against 81, at 0.95 33 against 31).
 
 use statrs::function::beta::{checked_beta_reg, ln_beta};
 
@@ -52,13 +58,25 @@ pub enum GateError {
     /// α must lie strictly inside (0, 0.5].
     #[error("the gate's alpha must lie in (0, 0.5], got {0}")]
     Alpha(f64),
+    /// δ must lie strictly inside (0, 1 − P): P + δ is a success probability below 1.
+    #[error(
+        "the gate's indifference zone must lie strictly between 0 and 1 − P (P = {threshold}), got {delta}"
+    )]
+    Indifference {
+        /// The δ given.
+        delta: f64,
+        /// P.
+        threshold: f64,
+    },
 }
 
-/// The sequential gate: threshold P and error level α.
+/// The sequential gate: threshold P, error level α, and the evidence it weighs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gate {
     threshold: f64,
     alpha: f64,
+    /// None: the uniform mixture; Some(δ): the SPRT of P + δ against P.
+    indifference: Option<f64>,
 }
 
 /// The gate after some runs.
@@ -85,7 +103,30 @@ impl Gate {
         if !(alpha.is_finite() && alpha > 0.0 && alpha <= 0.5) {
             return Err(GateError::Alpha(alpha));
         }
-        Ok(Self { threshold, alpha })
+        Ok(Self {
+            threshold,
+            alpha,
+            indifference: None,
+        })
+    }
+
+    /// The SPRT form: P + `delta` against P, with an indifference zone of width δ (0 < δ < 1 − P).
+    pub fn with_indifference(self, delta: f64) -> Result<Self, GateError> {
+        if !(delta.is_finite() && delta > 0.0 && self.threshold + delta < 1.0) {
+            return Err(GateError::Indifference {
+                delta,
+                threshold: self.threshold,
+            });
+        }
+        Ok(Self {
+            indifference: Some(delta),
+            ..self
+        })
+    }
+
+    /// The indifference zone δ of the SPRT form (None for the mixture).
+    pub fn indifference(&self) -> Option<f64> {
+        self.indifference
     }
 
     /// The threshold P.
@@ -98,11 +139,18 @@ impl Gate {
         self.alpha
     }
 
-    /// ln of ∫ over θ ∈ [P, 1] (`above`) or [0, P] of θ^s (1−θ)^f dθ, divided by the interval's
-    /// length and by P^s (1−P)^f: ln E⁺ or ln E⁻ after s successes and f failures.
+    /// ln E⁺ (`above`: evidence that p > P) or ln E⁻ (that p < P, or p < P + δ for the SPRT)
+    /// after s successes and f failures.
     pub fn ln_evidence(&self, successes: u64, failures: u64, above: bool) -> f64 {
         let p = self.threshold;
         let (s, f) = (successes as f64, failures as f64);
+        if let Some(delta) = self.indifference {
+            let p1 = p + delta;
+            let ln_lr = s * (p1 / p).ln() + f * ((1.0 - p1) / (1.0 - p)).ln();
+            return if above { ln_lr } else { -ln_lr };
+        }
+        // The mixture: ln of ∫ over θ ∈ [P, 1] (above) or [0, P] of θ^s (1−θ)^f dθ, divided by
+        // the interval's length and by P^s (1−P)^f.
         // I_x(a, b) is the mass of Beta(a, b) below x; the tail above P is I_{1−P}(f+1, s+1),
         // which keeps its relative accuracy where 1 − I_P(s+1, f+1) would cancel.
         let mass = if above {
@@ -209,9 +257,9 @@ impl SequentialGate {
         self.pending.insert(run_id, success);
         while let Some(ok) = self.pending.remove(&self.next_id) {
             self.next_id += 1;
-            self.state =
-                self.gate
-                    .decide_at(self.state.runs + 1, self.state.successes + ok as u64);
+            self.state = self
+                .gate
+                .decide_at(self.state.runs + 1, self.state.successes + ok as u64);
             if self.state.decision != Decision::Undecided {
                 self.pending.clear();
                 break;
@@ -253,7 +301,10 @@ mod tests {
             for above in [true, false] {
                 let a = g.ln_evidence(s, f, above);
                 let b = ln_evidence_by_quadrature(0.8, s, f, above);
-                assert!((a - b).abs() < 1e-6 * (1.0 + b.abs()), "{s} {f} {above}: {a} {b}");
+                assert!(
+                    (a - b).abs() < 1e-6 * (1.0 + b.abs()),
+                    "{s} {f} {above}: {a} {b}"
+                );
             }
         }
         // Nothing seen is no evidence either way.
@@ -288,13 +339,45 @@ mod tests {
         assert_eq!(direct.decision, Decision::Pass);
         // Arrival order of two interleaved halves (two threads), then reversed blocks.
         let order: Vec<u64> = (0..40).flat_map(|i| [i, i + 40]).collect();
-        for chunk in [order.clone(), order.chunks(7).rev().flatten().copied().collect()] {
+        for chunk in [
+            order.clone(),
+            order.chunks(7).rev().flatten().copied().collect(),
+        ] {
             let mut sg = SequentialGate::new(g);
             for id in chunk {
                 sg.push(id, outcomes[id as usize]);
             }
             assert_eq!(sg.state(), direct);
         }
+    }
+
+    #[test]
+    fn the_sprt_form_is_wald_s_ratio() {
+        let g = Gate::new(0.8, 0.05)
+            .unwrap()
+            .with_indifference(0.1)
+            .unwrap();
+        // ln LR = s ln(0.9/0.8) + f ln(0.1/0.2): PASS at ln 20 = 2.996.
+        let lr = |s: f64, f: f64| s * (0.9f64 / 0.8).ln() + f * 0.5f64.ln();
+        assert!((g.ln_evidence(38, 2, true) - lr(38.0, 2.0)).abs() < 1e-12);
+        assert!((g.ln_evidence(3, 9, false) + lr(3.0, 9.0)).abs() < 1e-12);
+        assert_eq!(g.decide_at(40, 38).decision, Decision::Pass);
+        assert_eq!(g.decide_at(39, 37).decision, Decision::Undecided);
+        // 26 successes in a row: 26 · 0.1178 = 3.06 ≥ 2.996; 25: 2.94.
+        assert_eq!(g.boundaries(26).0, Some(26));
+        assert_eq!(g.boundaries(25).0, None);
+        assert!(
+            Gate::new(0.8, 0.05)
+                .unwrap()
+                .with_indifference(0.2)
+                .is_err()
+        );
+        assert!(
+            Gate::new(0.8, 0.05)
+                .unwrap()
+                .with_indifference(0.0)
+                .is_err()
+        );
     }
 
     #[test]

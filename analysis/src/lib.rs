@@ -329,7 +329,10 @@ fn continuous_outputs(r: &Results) -> Result<Vec<(String, Vec<f64>)>, AnalysisEr
         cols::FINAL_GAMMA_ERROR_DEG.name,
         cols::FINAL_HEADING_ERROR_DEG.name,
     ] {
-        out.push((c.to_string(), r.f64s(c)?.into_iter().map(f64::abs).collect()));
+        out.push((
+            c.to_string(),
+            r.f64s(c)?.into_iter().map(f64::abs).collect(),
+        ));
     }
     for c in [
         cols::HEAT_RATE_EXCESS_PCT.name,
@@ -428,9 +431,7 @@ pub fn summarize_with(r: &Results, opts: &SummaryOptions) -> Result<Summary, Ana
     let outputs = continuous_outputs(r)?;
     let tolerance_bounds = outputs
         .iter()
-        .map(|(c, v)| {
-            ToleranceBound::of(c, v, opts.tolerance_coverage, opts.tolerance_confidence)
-        })
+        .map(|(c, v)| ToleranceBound::of(c, v, opts.tolerance_coverage, opts.tolerance_confidence))
         .collect();
     let named: Vec<(String, Vec<f64>)> = r.quantities.iter().cloned().zip(inputs.clone()).collect();
     let failed: Vec<bool> = success.iter().map(|s| !s).collect();

@@ -52,9 +52,20 @@ fn rate(d: &[Decision], which: Decision) -> f64 {
 
 #[test]
 fn the_gate_errs_at_most_alpha_where_repeated_wilson_checks_do_not() {
-    for (threshold, alpha, seed) in [(0.8, 0.05, 1), (0.9, 0.05, 2), (0.8, 0.01, 3), (0.6, 0.1, 4)]
-    {
-        let g = Gate::new(threshold, alpha).unwrap();
+    let cases = [
+        (0.8, 0.05, None, 1),
+        (0.9, 0.05, None, 2),
+        (0.8, 0.01, None, 3),
+        (0.6, 0.1, None, 4),
+        (0.8, 0.05, Some(0.1), 5),
+        (0.85, 0.05, Some(0.1), 6),
+        (0.8, 0.01, Some(0.1), 7),
+    ];
+    for (threshold, alpha, indifference, seed) in cases {
+        let mut g = Gate::new(threshold, alpha).unwrap();
+        if let Some(d) = indifference {
+            g = g.with_indifference(d).unwrap();
+        }
         let (at_p, wilson_at_p) = simulate(&g, threshold, seed);
         let pass_at_p = rate(&at_p, Decision::Pass);
         let (above, _) = simulate(&g, threshold + 0.1, seed + 100);
@@ -62,16 +73,22 @@ fn the_gate_errs_at_most_alpha_where_repeated_wilson_checks_do_not() {
         let pass_above = rate(&above, Decision::Pass);
         let wilson_rate = wilson_passed_rate(wilson_at_p);
         println!(
-            "P {threshold}, α {alpha}: PASS at p = P {pass_at_p:.4}; at p = P + 0.1 FAIL {fail_above:.4}, PASS {pass_above:.4}; Wilson 95 % looked at every run, PASS at p = P {wilson_rate:.4}"
+            "P {threshold}, α {alpha}, indifference {indifference:?}: PASS at p = P {pass_at_p:.4}; at p = P + 0.1 FAIL {fail_above:.4}, PASS {pass_above:.4}; Wilson 95 % looked at every run, PASS at p = P {wilson_rate:.4}"
         );
         assert!(pass_at_p <= alpha, "PASS at p = P: {pass_at_p} > {alpha}");
-        assert!(fail_above <= alpha, "FAIL at p = P + 0.1: {fail_above} > {alpha}");
+        assert!(
+            fail_above <= alpha,
+            "FAIL at p = P + 0.1: {fail_above} > {alpha}"
+        );
         // The gate has power where it should: most streams 0.1 above P pass within 400 runs.
         assert!(pass_above > 0.9, "PASS at p = P + 0.1: {pass_above}");
         if alpha >= 0.05 {
             // The Wilson bound's one-sided level is 2.5 %; looked at 391 times it passes
             // more streams at p = P than the gate's whole α.
-            assert!(wilson_rate > alpha, "repeated Wilson {wilson_rate} ≤ {alpha}");
+            assert!(
+                wilson_rate > alpha,
+                "repeated Wilson {wilson_rate} ≤ {alpha}"
+            );
         }
     }
 }

@@ -12,7 +12,9 @@ fn ishigami_first_order_indices() {
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
     let n = 10_000;
     let draw = |rng: &mut ChaCha8Rng| -> Vec<f64> {
-        (0..n).map(|_| -PI + 2.0 * PI * rng.random::<f64>()).collect()
+        (0..n)
+            .map(|_| -PI + 2.0 * PI * rng.random::<f64>())
+            .collect()
     };
     let (x1, x2, x3) = (draw(&mut rng), draw(&mut rng), draw(&mut rng));
     let y: Vec<f64> = (0..n)
@@ -30,9 +32,20 @@ fn ishigami_first_order_indices() {
     );
     for (q, want) in expected {
         let got = s.iter().find(|e| e.quantity == q).unwrap();
-        println!("{q}: {:.4} (analytic {want:.4}), 95 % [{:.4}, {:.4}], p {:.4}", got.index, got.interval.0, got.interval.1, got.p_value);
-        assert!((got.index - want).abs() < 0.03, "{q}: {} vs {want}", got.index);
-        assert!(got.interval.0 <= want && want <= got.interval.1, "{q}: {:?}", got.interval);
+        println!(
+            "{q}: {:.4} (analytic {want:.4}), 95 % [{:.4}, {:.4}], p {:.4}",
+            got.index, got.interval.0, got.interval.1, got.p_value
+        );
+        assert!(
+            (got.index - want).abs() < 0.03,
+            "{q}: {} vs {want}",
+            got.index
+        );
+        assert!(
+            got.interval.0 <= want && want <= got.interval.1,
+            "{q}: {:?}",
+            got.interval
+        );
         assert_eq!(got.significant, want > 0.0, "{q}");
     }
 }

@@ -76,7 +76,10 @@ fn sequential(r: &Results, g: &reentry_analysis::gate::Gate) -> Outcome {
             report.campaign_runs,
             g.threshold()
         ),
-        None => format!("every one of the campaign's {} runs used", report.campaign_runs),
+        None => format!(
+            "every one of the campaign's {} runs used",
+            report.campaign_runs
+        ),
     };
     conclude(g, &report.state, &rest)
 }

@@ -15,21 +15,31 @@ pub struct GateArgs {
     /// Error level α of the sequential gate, 0 < α ≤ 0.5.
     #[arg(long, default_value_t = 0.05, requires = "gate")]
     pub alpha: f64,
+    /// Wald's SPRT of P + δ against P instead of the mixture: PASS with error ≤ α for p ≤ P,
+    /// FAIL with error ≤ α for p ≥ P + δ (0 < δ < 1 − P).
+    #[arg(long, value_name = "DELTA", requires = "gate")]
+    pub indifference: Option<f64>,
 }
 
 impl GateArgs {
     /// The gate asked for, range-checked.
     pub fn gate(&self) -> Result<Option<Gate>, Stop> {
-        self.gate
-            .map(|p| Gate::new(p, self.alpha).map_err(|e| Stop::Error(format!("--gate: {e}"))))
-            .transpose()
+        let Some(p) = self.gate else {
+            return Ok(None);
+        };
+        let bad = |e: reentry_analysis::gate::GateError| Stop::Error(format!("--gate: {e}"));
+        let g = Gate::new(p, self.alpha).map_err(bad)?;
+        Ok(Some(match self.indifference {
+            Some(d) => g.with_indifference(d).map_err(bad)?,
+            None => g,
+        }))
     }
 }
 
 /// One sentence on the state of `g` after its prefix.
 fn sentence(g: &Gate, s: &GateState) -> String {
     format!(
-        "gate {}: {} successes in runs 0…{} ({} runs); PASS evidence {:.4}, FAIL evidence {:.4}, each against {} (P {}, α {})",
+        "gate {}: {} successes in runs 0…{} ({} runs); PASS evidence {:.4}, FAIL evidence {:.4}, each against {} (P {}, α {}, {})",
         s.decision.word(),
         s.successes,
         s.runs.saturating_sub(1),
@@ -38,7 +48,11 @@ fn sentence(g: &Gate, s: &GateState) -> String {
         s.ln_fail_evidence.exp(),
         1.0 / g.alpha(),
         g.threshold(),
-        g.alpha()
+        g.alpha(),
+        match g.indifference() {
+            Some(d) => format!("SPRT of P + {d} against P"),
+            None => "uniform mixture over the rates above and below P".to_string(),
+        }
     )
 }
 

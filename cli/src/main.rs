@@ -41,7 +41,8 @@ enum Command {
     /// OUT/reference.parquet and OUT/plan.json.
     Plan(plan::Args),
     /// Run a dispersion campaign: every run a full closed-loop flight, in parallel, one row per
-    /// run in a Parquet dataset (OUT/part-*.parquet and a manifest; docs/results.md).
+    /// run in a Parquet dataset (OUT/part-*.parquet and a manifest; docs/results.md); with
+    /// --gate, stopped as soon as the sequential success-rate gate decides.
     Run(run::Args),
     /// Summarize a campaign's results with polars: success rate with its Wilson interval,
     /// statuses, percentiles of terminal errors and replan time, violations, the ten worst runs
@@ -49,7 +50,8 @@ enum Command {
     Summarize(summarize::Args),
     /// The CI gate: fail (one sentence, non-zero exit) when the lower confidence bound of the
     /// success rate is below P, when any run has status error, or when the dataset is empty or
-    /// incomplete for its campaign.
+    /// incomplete for its campaign; with --gate, the sequential gate on the prefix of run ids
+    /// (PASS exit 0, FAIL 1, UNDECIDED 3).
     Check(check::Args),
     /// Draw a campaign's figures with plotters, each as PNG and SVG: terminal footprint with
     /// its 1σ/3σ ellipses, histograms and empirical CDFs of the terminal errors, replan wall

@@ -56,11 +56,7 @@ impl LogLines {
 
     /// The line after `p`, if one is due.
     fn line(&mut self, p: &Progress) -> Option<String> {
-        let tenth = if p.to_fly == 0 {
-            10
-        } else {
-            10 * p.flown / p.to_fly
-        };
+        let tenth = (10 * p.flown).checked_div(p.to_fly).unwrap_or(10);
         let now = Instant::now();
         if tenth < self.next_tenth && now.duration_since(self.last) < Self::EVERY {
             return None;
@@ -96,8 +92,12 @@ fn clock(s: f64) -> String {
 /// id order.
 fn gate_with_stored(gate: SequentialGate, out: &Path) -> Result<SequentialGate, String> {
     let mut gate = gate;
-    let r = reentry_analysis::Results::load(out)
-        .map_err(|e| format!("--gate: cannot read the runs already in {}: {e}", out.display()))?;
+    let r = reentry_analysis::Results::load(out).map_err(|e| {
+        format!(
+            "--gate: cannot read the runs already in {}: {e}",
+            out.display()
+        )
+    })?;
     let (ids, ok) = (
         r.run_ids().map_err(|e| e.to_string())?,
         r.bools(reentry_schema::run::SUCCESS.name)
@@ -134,7 +134,11 @@ pub fn run(a: Args) -> Outcome {
     if let (Some(g), Some(sg)) = (&gate, &sequential)
         && sg.state().decision != Decision::Undecided
     {
-        outln!("{}: the runs already in {} decide the gate", c.name, out.display());
+        outln!(
+            "{}: the runs already in {} decide the gate",
+            c.name,
+            out.display()
+        );
         return conclude(g, &sg.state(), "");
     }
     let opts = RunOptions {

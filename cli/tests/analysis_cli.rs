@@ -273,7 +273,14 @@ fn summaries_are_right() {
     let t = &s["tolerance_bounds"][0];
     assert!(t["bound"].is_null() && t["runs_needed"] == 852, "{t}");
     let o = reentry(
-        &["summarize", "--json", "--coverage", "0.9", "--tolerance-confidence", "0.8"],
+        &[
+            "summarize",
+            "--json",
+            "--coverage",
+            "0.9",
+            "--tolerance-confidence",
+            "0.8",
+        ],
         &dir,
     );
     let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

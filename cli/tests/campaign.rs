@@ -980,7 +980,11 @@ fn the_sequential_gate_decides_on_a_prefix_whatever_the_threads() {
         lines.push((gate_line(&o), o.status.code()));
         // What it flew is a normal dataset: its rows are the full campaign's.
         let flown = rows(&out);
-        assert!(flown.len() < 12, "the gate stopped nothing: {}", flown.len());
+        assert!(
+            flown.len() < 12,
+            "the gate stopped nothing: {}",
+            flown.len()
+        );
         for (id, row) in &flown {
             assert_eq!(Some(row), all.get(id), "run {id}");
         }
@@ -991,12 +995,39 @@ fn the_sequential_gate_decides_on_a_prefix_whatever_the_threads() {
             .args(args)
             .output()
             .unwrap();
-        assert_eq!((gate_line(&o), o.status.code()), lines[0], "check on t{threads}");
+        assert_eq!(
+            (gate_line(&o), o.status.code()),
+            lines[0],
+            "check on t{threads}"
+        );
         run(&c, &out, &["--resume"]);
         assert_eq!(rows(&out), all);
     }
     assert_eq!(lines[0], lines[1], "1 and 2 threads");
-    assert!(lines[0].0.contains("PASS") || lines[0].0.contains("FAIL"), "{:?}", lines[0]);
+    // The SPRT form through the same flags.
+    let o = reentry()
+        .arg("check")
+        .arg(&full)
+        .args([
+            "--gate",
+            threshold,
+            "--alpha",
+            "0.2",
+            "--indifference",
+            "0.1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        gate_line(&o).contains("SPRT of P + 0.1 against P"),
+        "{}",
+        gate_line(&o)
+    );
+    assert!(
+        lines[0].0.contains("PASS") || lines[0].0.contains("FAIL"),
+        "{:?}",
+        lines[0]
+    );
     // At a threshold equal to the rate, eight runs cannot decide at α = 0.01: UNDECIDED, exit 3.
     let eight = small_campaign(&dir, 8, "random");
     let out = dir.join("undecided");
@@ -1018,9 +1049,20 @@ fn a_run_logs_progress_lines_when_stderr_is_not_a_terminal() {
     let o = run_output(&c, &dir.join("out"), &["--threads", "2"]);
     assert!(o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("progress: ")).collect();
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("progress: "))
+        .collect();
     // One line at each tenth: 10 runs, 10 lines, the last one complete.
     assert_eq!(lines.len(), 10, "{err}");
-    assert!(lines[9].starts_with("progress: 10/10 runs (100 %)"), "{}", lines[9]);
-    assert!(lines.iter().all(|l| l.contains("successes") && l.contains("ETA")));
+    assert!(
+        lines[9].starts_with("progress: 10/10 runs (100 %)"),
+        "{}",
+        lines[9]
+    );
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains("successes") && l.contains("ETA"))
+    );
 }

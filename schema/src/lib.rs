@@ -81,7 +81,10 @@ mod tests {
         assert!(check_version("a", "6").is_ok());
         // Version 5 held the per-replan lists as comma-separated strings.
         let e = check_version("a", "5").unwrap_err().to_string();
-        assert!(e.contains("version 5") && e.contains("version 6 only"), "{e}");
+        assert!(
+            e.contains("version 5") && e.contains("version 6 only"),
+            "{e}"
+        );
         let e = check_version("dir/part-0-of-1-00000.parquet", "3").unwrap_err();
         assert!(e.to_string().contains("part-0-of-1-00000.parquet"));
         assert!(e.to_string().contains("version 3"));

@@ -9,8 +9,8 @@ use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;
 use crate::vehicle::CoeffFactors;
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
 use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
@@ -428,7 +428,11 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
     // outcome).
     let per_replan = |f: &dyn Fn(&crate::simulation::ReplanRecord) -> String| {
         rows.iter()
-            .map(|r| r.outcome.as_ref().map_or_else(Vec::new, |o| o.replans.iter().map(f).collect()))
+            .map(|r| {
+                r.outcome
+                    .as_ref()
+                    .map_or_else(Vec::new, |o| o.replans.iter().map(f).collect())
+            })
             .collect::<Vec<Vec<String>>>()
     };
     t.str_list(

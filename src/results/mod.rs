@@ -444,7 +444,10 @@ impl Table {
                         let l = a.downcast_ref::<ListArray>().ok_or_else(bad)?;
                         for i in 0..l.len() {
                             let item = l.value(i);
-                            let s = item.as_any().downcast_ref::<StringArray>().ok_or_else(bad)?;
+                            let s = item
+                                .as_any()
+                                .downcast_ref::<StringArray>()
+                                .ok_or_else(bad)?;
                             v.push((0..s.len()).map(|j| s.value(j).to_string()).collect());
                         }
                     }
@@ -452,7 +455,10 @@ impl Table {
                         let l = a.downcast_ref::<ListArray>().ok_or_else(bad)?;
                         for i in 0..l.len() {
                             let item = l.value(i);
-                            let x = item.as_any().downcast_ref::<Float64Array>().ok_or_else(bad)?;
+                            let x = item
+                                .as_any()
+                                .downcast_ref::<Float64Array>()
+                                .ok_or_else(bad)?;
                             v.push(x.values().to_vec());
                         }
                     }
