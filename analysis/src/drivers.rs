@@ -296,12 +296,7 @@ pub fn sensitivity(
     y: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> Sensitivity {
-    let (xs, ys): (Vec<f64>, Vec<f64>) = x
-        .iter()
-        .zip(y)
-        .filter(|(a, b)| a.is_finite() && b.is_finite())
-        .map(|(a, b)| (*a, *b))
-        .unzip();
+    let (xs, ys) = crate::stats::finite_pairs(x, y);
     let n = xs.len();
     let (bin, nb) = quantile_bins(&xs, sensitivity_bins(n));
     let all: Vec<usize> = (0..n).collect();

@@ -249,11 +249,7 @@ fn replan_stats(r: &Results) -> Result<Option<ReplanStats>, AnalysisError> {
 fn path_excess(r: &Results) -> Result<(Vec<Percentiles>, usize), AnalysisError> {
     let mut out = Vec::new();
     let mut inside = vec![true; r.frame.height()];
-    for c in [
-        cols::HEAT_RATE_EXCESS_PCT.name,
-        cols::DYNAMIC_PRESSURE_EXCESS_PCT.name,
-        cols::LOAD_FACTOR_EXCESS_PCT.name,
-    ] {
+    for c in PATH_EXCESSES {
         let v = r.f64s(c)?;
         for (i, x) in v.iter().enumerate() {
             inside[i] &= *x <= 0.0;
@@ -318,27 +314,33 @@ pub fn summarize(r: &Results, confidence: f64) -> Result<Summary, AnalysisError>
     summarize_with(r, &SummaryOptions::at(confidence))
 }
 
+/// The terminal errors the summary reports, as magnitudes.
+const TERMINAL_ERRORS: [&str; 5] = [
+    cols::FINAL_ALTITUDE_ERROR_M.name,
+    cols::FINAL_POSITION_ERROR_M.name,
+    cols::FINAL_SPEED_ERROR_MPS.name,
+    cols::FINAL_GAMMA_ERROR_DEG.name,
+    cols::FINAL_HEADING_ERROR_DEG.name,
+];
+
+/// Each run's largest excess over each path limit, % (signed).
+const PATH_EXCESSES: [&str; 3] = [
+    cols::HEAT_RATE_EXCESS_PCT.name,
+    cols::DYNAMIC_PRESSURE_EXCESS_PCT.name,
+    cols::LOAD_FACTOR_EXCESS_PCT.name,
+];
+
 /// The outputs of the tolerance bounds and sensitivity indices: terminal errors as magnitudes,
 /// path excesses signed.
 fn continuous_outputs(r: &Results) -> Result<Vec<(String, Vec<f64>)>, AnalysisError> {
     let mut out = Vec::new();
-    for c in [
-        cols::FINAL_ALTITUDE_ERROR_M.name,
-        cols::FINAL_POSITION_ERROR_M.name,
-        cols::FINAL_SPEED_ERROR_MPS.name,
-        cols::FINAL_GAMMA_ERROR_DEG.name,
-        cols::FINAL_HEADING_ERROR_DEG.name,
-    ] {
+    for c in TERMINAL_ERRORS {
         out.push((
             c.to_string(),
             r.f64s(c)?.into_iter().map(f64::abs).collect(),
         ));
     }
-    for c in [
-        cols::HEAT_RATE_EXCESS_PCT.name,
-        cols::DYNAMIC_PRESSURE_EXCESS_PCT.name,
-        cols::LOAD_FACTOR_EXCESS_PCT.name,
-    ] {
+    for c in PATH_EXCESSES {
         out.push((c.to_string(), r.f64s(c)?));
     }
     Ok(out)
@@ -380,14 +382,7 @@ pub fn summarize_with(r: &Results, opts: &SummaryOptions) -> Result<Summary, Ana
     let mut worst = Vec::new();
     let mut drivers = Vec::new();
     let replans = replan_stats(r)?;
-    for c in [
-        cols::FINAL_ALTITUDE_ERROR_M.name,
-        cols::FINAL_POSITION_ERROR_M.name,
-        cols::FINAL_SPEED_ERROR_MPS.name,
-        cols::FINAL_GAMMA_ERROR_DEG.name,
-        cols::FINAL_HEADING_ERROR_DEG.name,
-        cols::REPLAN_WALL_S.name,
-    ] {
+    for c in TERMINAL_ERRORS.iter().chain(&[cols::REPLAN_WALL_S.name]) {
         let v: Vec<f64> = r.f64s(c)?.into_iter().map(f64::abs).collect();
         percentiles.push(Percentiles::of(c, &v));
     }

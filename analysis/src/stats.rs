@@ -59,15 +59,19 @@ fn ranks(v: &[f64]) -> Vec<f64> {
     r
 }
 
-/// Spearman rank correlation over the pairs where both values are finite (NaN with fewer than
-/// three pairs or a constant side).
-pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    let (xs, ys): (Vec<f64>, Vec<f64>) = x
-        .iter()
+/// The pairs of `x` and `y` where both values are finite.
+pub fn finite_pairs(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    x.iter()
         .zip(y)
         .filter(|(a, b)| a.is_finite() && b.is_finite())
         .map(|(a, b)| (*a, *b))
-        .unzip();
+        .unzip()
+}
+
+/// Spearman rank correlation over the pairs where both values are finite (NaN with fewer than
+/// three pairs or a constant side).
+pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
+    let (xs, ys) = finite_pairs(x, y);
     if xs.len() < 3 {
         return f64::NAN;
     }

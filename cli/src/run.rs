@@ -109,61 +109,39 @@ fn gate_with_stored(gate: SequentialGate, out: &Path) -> Result<SequentialGate, 
     Ok(gate)
 }
 
-pub fn run(a: Args) -> Outcome {
-    let (name, text) = read(&a.campaign)?;
-    let c = Campaign::from_toml(&name, &text).map_err(|e| e.to_string())?;
-    let shard = match a.shard.as_deref() {
-        Some(s) => s.parse::<Shard>().map_err(|e| format!("--shard: {e}"))?,
-        None => Shard::ALL,
-    };
-    let out = a
-        .out
-        .unwrap_or_else(|| reentry::campaign::runner::default_out(&c));
-    let gate = a.gate.gate()?;
-    if gate.is_some() && shard != Shard::ALL {
-        return Err(Stop::Error(format!(
-            "--gate with --shard {shard}: the gate decides on runs 0, 1, 2, … in order, which one shard does not hold; run the shards, then `reentry check DIR --gate P`"
-        )));
+/// What watches the runs as they end: the progress bar (hidden off a terminal, indicatif's own
+/// rule), the log lines (off a terminal) and the sequential gate.
+struct Observer {
+    bar: indicatif::ProgressBar,
+    log: Option<LogLines>,
+    gate: Option<SequentialGate>,
+}
+
+impl Observer {
+    fn new(gate: Option<SequentialGate>) -> Self {
+        let bar = indicatif::ProgressBar::new(0);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}",
+        ) {
+            bar.set_style(style);
+        }
+        Self {
+            bar,
+            log: (!std::io::stderr().is_terminal()).then(LogLines::new),
+            gate,
+        }
     }
-    let mut sequential = gate.map(SequentialGate::new);
-    if a.resume
-        && let Some(g) = sequential.take()
-    {
-        sequential = Some(gate_with_stored(g, &out)?);
-    }
-    if let (Some(g), Some(sg)) = (&gate, &sequential)
-        && sg.state().decision != Decision::Undecided
-    {
-        outln!(
-            "{}: the runs already in {} decide the gate",
-            c.name,
-            out.display()
-        );
-        return conclude(g, &sg.state(), "");
-    }
-    let opts = RunOptions {
-        out: out.clone(),
-        threads: a.threads,
-        shard,
-        resume: a.resume,
-        faults: faults(a.inject_faults.as_deref())?,
-    };
-    // The bar stays hidden when stderr is not a terminal (indicatif's own rule).
-    let bar = indicatif::ProgressBar::new(0);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} runs, {msg}, {per_sec}, ETA {eta}",
-    ) {
-        bar.set_style(style);
-    }
-    let mut log = (!std::io::stderr().is_terminal()).then(LogLines::new);
-    let mut on_run = |p: Progress| {
-        bar.set_length(p.to_fly);
-        bar.set_position(p.flown);
-        bar.set_message(format!("{} successes", p.successes));
-        if let Some(line) = log.as_mut().and_then(|l| l.line(&p)) {
+
+    /// After each run: show it, and stop the campaign once the gate has decided.
+    fn on_run(&mut self, p: Progress) -> ControlFlow<()> {
+        self.bar.set_length(p.to_fly);
+        self.bar.set_position(p.flown);
+        self.bar.set_message(format!("{} successes", p.successes));
+        if let Some(line) = self.log.as_mut().and_then(|l| l.line(&p)) {
             errln!("{line}");
         }
-        let decided = sequential
+        let decided = self
+            .gate
             .as_mut()
             .is_some_and(|g| g.push(p.run_id, p.success).decision != Decision::Undecided);
         if decided {
@@ -171,10 +149,34 @@ pub fn run(a: Args) -> Outcome {
         } else {
             ControlFlow::Continue(())
         }
+    }
+}
+
+/// The gate asked for, fed with the runs already in `out` on a resume; refused with a shard.
+fn prepare_gate(a: &Args, shard: Shard, out: &Path) -> Result<Option<SequentialGate>, Stop> {
+    if a.gate.gate()?.is_some() && shard != Shard::ALL {
+        return Err(Stop::Error(format!(
+            "--gate with --shard {shard}: the gate decides on runs 0, 1, 2, … in order, which one shard does not hold; run the shards, then `reentry check DIR --gate P`"
+        )));
+    }
+    let Some(g) = a.gate.gate()? else {
+        return Ok(None);
     };
-    let result = run_campaign_observed(&c, &text, &opts, &mut on_run);
-    bar.finish_and_clear();
-    let s = result.map_err(|e| format!("{name}: {e}"))?;
+    let fresh = SequentialGate::new(g);
+    Ok(Some(if a.resume {
+        gate_with_stored(fresh, out)?
+    } else {
+        fresh
+    }))
+}
+
+/// The campaign's summary lines.
+fn report(
+    c: &Campaign,
+    shard: Shard,
+    s: &reentry::campaign::CampaignSummary,
+    out: &Path,
+) -> Outcome {
     let rate = if s.flown > 0 {
         100.0 * s.successes as f64 / s.flown as f64
     } else {
@@ -197,7 +199,49 @@ pub fn run(a: Args) -> Outcome {
         s.flown as f64 / fly_s
     );
     outln!("results in {}", out.display());
-    match (&gate, &sequential) {
+    Ok(())
+}
+
+pub fn run(a: Args) -> Outcome {
+    let (name, text) = read(&a.campaign)?;
+    let c = Campaign::from_toml(&name, &text).map_err(|e| e.to_string())?;
+    let shard = match a.shard.as_deref() {
+        Some(s) => s.parse::<Shard>().map_err(|e| format!("--shard: {e}"))?,
+        None => Shard::ALL,
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| reentry::campaign::runner::default_out(&c));
+    let gate = a.gate.gate()?;
+    let sequential = prepare_gate(&a, shard, &out)?;
+    if let (Some(g), Some(sg)) = (&gate, &sequential)
+        && sg.state().decision != Decision::Undecided
+    {
+        outln!(
+            "{}: the runs already in {} decide the gate",
+            c.name,
+            out.display()
+        );
+        return conclude(g, &sg.state(), "");
+    }
+    let opts = RunOptions {
+        out: out.clone(),
+        threads: a.threads,
+        shard,
+        resume: a.resume,
+        faults: faults(a.inject_faults.as_deref())?,
+    };
+    let mut observer = Observer::new(sequential);
+    let result = run_campaign_observed(&c, &text, &opts, &mut |p| observer.on_run(p));
+    observer.bar.finish_and_clear();
+    report(
+        &c,
+        shard,
+        &result.map_err(|e| format!("{name}: {e}"))?,
+        &out,
+    )?;
+    match (&gate, &observer.gate) {
         (Some(g), Some(sg)) => conclude(
             g,
             &sg.state(),
