@@ -20,6 +20,10 @@ pub const FAILURE_BINS: usize = 5;
 pub const PERMUTATIONS: usize = 9_999;
 /// Bootstrap resamples of each sensitivity index.
 pub const BOOTSTRAPS: usize = 200;
+/// Most shuffles of a sensitivity index's permutation test: p down to 1/(R + 1) = 5e-4.
+pub const SENSITIVITY_PERMUTATIONS: usize = 1_999;
+/// Shuffles reaching the index that end its permutation test early.
+pub const SEQUENTIAL_HITS: usize = 20;
 /// Family-wise error level of the Holm-corrected tests.
 pub const FAMILY_ALPHA: f64 = 0.05;
 
@@ -71,7 +75,7 @@ pub struct Sensitivity {
     /// Bootstrap 95 % percentile interval ([`BOOTSTRAPS`] resamples), shifted back by the
     /// bootstrap's bias (resampled rows' copies share a bin and lift the index).
     pub interval: (f64, f64),
-    /// Permutation p-value of the index (Y relabelled, [`BOOTSTRAPS`] times).
+    /// Permutation p-value of the index (Y relabelled, sequentially: [`permutation_p`]).
     pub p_value: f64,
     /// Holm-adjusted over the quantities for this output.
     pub p_holm: f64,
@@ -307,18 +311,13 @@ pub fn sensitivity(
     };
     let mut boot = Vec::with_capacity(BOOTSTRAPS);
     let mut rows = vec![0usize; n];
-    let mut at_least = 0usize;
-    let mut shuffled = ys.clone();
+    let mut p_value = f64::NAN;
     if index.is_finite() {
         for _ in 0..BOOTSTRAPS {
             rows.iter_mut().for_each(|r| *r = rng.random_range(0..n));
             boot.push(omega_squared(&ys, &bin, nb, &rows));
-            // Relabelled: y shuffled against the bins.
-            for i in (1..n).rev() {
-                shuffled.swap(i, rng.random_range(0..=i));
-            }
-            at_least += (omega_squared(&shuffled, &bin, nb, &all) >= index) as usize;
         }
+        p_value = permutation_p(&ys, &bin, nb, index, rng);
     }
     // Resampling with replacement puts a row's copies in one bin, which shrinks the within-bin
     // variance and lifts every resampled index (by about 0.01 at n = 10 000, B = 100): the
@@ -336,14 +335,31 @@ pub fn sensitivity(
         n,
         index,
         interval: (q[0], q[1]),
-        p_value: if index.is_finite() {
-            (1 + at_least) as f64 / (1 + BOOTSTRAPS) as f64
-        } else {
-            f64::NAN
-        },
+        p_value,
         p_holm: f64::NAN,
         significant: false,
     }
+}
+
+/// The permutation p-value of an index: y shuffled against the bins, up to
+/// [`SENSITIVITY_PERMUTATIONS`] times, stopped after [`SEQUENTIAL_HITS`] shuffles reach the
+/// index (Besag & Clifford 1991: p = h/L then, (h + 1)/(R + 1) otherwise). A quantity with no
+/// effect costs some tens of shuffles; one with an effect the full R, whose p can then reach
+/// 1/(R + 1), small enough to survive Holm over 20 quantities.
+fn permutation_p(y: &[f64], bin: &[usize], nb: usize, index: f64, rng: &mut ChaCha8Rng) -> f64 {
+    let all: Vec<usize> = (0..y.len()).collect();
+    let mut shuffled = y.to_vec();
+    let mut hits = 0usize;
+    for done in 1..=SENSITIVITY_PERMUTATIONS {
+        for i in (1..shuffled.len()).rev() {
+            shuffled.swap(i, rng.random_range(0..=i));
+        }
+        hits += (omega_squared(&shuffled, bin, nb, &all) >= index) as usize;
+        if hits == SEQUENTIAL_HITS {
+            return hits as f64 / done as f64;
+        }
+    }
+    (hits + 1) as f64 / (SENSITIVITY_PERMUTATIONS + 1) as f64
 }
 
 /// The indices of each output to each quantity, per output largest first, Holm-corrected over
@@ -428,6 +444,31 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn an_effect_among_twenty_quantities_survives_holm() {
+        // Y = x + noise on 1000 runs (index 0.5), beside 19 quantities of noise: with Holm over
+        // 20, a p-value floor of 1/201 would name nothing; the sequential test reaches 5e-4.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut quantities: Vec<(String, Vec<f64>)> = (0..20)
+            .map(|k| {
+                (
+                    format!("q{k}"),
+                    (0..1000).map(|_| rng.random::<f64>()).collect(),
+                )
+            })
+            .collect();
+        quantities[7].0 = "x".into();
+        let y: Vec<f64> = quantities[7]
+            .1
+            .iter()
+            .map(|x| x + 0.29 * rng.random::<f64>())
+            .collect();
+        let s = sensitivities(&[("y".into(), y)], &quantities);
+        assert_eq!(s[0].quantity, "x");
+        assert!(s[0].significant && s[0].p_holm < 0.05, "{:?}", s[0]);
+        assert!(s[1..].iter().all(|e| !e.significant), "{:?}", s[1]);
     }
 
     #[test]

@@ -51,8 +51,8 @@ pub fn run(a: Args) -> Outcome {
     Ok(())
 }
 
-/// The sequential gate over the dataset's prefix of run ids; a run with status error in it
-/// fails the check as in the fixed-n one (a broken run is not a miss).
+/// The sequential gate over the dataset's prefix of run ids; a run with status error or a run
+/// stored twice fails the check as in the fixed-n one (a broken run is not a miss).
 fn sequential(r: &Results, g: &reentry_analysis::gate::Gate) -> Outcome {
     let dir = r.dir.display();
     if r.expected.is_none() {
@@ -66,6 +66,13 @@ fn sequential(r: &Results, g: &reentry_analysis::gate::Gate) -> Outcome {
     if errors > 0 {
         return Err(Stop::Error(format!(
             "check failed: {errors} runs of {dir} ended with status error"
+        )));
+    }
+    let dup = r.duplicate_runs().map_err(|e| e.to_string())?;
+    if let Some(first) = dup.first() {
+        return Err(Stop::Error(format!(
+            "check failed: {dir} holds {} run(s) more than once (first: run {first}): shards of different runs were mixed into one directory",
+            dup.len()
         )));
     }
     let report = gate_report(r, *g).map_err(|e| e.to_string())?;
