@@ -40,6 +40,9 @@ struct LogLines {
     start: Instant,
     last: Instant,
     next_tenth: u64,
+    /// When the first run ended: the ETA's rate counts from there, not from the offline
+    /// reference's solve before it.
+    first: Option<Instant>,
 }
 
 impl LogLines {
@@ -51,6 +54,7 @@ impl LogLines {
             start: now,
             last: now,
             next_tenth: 1,
+            first: None,
         }
     }
 
@@ -58,13 +62,19 @@ impl LogLines {
     fn line(&mut self, p: &Progress) -> Option<String> {
         let tenth = (10 * p.flown).checked_div(p.to_fly).unwrap_or(10);
         let now = Instant::now();
+        let first = *self.first.get_or_insert(now);
         if tenth < self.next_tenth && now.duration_since(self.last) < Self::EVERY {
             return None;
         }
         self.next_tenth = self.next_tenth.max(tenth + 1);
         self.last = now;
         let elapsed = now.duration_since(self.start).as_secs_f64();
-        let eta = elapsed / p.flown.max(1) as f64 * (p.to_fly - p.flown.min(p.to_fly)) as f64;
+        let per_run = if p.flown >= 2 {
+            now.duration_since(first).as_secs_f64() / (p.flown - 1) as f64
+        } else {
+            elapsed
+        };
+        let eta = per_run * (p.to_fly - p.flown.min(p.to_fly)) as f64;
         Some(format!(
             "progress: {}/{} runs ({:.0} %), {} successes ({:.1} %), {} elapsed, ETA {}",
             p.flown,

@@ -8,6 +8,11 @@ use crate::vehicle::{AeroTerms, CoeffFactors, Vehicle};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
+/// Where the coefficient factors (η_D0, η_D1, η_D2, η_L0, η_L1, η_L2) sit in the filter's 12
+/// states, after the point-mass state (r, θ, φ, V, γ, ψ) at 0…5. Not the 6-DOF's layout
+/// (`dynamics::idx`), where 6…11 are the attitude and rates.
+pub const FACTORS: std::ops::Range<usize> = 6..12;
+
 /// Filter settings; the defaults are those of a GNSS-aided inertial navigation system.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -165,7 +170,7 @@ impl CoefficientEstimator {
         x0.fixed_rows_mut::<4>(0).copy_from(&SVector::from(*z0));
         x0[4] = gamma_rad;
         x0[5] = psi_rad;
-        for i in 6..12 {
+        for i in FACTORS {
             x0[i] = 1.0;
         }
         let mut p0 = SVector::<f64, 12>::zeros();
@@ -177,7 +182,7 @@ impl CoefficientEstimator {
             ang * ang,
             ang * ang,
         ]));
-        for i in 6..12 {
+        for i in FACTORS {
             p0[i] = s.factor_sigma0.powi(2);
         }
         // Process noise: the model is the truth's, up to the hold of α and σ over a step and
@@ -192,7 +197,7 @@ impl CoefficientEstimator {
             1e-12,
             1e-12,
         ]));
-        for i in 6..12 {
+        for i in FACTORS {
             q[i] = s.factor_walk_per_sqrt_s.powi(2) * dt;
         }
         let rm = SMatrix::<f64, 4, 4>::from_diagonal(&SVector::from([
@@ -265,18 +270,20 @@ impl CoefficientEstimator {
 
     /// Estimated factors η.
     pub fn factors(&self) -> CoeffFactors {
-        CoeffFactors::from_array(std::array::from_fn(|i| self.ukf.x[6 + i]))
+        CoeffFactors::from_array(std::array::from_fn(|i| self.ukf.x[FACTORS.start + i]))
     }
 
     /// 1σ of the estimated factors.
     pub fn factor_std(&self) -> [f64; 6] {
         let s = self.ukf.std_dev();
-        std::array::from_fn(|i| s[6 + i])
+        std::array::from_fn(|i| s[FACTORS.start + i])
     }
 
     /// Covariance of the estimated factors (in [`CoeffFactors::to_array`]'s order).
     pub fn factor_covariance(&self) -> [[f64; 6]; 6] {
-        std::array::from_fn(|i| std::array::from_fn(|j| self.ukf.p[(6 + i, 6 + j)]))
+        std::array::from_fn(|i| {
+            std::array::from_fn(|j| self.ukf.p[(FACTORS.start + i, FACTORS.start + j)])
+        })
     }
 
     /// Estimated point-mass state (r, θ, φ, V, γ, ψ).
@@ -342,7 +349,7 @@ fn transition_held(
     sin_cos_sigma: (f64, f64),
     dt: f64,
 ) -> SVector<f64, 12> {
-    let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[6 + i]));
+    let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[FACTORS.start + i]));
     let s0 = SVector::<f64, 6>::from_fn(|i, _| x[i]);
     let f = |_t: f64, s: &SVector<f64, 6>| {
         let (l, d) = vehicle.lift_drag(s[0], s[3], alpha, &eta);
@@ -419,7 +426,7 @@ fn transition_sigma_points(
     let s_mean: [f64; 6] = std::array::from_fn(|i| first[i]);
     let terms_mean = StageTerms::new(vehicle, &s_mean);
     for x in pts.iter_mut() {
-        let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[6 + i]));
+        let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[FACTORS.start + i]));
         let s0: [f64; 6] = std::array::from_fn(|i| x[i]);
         let t1 = if s0 == s_mean {
             terms_mean
@@ -552,7 +559,7 @@ mod tests {
             CoefficientEstimator::new(&v, &EstimatorSettings::default(), 0.0, &z0, pm[4], pm[5]);
         let mut x = est.filter().x;
         for (i, e) in [1.1, 0.9, 1.2, 0.8, 1.05, 0.95].iter().enumerate() {
-            x[6 + i] = *e;
+            x[FACTORS.start + i] = *e;
         }
         let p = est.filter().p * 100.0;
         let l = (p * 12.0).cholesky().expect("positive definite").l();

@@ -3,6 +3,7 @@
 //! defaults are the paper's normal case.
 
 use crate::control::SmcGains;
+use crate::dynamics::idx;
 use crate::estimation::EstimatorSettings;
 use crate::guidance::{LqrWeights, PathGuardSettings};
 use crate::trajectory::planner::PlannerSettings;
@@ -456,12 +457,12 @@ impl FlightConfig {
     pub fn truth_initial(&self, reference_x0: &[f64; 12]) -> [f64; 12] {
         let o = &self.initial_offset;
         let mut x = *reference_x0;
-        x[0] += o.altitude_m;
-        x[1] += o.longitude_deg.to_radians();
-        x[2] += o.latitude_deg.to_radians();
-        x[3] += o.speed_mps;
-        x[4] += o.flight_path_deg.to_radians();
-        x[5] += o.heading_deg.to_radians();
+        x[idx::R] += o.altitude_m;
+        x[idx::THETA] += o.longitude_deg.to_radians();
+        x[idx::PHI] += o.latitude_deg.to_radians();
+        x[idx::V] += o.speed_mps;
+        x[idx::GAMMA] += o.flight_path_deg.to_radians();
+        x[idx::PSI] += o.heading_deg.to_radians();
         x
     }
 

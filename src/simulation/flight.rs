@@ -14,17 +14,18 @@ use super::gains::{Gains, SharedGains, gains_for};
 use super::limits::Limits;
 use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
+    error_pct,
 };
 use super::replan_policy::{Pending, ReplanPolicy, coefficient_drift};
 use super::replanning::{Asked, replan, target_miss_m};
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
+use crate::estimation::coefficients::FlowInput;
 use crate::estimation::coefficients::navigation_measurement;
-use crate::estimation::coefficients::{FlowInput, StepOutcome};
 use crate::guidance::{CommandModel, PathGuard, state_error, wrap_pi};
 use crate::trajectory::Solution;
-use crate::vehicle::{CoeffFactors, Vehicle};
+use crate::vehicle::{CoeffFactors, Vehicle, altitude_m, dynamic_pressure_pa};
 use nalgebra::SVector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -42,6 +43,28 @@ struct Active {
 
 /// Truth state: the 12 states of eq. 9 then (δ, δ̇) of the three actuators.
 type Truth = SVector<f64, 18>;
+
+/// The layout of [`Truth`]: the 6-DOF's 12 states (`dynamics::idx`) at 0…11, then actuator j's
+/// deflection δ_j (rad) at [`slot::deflection`] and its rate δ̇_j (rad/s) right after it.
+mod slot {
+    /// States of the 6-DOF part, 0…11.
+    pub const SIX_DOF: usize = 12;
+
+    /// Actuator `j`'s deflection (j = 0, 1, 2: x, y, z axis).
+    pub const fn deflection(j: usize) -> usize {
+        SIX_DOF + 2 * j
+    }
+
+    /// Actuator `j`'s deflection rate.
+    pub const fn rate(j: usize) -> usize {
+        deflection(j) + 1
+    }
+
+    /// The three deflections of `s`, rad.
+    pub fn deflections(s: &super::Truth) -> [f64; 3] {
+        std::array::from_fn(|j| s[deflection(j)])
+    }
+}
 
 /// Fly `config` along `reference` (planned with the factors `reference_eta`) to the end of the
 /// active reference, or until the vehicle leaves the flight envelope.
@@ -118,12 +141,8 @@ impl<'a> Loop<'a> {
         );
         std::array::from_fn(|i| {
             let n: f64 = StandardNormal.sample(&mut self.att_rng);
-            x[6 + i] + n * if i < 3 { sa } else { sw }
+            x[idx::ALPHA + i] + n * if i < 3 { sa } else { sw }
         })
-    }
-
-    fn dynamic_pressure(&self, r_m: f64, v_mps: f64) -> f64 {
-        0.5 * self.v.atmosphere.density(r_m - self.v.earth.radius_m) * v_mps * v_mps
     }
 
     /// One control period of the truth with deflection commands held.
@@ -146,24 +165,24 @@ impl<'a> Loop<'a> {
                     t0
                 }
             };
-            let m = v.control_moments(terms.dynamic_pressure_pa(), [s[12], s[14], s[16]], eff);
+            let m = v.control_moments(terms.dynamic_pressure_pa(), slot::deflections(s), eff);
             let d = terms.rhs(v, &xs, &m, eta);
             let mut out = Truth::zeros();
-            for i in 0..12 {
+            for i in 0..slot::SIX_DOF {
                 out[i] = d[i];
             }
             for j in 0..3 {
-                let a = act.derivative([s[12 + 2 * j], s[13 + 2 * j]], cmd[j]);
-                out[12 + 2 * j] = a[0];
-                out[13 + 2 * j] = a[1];
+                let a = act.derivative([s[slot::deflection(j)], s[slot::rate(j)]], cmd[j]);
+                out[slot::deflection(j)] = a[0];
+                out[slot::rate(j)] = a[1];
             }
             out
         };
         let mut next = rk4_step(&mut f, 0.0, x, h);
         for j in 0..3 {
-            let c = act.clamp_state([next[12 + 2 * j], next[13 + 2 * j]]);
-            next[12 + 2 * j] = c[0];
-            next[13 + 2 * j] = c[1];
+            let c = act.clamp_state([next[slot::deflection(j)], next[slot::rate(j)]]);
+            next[slot::deflection(j)] = c[0];
+            next[slot::rate(j)] = c[1];
         }
         next
     }
@@ -240,13 +259,13 @@ impl<'a> Loop<'a> {
         let x_ref0 = reference.state_at(t);
         let x0 = cfg.truth_initial(&x_ref0);
         let mut x = Truth::zeros();
-        for i in 0..12 {
+        for i in 0..slot::SIX_DOF {
             x[i] = x0[i];
         }
-        let q0 = self.dynamic_pressure(x0[idx::R], x0[idx::V]);
+        let q0 = dynamic_pressure_pa(&self.v, x0[idx::R], x0[idx::V]);
         let d0 = deflection_commands(&v, q0, &reference.control_at(t));
         for j in 0..3 {
-            x[12 + 2 * j] = d0[j];
+            x[slot::deflection(j)] = d0[j];
         }
         let est_cfg = cfg.estimator;
         let z0 = navigation_measurement(
@@ -278,7 +297,6 @@ impl<'a> Loop<'a> {
             replans: Vec::new(),
             hist: History::default(),
             attitude_error: Default::default(),
-            filter_rejected: 0,
             snapshot_taken: false,
             out: FlightOutcome::new(cfg),
         }
@@ -298,7 +316,7 @@ impl<'a> Loop<'a> {
             );
             let now = FlowInput::new(f.att_meas[0], f.att_meas[2]);
             match f.ukf.step_between(f.filter_inputs, now, Some(&z)) {
-                Ok(StepOutcome::Rejected(_)) => f.filter_rejected += 1,
+                // A rejected update is counted by the estimator itself.
                 Ok(_) => {}
                 Err(e) => return Err(FlightStatus::EstimatorFailure(e.to_string())),
             }
@@ -469,7 +487,7 @@ impl<'a> Loop<'a> {
         // The bounds hold for the command issued: a command re-seeded from an attitude beyond
         // the path guard's bank bound goes back on it before the attitude loop sees it.
         let (lo, hi) = lim.with_guard(f.guard.bounds());
-        let q_hat = self.dynamic_pressure(est.nav[idx::R], est.nav[idx::V]);
+        let q_hat = dynamic_pressure_pa(&self.v, est.nav[idx::R], est.nav[idx::V]);
         let brake = lim.brake_at(&v, q_hat);
         f.cmd_model
             .limit(&v, &est.eta_g, &est.nav, &lo, &hi, &brake);
@@ -513,7 +531,7 @@ impl<'a> Loop<'a> {
             return Some(FlightStatus::NonFinite);
         }
         let env = &self.cfg.envelope;
-        let alt = x[idx::R] - self.v.earth.radius_m;
+        let alt = altitude_m(&self.v, x[idx::R]);
         if !(env.altitude_min_m..=env.altitude_max_m).contains(&alt)
             || x[idx::V] < env.speed_min_mps
         {
@@ -563,7 +581,7 @@ impl<'a> Loop<'a> {
                 &f.cmd_model.state,
                 &f.m_g,
                 m_c,
-                &[f.x[12], f.x[14], f.x[16]],
+                &slot::deflections(&f.x),
                 &f.ukf,
                 &cfg.truth_eta,
             );
@@ -587,7 +605,7 @@ impl<'a> Loop<'a> {
         (out.cl_error_end_pct, out.cd_error_end_pct) =
             coefficient_errors_pct(&v, &f.ukf, &cfg.truth_eta, &f.x, f.att_meas[0]);
         out.eta_estimate = f.ukf.factors().to_array();
-        out.filter_rejected = f.filter_rejected;
+        out.filter_rejected = f.ukf.rejected();
         let e = &f.attitude_error;
         out.attitude_error_std_deg = std::array::from_fn(|i| e[i].std().to_degrees());
         out.attitude_error_max_deg = std::array::from_fn(|i| e[i].max_abs.to_degrees());
@@ -632,8 +650,6 @@ struct FlightState {
     hist: History,
     /// α, β, σ tracking errors against the command model.
     attitude_error: [RunningStats; 3],
-    /// Navigation updates the filter rejected.
-    filter_rejected: usize,
     /// Whether the estimator snapshot was taken.
     snapshot_taken: bool,
     /// The outcome filled as the flight goes.
@@ -675,7 +691,7 @@ fn coefficient_errors_pct(
     alpha_meas: f64,
 ) -> (f64, f64) {
     let (cl, cd) = ukf.coefficients(alpha_meas);
-    let cl_t = v.aero.cl(x[6], x[3], truth_eta);
-    let cd_t = v.aero.cd(x[6], x[3], truth_eta);
-    (100.0 * (cl - cl_t) / cl_t, 100.0 * (cd - cd_t) / cd_t)
+    let cl_t = v.aero.cl(x[idx::ALPHA], x[idx::V], truth_eta);
+    let cd_t = v.aero.cd(x[idx::ALPHA], x[idx::V], truth_eta);
+    (error_pct(cl, cl_t), error_pct(cd, cd_t))
 }

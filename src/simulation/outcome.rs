@@ -2,6 +2,7 @@
 //! statistics, estimator errors, replan records and, when asked, the time history.
 
 use super::config::FlightConfig;
+use crate::dynamics::idx;
 use crate::estimation::CoefficientEstimator;
 use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Limits, PathQuantities, Vehicle};
@@ -86,16 +87,27 @@ impl TerminalErrors {
         if x.iter().any(|v| !v.is_finite()) {
             return Self::UNDEFINED;
         }
-        let position_m = x_ref[0] * central_angle(x[1], x[2], x_ref[1], x_ref[2]);
-        let azimuth = bearing(x_ref[1], x_ref[2], x[1], x[2]);
+        let position_m = x_ref[idx::R]
+            * central_angle(
+                x[idx::THETA],
+                x[idx::PHI],
+                x_ref[idx::THETA],
+                x_ref[idx::PHI],
+            );
+        let azimuth = bearing(
+            x_ref[idx::THETA],
+            x_ref[idx::PHI],
+            x[idx::THETA],
+            x[idx::PHI],
+        );
         Self {
-            altitude_m: x[0] - x_ref[0],
+            altitude_m: x[idx::R] - x_ref[idx::R],
             position_m,
             east_m: position_m * azimuth.sin(),
             north_m: position_m * azimuth.cos(),
-            speed_mps: x[3] - x_ref[3],
-            flight_path_deg: (x[4] - x_ref[4]).to_degrees(),
-            heading_deg: crate::guidance::wrap_pi(x[5] - x_ref[5]).to_degrees(),
+            speed_mps: x[idx::V] - x_ref[idx::V],
+            flight_path_deg: (x[idx::GAMMA] - x_ref[idx::GAMMA]).to_degrees(),
+            heading_deg: crate::guidance::wrap_pi(x[idx::PSI] - x_ref[idx::PSI]).to_degrees(),
         }
     }
 }
@@ -510,31 +522,31 @@ impl History {
         let r0 = v.earth.radius_m;
         let deg = f64::to_degrees;
         let te = TerminalErrors::between(x, x_ref);
-        let pq = v.path_quantities(x[0], x[3], x[6], truth_eta);
+        let pq = v.path_quantities(x[idx::R], x[idx::V], x[idx::ALPHA], truth_eta);
         let eta = ukf.factors().to_array();
-        let (cl, cd) = ukf.coefficients(x[6]);
+        let (cl, cd) = ukf.coefficients(x[idx::ALPHA]);
         let vals: [(&'static str, f64); 49] = [
             ("t_s", t),
-            ("altitude_m", x[0] - r0),
-            ("longitude_deg", deg(x[1])),
-            ("latitude_deg", deg(x[2])),
-            ("speed_mps", x[3]),
-            ("flight_path_deg", deg(x[4])),
-            ("heading_deg", deg(x[5])),
-            ("alpha_deg", deg(x[6])),
-            ("beta_deg", deg(x[7])),
-            ("bank_deg", deg(x[8])),
-            ("omega_x_deg_s", deg(x[9])),
-            ("omega_y_deg_s", deg(x[10])),
-            ("omega_z_deg_s", deg(x[11])),
-            ("ref_altitude_m", x_ref[0] - r0),
-            ("ref_longitude_deg", deg(x_ref[1])),
-            ("ref_latitude_deg", deg(x_ref[2])),
-            ("ref_speed_mps", x_ref[3]),
-            ("ref_flight_path_deg", deg(x_ref[4])),
-            ("ref_heading_deg", deg(x_ref[5])),
-            ("ref_alpha_deg", deg(x_ref[6])),
-            ("ref_bank_deg", deg(x_ref[8])),
+            ("altitude_m", x[idx::R] - r0),
+            ("longitude_deg", deg(x[idx::THETA])),
+            ("latitude_deg", deg(x[idx::PHI])),
+            ("speed_mps", x[idx::V]),
+            ("flight_path_deg", deg(x[idx::GAMMA])),
+            ("heading_deg", deg(x[idx::PSI])),
+            ("alpha_deg", deg(x[idx::ALPHA])),
+            ("beta_deg", deg(x[idx::BETA])),
+            ("bank_deg", deg(x[idx::SIGMA])),
+            ("omega_x_deg_s", deg(x[idx::WX])),
+            ("omega_y_deg_s", deg(x[idx::WY])),
+            ("omega_z_deg_s", deg(x[idx::WZ])),
+            ("ref_altitude_m", x_ref[idx::R] - r0),
+            ("ref_longitude_deg", deg(x_ref[idx::THETA])),
+            ("ref_latitude_deg", deg(x_ref[idx::PHI])),
+            ("ref_speed_mps", x_ref[idx::V]),
+            ("ref_flight_path_deg", deg(x_ref[idx::GAMMA])),
+            ("ref_heading_deg", deg(x_ref[idx::PSI])),
+            ("ref_alpha_deg", deg(x_ref[idx::ALPHA])),
+            ("ref_bank_deg", deg(x_ref[idx::SIGMA])),
             ("cmd_alpha_deg", deg(cmd[0])),
             ("cmd_beta_deg", deg(cmd[1])),
             ("cmd_bank_deg", deg(cmd[2])),
@@ -560,11 +572,11 @@ impl History {
             ("eta_l2", eta[5]),
             (
                 "cl_error_pct",
-                100.0 * (cl / v.aero.cl(x[6], x[3], truth_eta) - 1.0),
+                error_pct(cl, v.aero.cl(x[idx::ALPHA], x[idx::V], truth_eta)),
             ),
             (
                 "cd_error_pct",
-                100.0 * (cd / v.aero.cd(x[6], x[3], truth_eta) - 1.0),
+                error_pct(cd, v.aero.cd(x[idx::ALPHA], x[idx::V], truth_eta)),
             ),
             ("heat_rate_w_m2", pq.heat_rate_w_m2),
             ("dynamic_pressure_pa", pq.dynamic_pressure_pa),
@@ -585,15 +597,20 @@ impl History {
     }
 }
 
+/// The error of `estimate` against `truth`, % of the truth.
+pub(crate) fn error_pct(estimate: f64, truth: f64) -> f64 {
+    100.0 * (estimate - truth) / truth
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn state(r_m: f64, lon_deg: f64, lat_deg: f64) -> [f64; 12] {
         let mut x = [0.0; 12];
-        x[0] = r_m;
-        x[1] = lon_deg.to_radians();
-        x[2] = lat_deg.to_radians();
+        x[idx::R] = r_m;
+        x[idx::THETA] = lon_deg.to_radians();
+        x[idx::PHI] = lat_deg.to_radians();
         x
     }
 

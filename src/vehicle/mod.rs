@@ -560,6 +560,14 @@ pub fn altitude_m(vehicle: &Vehicle, r_m: f64) -> f64 {
     r_m - vehicle.earth.radius_m
 }
 
+/// Dynamic pressure q = ½ρV² at radius `r_m` and speed `v_mps`, Pa (what
+/// [`AeroTerms::dynamic_pressure_pa`] gives for the same point, bit for bit: the factor ½ is
+/// exact in either order).
+#[inline]
+pub fn dynamic_pressure_pa(vehicle: &Vehicle, r_m: f64, v_mps: f64) -> f64 {
+    0.5 * vehicle.atmosphere.density(altitude_m(vehicle, r_m)) * v_mps * v_mps
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
