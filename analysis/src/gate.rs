@@ -24,7 +24,7 @@
 //! bets on P + δ and needs fewer runs where the rate lies near it (simulated at P = 0.8: at
 //! p = 0.9 a median of 60 runs against 81, at 0.95 33 against 31).
 
-use statrs::function::beta::{checked_beta_reg, ln_beta};
+use statrs::function::beta::ln_beta;
 
 /// What the gate concluded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -150,17 +150,15 @@ impl Gate {
             return if above { ln_lr } else { -ln_lr };
         }
         // The mixture: ln of ∫ over θ ∈ [P, 1] (above) or [0, P] of θ^s (1−θ)^f dθ, divided by
-        // the interval's length and by P^s (1−P)^f.
-        // I_x(a, b) is the mass of Beta(a, b) below x; the tail above P is I_{1−P}(f+1, s+1),
-        // which keeps its relative accuracy where 1 − I_P(s+1, f+1) would cancel.
-        let mass = if above {
-            checked_beta_reg(f + 1.0, s + 1.0, 1.0 - p)
+        // the interval's length and by P^s (1−P)^f. The integral over [P, 1] is, with θ → 1 − θ,
+        // the lower integral of the swapped exponents up to 1 − P.
+        let ln_integral = if above {
+            ln_lower_integral(f + 1.0, s + 1.0, 1.0 - p)
         } else {
-            checked_beta_reg(s + 1.0, f + 1.0, p)
-        }
-        .unwrap_or(f64::NAN);
+            ln_lower_integral(s + 1.0, f + 1.0, p)
+        };
         let width = if above { 1.0 - p } else { p };
-        ln_beta(s + 1.0, f + 1.0) + mass.ln() - width.ln() - s * p.ln() - f * (1.0 - p).ln()
+        ln_integral - width.ln() - s * p.ln() - f * (1.0 - p).ln()
     }
 
     /// The decision after `successes` of `runs`, looking at this point only (the sequential
@@ -215,6 +213,72 @@ impl Gate {
         });
         (fewest_pass, most_fail)
     }
+}
+
+/// ln ∫_0^x θ^(a−1) (1−θ)^(b−1) dθ, the unregularized lower incomplete beta function, in
+/// log space throughout. statrs gives the regularized I_x(a, b) only, whose value underflows to
+/// 0 long before its logarithm leaves the range of f64 (at a million runs the integral is
+/// e^−325 000 and the evidence still e^−13), so the continued fraction is evaluated here:
+/// below the mode-side split x < (a+1)/(a+b+2) as x^a (1−x)^b / a · cf(a, b, x) (Numerical
+/// Recipes §6.4), above it as B(a, b) less the upper part by the same formula with a and b
+/// swapped, where the remainder is a small share of B(a, b) and cannot cancel badly.
+fn ln_lower_integral(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if x >= 1.0 {
+        return ln_beta(a, b);
+    }
+    let direct = |a: f64, b: f64, x: f64| {
+        a * x.ln() + b * (1.0 - x).ln() - a.ln() + beta_continued_fraction(a, b, x).ln()
+    };
+    if x < (a + 1.0) / (a + b + 2.0) {
+        direct(a, b, x)
+    } else {
+        let total = ln_beta(a, b);
+        let upper = direct(b, a, 1.0 - x);
+        total + (-(upper - total).exp()).ln_1p()
+    }
+}
+
+/// The continued fraction of the incomplete beta function by the modified Lentz method
+/// (Numerical Recipes §6.4, `betacf`): converges in O(√max(a, b)) terms where x lies below
+/// (a+1)/(a+b+2).
+fn beta_continued_fraction(a: f64, b: f64, x: f64) -> f64 {
+    const TINY: f64 = 1e-300;
+    const EPS: f64 = 1e-15;
+    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+    let mut c = 1.0;
+    let mut d = 1.0 - qab * x / qap;
+    if d.abs() < TINY {
+        d = TINY;
+    }
+    d = 1.0 / d;
+    let mut h = d;
+    // Enough for a, b up to 10⁷ (the terms needed grow like √max(a, b)).
+    for m in 1..=100_000 {
+        let m = f64::from(m);
+        let m2 = 2.0 * m;
+        for aa in [
+            m * (b - m) * x / ((qam + m2) * (a + m2)),
+            -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)),
+        ] {
+            d = 1.0 + aa * d;
+            if d.abs() < TINY {
+                d = TINY;
+            }
+            c = 1.0 + aa / c;
+            if c.abs() < TINY {
+                c = TINY;
+            }
+            d = 1.0 / d;
+            h *= d * c;
+            if (d * c - 1.0).abs() < EPS && aa < 0.0 {
+                return h;
+            }
+        }
+    }
+    h
 }
 
 /// The least s in [lo, hi] with `pred(s)`, for a predicate false then true (pred(hi) holds).
@@ -278,8 +342,37 @@ impl SequentialGate {
 mod tests {
     use super::*;
 
-    /// ln E⁺ by a midpoint rule in log space, independent of the incomplete beta function.
+    /// ln E by a midpoint rule in log space (where the series does not apply), independent of the
+    /// incomplete beta function.
+    /// ln E by the power series of the incomplete beta function where it converges fast
+    /// (x (a + b)/(a + 1) < 0.95 for the lower integral up to x of θ^(a−1) (1−θ)^(b−1)), else
+    /// None: Σ t_n with t_0 = 1, t_(n+1) = t_n x (a + b + n)/(a + 1 + n) (Abramowitz & Stegun
+    /// 26.5.4), independent of the continued fraction.
+    fn ln_evidence_by_series(p: f64, s: u64, f: u64, above: bool) -> Option<f64> {
+        let (s, f) = (s as f64, f as f64);
+        let (a, b, x) = if above {
+            (f + 1.0, s + 1.0, 1.0 - p)
+        } else {
+            (s + 1.0, f + 1.0, p)
+        };
+        if x * (a + b) / (a + 1.0) >= 0.95 {
+            return None;
+        }
+        let (mut t, mut sum, mut n) = (1.0f64, 1.0f64, 0.0);
+        while t > 1e-18 * sum {
+            t *= x * (a + b + n) / (a + 1.0 + n);
+            sum += t;
+            n += 1.0;
+        }
+        let width = if above { 1.0 - p } else { p };
+        let ln_integral = a * x.ln() + b * (1.0 - x).ln() - a.ln() + sum.ln();
+        Some(ln_integral - width.ln() - s * p.ln() - f * (1.0 - p).ln())
+    }
+
     fn ln_evidence_by_quadrature(p: f64, s: u64, f: u64, above: bool) -> f64 {
+        if let Some(v) = ln_evidence_by_series(p, s, f, above) {
+            return v;
+        }
         let (a, b) = if above { (p, 1.0) } else { (0.0, p) };
         let m = 200_000;
         let h = (b - a) / m as f64;
@@ -295,9 +388,19 @@ mod tests {
     }
 
     #[test]
-    fn the_evidence_equals_an_independent_quadrature() {
+    fn the_evidence_equals_an_independent_series_or_quadrature() {
         let g = Gate::new(0.8, 0.05).unwrap();
-        for (s, f) in [(0, 0), (20, 0), (35, 2), (70, 10), (950, 50), (100, 60)] {
+        // Up to a campaign of a million runs (reentry_schema::MAX_RUNS).
+        for (s, f) in [
+            (0, 0),
+            (20, 0),
+            (35, 2),
+            (70, 10),
+            (950, 50),
+            (100, 60),
+            (900_000, 100_000),
+            (799_000, 201_000),
+        ] {
             for above in [true, false] {
                 let a = g.ln_evidence(s, f, above);
                 let b = ln_evidence_by_quadrature(0.8, s, f, above);
