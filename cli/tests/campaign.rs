@@ -1004,6 +1004,18 @@ fn the_sequential_gate_decides_on_a_prefix_whatever_the_threads() {
         assert_eq!(rows(&out), all);
     }
     assert_eq!(lines[0], lines[1], "1 and 2 threads");
+    // Two shards flown into one directory: the same prefix, the same verdict.
+    let shards = dir.join("gate-shards");
+    for k in 0..2 {
+        run(&c, &shards, &["--shard", &format!("{k}/2"), "--threads", "1"]);
+    }
+    let o = reentry()
+        .arg("check")
+        .arg(&shards)
+        .args(args)
+        .output()
+        .unwrap();
+    assert_eq!((gate_line(&o), o.status.code()), lines[0], "two shards");
     // The SPRT form through the same flags.
     let o = reentry()
         .arg("check")
