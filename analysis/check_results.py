@@ -133,7 +133,8 @@ def main():
     import pyarrow.compute  # noqa: F401 (the one-liner names it)
     import pyarrow.dataset  # noqa: F401
 
-    run = {name: eval(line.replace("DIR", root)) for name, line in LIST_ONE_LINERS.items()}
+    names = {"pl": pl, "pyarrow": pyarrow, "duckdb": duckdb}
+    run = {name: eval(line.replace("DIR", root), names) for name, line in LIST_ONE_LINERS.items()}
     flat = {
         "polars": run["polars"].height,
         "pyarrow": len(run["pyarrow"]),
