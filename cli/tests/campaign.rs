@@ -1007,7 +1007,11 @@ fn the_sequential_gate_decides_on_a_prefix_whatever_the_threads() {
     // Two shards flown into one directory: the same prefix, the same verdict.
     let shards = dir.join("gate-shards");
     for k in 0..2 {
-        run(&c, &shards, &["--shard", &format!("{k}/2"), "--threads", "1"]);
+        run(
+            &c,
+            &shards,
+            &["--shard", &format!("{k}/2"), "--threads", "1"],
+        );
     }
     let o = reentry()
         .arg("check")
