@@ -515,55 +515,6 @@ fn validate_draws(
     Ok(())
 }
 
-/// What every run of a campaign shares.
-struct Job<'a> {
-    campaign: &'a Campaign,
-    reference: &'a Solution<12, 3>,
-    eta: &'a CoeffFactors,
-    shared: Option<&'a SharedGains>,
-    strata: Option<&'a Strata>,
-    faults: &'a Faults,
-}
-
-/// Fly `todo` on `pool`'s threads, each taking the next id in order (rather than rayon's
-/// splitting of the range, which would fly both halves at once and leave no prefix behind a
-/// stop), sending each row to `tx`, until the ids run out or `stop` is set.
-fn fly_in_id_order(
-    pool: &rayon::ThreadPool,
-    job: &Job<'_>,
-    todo: &[u64],
-    tx: mpsc::Sender<RunRow>,
-    stop: &AtomicBool,
-) {
-    let next = AtomicUsize::new(0);
-    pool.scope(|s| {
-        for _ in 0..pool.current_num_threads() {
-            let (tx, next) = (tx.clone(), &next);
-            s.spawn(move |_| {
-                while !stop.load(Ordering::Relaxed) {
-                    let Some(&id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                        break;
-                    };
-                    let inputs = job.campaign.inputs(id, job.strata);
-                    let row = fly_run(
-                        job.campaign,
-                        job.reference,
-                        job.eta,
-                        job.shared,
-                        inputs,
-                        job.faults,
-                    );
-                    // The receiver outlives the producers unless writing failed.
-                    if tx.send(row).is_err() {
-                        stop.store(true, Ordering::Relaxed);
-                    }
-                }
-            });
-        }
-        drop(tx);
-    });
-}
-
 /// [`run_campaign`], calling `on_run` on the calling thread after each run is flown (a
 /// progress display, a sequential gate; the library draws none itself). When it answers
 /// `Break`, no further run starts; the runs in flight end and are written, so the dataset
@@ -650,16 +601,32 @@ pub fn run_campaign_observed(
     };
     let write_result = std::thread::scope(|scope| -> Result<(), DatasetError> {
         let stop = &stop;
-        let job = Job {
-            campaign,
-            reference: &reference,
-            eta: &eta,
-            shared: shared.as_ref(),
-            strata: strata.as_ref(),
-            faults,
-        };
-        let todo = &todo;
-        let producer = scope.spawn(move || fly_in_id_order(&pool, &job, todo, tx, stop));
+        let (todo, strata, reference, shared) = (&todo, &strata, &reference, &shared);
+        let producer = scope.spawn(move || {
+            // A queue in id order rather than rayon's splitting of the range, which would fly
+            // both halves at once and leave no prefix behind a stop.
+            let next = AtomicUsize::new(0);
+            pool.scope(|s| {
+                for _ in 0..pool.current_num_threads() {
+                    let (tx, next) = (tx.clone(), &next);
+                    s.spawn(move |_| {
+                        while !stop.load(Ordering::Relaxed) {
+                            let Some(&id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                                break;
+                            };
+                            let inputs = campaign.inputs(id, strata.as_ref());
+                            let row =
+                                fly_run(campaign, reference, &eta, shared.as_ref(), inputs, faults);
+                            // The receiver outlives the producers unless writing failed.
+                            if tx.send(row).is_err() {
+                                stop.store(true, Ordering::Relaxed);
+                            }
+                        }
+                    });
+                }
+                drop(tx);
+            });
+        });
         let mut buffer: Vec<RunRow> = Vec::with_capacity(part_runs);
         let mut result = Ok(());
         for row in rx.iter() {
