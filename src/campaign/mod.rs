@@ -4,6 +4,7 @@
 pub mod definition;
 pub mod dispersion;
 pub mod replay;
+mod rows;
 pub mod runner;
 mod verdict;
 

@@ -2,8 +2,8 @@
 //! failure its own, rows written to the dataset as runs finish.
 
 use super::definition::{Campaign, RunInputs};
+pub use super::rows::rows_table;
 use super::verdict::judge;
-use crate::results::Table;
 use crate::results::dataset::{Dataset, DatasetError, Manifest};
 use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;
@@ -15,7 +15,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 use reentry_schema::RunStatus;
-use reentry_schema::run as col;
 pub use reentry_schema::{SCHEMA_VERSION, Shard};
 
 /// How to run.
@@ -149,11 +148,11 @@ pub struct CampaignSummary {
 /// One run's row.
 #[derive(Debug, Clone)]
 pub struct RunRow {
-    inputs: RunInputs,
-    status: RunStatus,
-    success: bool,
-    reason: Option<String>,
-    outcome: Option<FlightOutcome>,
+    pub(super) inputs: RunInputs,
+    pub(super) status: RunStatus,
+    pub(super) success: bool,
+    pub(super) reason: Option<String>,
+    pub(super) outcome: Option<FlightOutcome>,
 }
 
 impl RunRow {
@@ -309,179 +308,6 @@ pub fn fly_run(
     }
 }
 
-/// The run table of `rows` (columns documented in docs/results.md).
-pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
-    let quantities = campaign.quantities();
-    let limits = campaign.vehicle.limits;
-    let mut t = Table::default();
-    let f = |g: &dyn Fn(&FlightOutcome) -> f64| -> Vec<f64> {
-        rows.iter()
-            .map(|r| r.outcome.as_ref().map_or(f64::NAN, g))
-            .collect()
-    };
-    t.u64(
-        col::RUN_ID.name,
-        rows.iter().map(|r| r.inputs.run_id).collect(),
-    );
-    t.u64(col::SEED.name, rows.iter().map(|r| r.inputs.seed).collect());
-    t.str(
-        col::STATUS.name,
-        rows.iter().map(|r| r.status.as_str().to_string()).collect(),
-    );
-    t.bool(col::SUCCESS.name, rows.iter().map(|r| r.success).collect());
-    t.opt_str(
-        col::REASON.name,
-        rows.iter().map(|r| r.reason.clone()).collect(),
-    );
-    for (i, q) in quantities.iter().enumerate() {
-        t.f64(q, rows.iter().map(|r| r.inputs.values[i]).collect());
-    }
-    t.bool(
-        col::FAILURE_APPLIED.name,
-        rows.iter()
-            .map(|r| r.inputs.flight.failure.is_some())
-            .collect(),
-    );
-    t.f64(col::FINAL_TIME_S.name, f(&|o| o.end_time_s));
-    t.f64(
-        col::FINAL_ALTITUDE_ERROR_M.name,
-        f(&|o| o.terminal.altitude_m),
-    );
-    t.f64(
-        col::FINAL_POSITION_ERROR_M.name,
-        f(&|o| o.terminal.position_m),
-    );
-    t.f64(col::FINAL_EAST_ERROR_M.name, f(&|o| o.terminal.east_m));
-    t.f64(col::FINAL_NORTH_ERROR_M.name, f(&|o| o.terminal.north_m));
-    t.f64(
-        col::FINAL_SPEED_ERROR_MPS.name,
-        f(&|o| o.terminal.speed_mps),
-    );
-    t.f64(
-        col::FINAL_GAMMA_ERROR_DEG.name,
-        f(&|o| o.terminal.flight_path_deg),
-    );
-    t.f64(
-        col::FINAL_HEADING_ERROR_DEG.name,
-        f(&|o| o.terminal.heading_deg),
-    );
-    t.f64(col::TARGET_MISS_M.name, f(&|o| o.target_miss_m));
-    t.f64(
-        col::MAX_HEAT_RATE_W_M2.name,
-        f(&|o| o.path.heat_rate_max_w_m2),
-    );
-    t.f64(
-        col::MAX_DYNAMIC_PRESSURE_PA.name,
-        f(&|o| o.path.dynamic_pressure_max_pa),
-    );
-    t.f64(col::MAX_LOAD_FACTOR.name, f(&|o| o.path.load_factor_max));
-    t.f64(
-        col::HEAT_RATE_VIOLATION_S.name,
-        f(&|o| o.path.heat_rate_over_s),
-    );
-    t.f64(
-        col::DYNAMIC_PRESSURE_VIOLATION_S.name,
-        f(&|o| o.path.dynamic_pressure_over_s),
-    );
-    t.f64(
-        col::LOAD_FACTOR_VIOLATION_S.name,
-        f(&|o| o.path.load_factor_over_s),
-    );
-    for (i, c) in [
-        col::HEAT_RATE_EXCESS_PCT,
-        col::DYNAMIC_PRESSURE_EXCESS_PCT,
-        col::LOAD_FACTOR_EXCESS_PCT,
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        t.f64(c.name, f(&|o| o.path.excess_pct(&limits)[i]));
-    }
-    t.f64(col::PATH_GUARD_S.name, f(&|o| o.path_guard_s));
-    t.f64(
-        col::FLOW_ANGLE_VIOLATION_S.name,
-        f(&|o| o.path.alpha_over_s + o.path.beta_over_s + o.path.bank_over_s),
-    );
-    t.f64(
-        col::ALPHA_MIN_DEG.name,
-        f(&|o| o.path.alpha_min_rad.to_degrees()),
-    );
-    t.f64(
-        col::ALPHA_MAX_DEG.name,
-        f(&|o| o.path.alpha_max_rad.to_degrees()),
-    );
-    t.f64(
-        col::BANK_MAX_ABS_DEG.name,
-        f(&|o| o.path.bank_max_abs_rad.to_degrees()),
-    );
-    t.f64(
-        col::ATTITUDE_ERROR_STD_DEG.name,
-        f(&|o| o.attitude_error_std_max_deg()),
-    );
-    t.f64(col::REPLAN_COUNT.name, f(&|o| o.replans.len() as f64));
-    t.f64(col::REPLAN_WALL_S.name, f(&|o| o.replan_wall_s()));
-    t.f64(
-        col::REPLAN_ITERATIONS.name,
-        f(&|o| o.replans.iter().map(|r| r.iterations as f64).sum()),
-    );
-    // Per replan, in replan order; an empty list for a run without replans (or without an
-    // outcome).
-    let per_replan = |f: &dyn Fn(&crate::simulation::ReplanRecord) -> String| {
-        rows.iter()
-            .map(|r| {
-                r.outcome
-                    .as_ref()
-                    .map_or_else(Vec::new, |o| o.replans.iter().map(f).collect())
-            })
-            .collect::<Vec<Vec<String>>>()
-    };
-    t.str_list(
-        col::REPLAN_STATUS.name,
-        per_replan(&|x| x.status.as_str().to_string()),
-    );
-    t.str_list(
-        col::REPLAN_PATH.name,
-        per_replan(&|x| x.path.as_str().to_string()),
-    );
-    t.f64_list(
-        col::REPLAN_EACH_WALL_S.name,
-        rows.iter()
-            .map(|r| {
-                r.outcome
-                    .as_ref()
-                    .map_or_else(Vec::new, |o| o.replans.iter().map(|x| x.wall_s).collect())
-            })
-            .collect(),
-    );
-    t.f64(
-        col::REPLAN_MAX_WALL_S.name,
-        f(&|o| o.replans.iter().map(|r| r.wall_s).fold(0.0, f64::max)),
-    );
-    t.f64(
-        col::REPLAN_START_EXCESS_MAX_PCT.name,
-        f(&|o| {
-            o.replans
-                .iter()
-                .filter_map(|r| r.recovery.map(|x| 100.0 * x.start_excess))
-                .fold(f64::NAN, f64::max)
-        }),
-    );
-    t.f64(
-        col::REPLAN_PLANNED_EXCESS_MAX_PCT.name,
-        f(&|o| {
-            o.replans
-                .iter()
-                .filter(|r| r.accepted)
-                .filter_map(|r| r.recovery.map(|x| 100.0 * x.planned_max_excess))
-                .fold(f64::NAN, f64::max)
-        }),
-    );
-    t.f64(col::UKF_CL_ERROR_PCT_100S.name, f(&|o| o.cl_error_100s_pct));
-    t.f64(col::UKF_CD_ERROR_PCT_100S.name, f(&|o| o.cd_error_100s_pct));
-    t.f64(col::RUN_WALL_S.name, f(&|o| o.wall_s));
-    t
-}
-
 /// Run `campaign` (whose file text is `text`, recorded and hashed) into `opts.out`.
 ///
 /// Everything is validated before the output directory is touched; on `resume` the runs
@@ -513,6 +339,55 @@ fn validate_draws(
         })?;
     }
     Ok(())
+}
+
+/// What every run of a campaign shares.
+struct Job<'a> {
+    campaign: &'a Campaign,
+    reference: &'a Solution<12, 3>,
+    eta: &'a CoeffFactors,
+    shared: Option<&'a SharedGains>,
+    strata: Option<&'a Strata>,
+    faults: &'a Faults,
+}
+
+/// Fly `todo` on `pool`'s threads, each taking the next id in order (rather than rayon's
+/// splitting of the range, which would fly both halves at once and leave no prefix behind a
+/// stop), sending each row to `tx`, until the ids run out or `stop` is set.
+fn fly_in_id_order(
+    pool: &rayon::ThreadPool,
+    job: &Job<'_>,
+    todo: &[u64],
+    tx: mpsc::Sender<RunRow>,
+    stop: &AtomicBool,
+) {
+    let next = AtomicUsize::new(0);
+    pool.scope(|s| {
+        for _ in 0..pool.current_num_threads() {
+            let (tx, next) = (tx.clone(), &next);
+            s.spawn(move |_| {
+                while !stop.load(Ordering::Relaxed) {
+                    let Some(&id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    let inputs = job.campaign.inputs(id, job.strata);
+                    let row = fly_run(
+                        job.campaign,
+                        job.reference,
+                        job.eta,
+                        job.shared,
+                        inputs,
+                        job.faults,
+                    );
+                    // The receiver outlives the producers unless writing failed.
+                    if tx.send(row).is_err() {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+            });
+        }
+        drop(tx);
+    });
 }
 
 /// [`run_campaign`], calling `on_run` on the calling thread after each run is flown (a
@@ -601,32 +476,16 @@ pub fn run_campaign_observed(
     };
     let write_result = std::thread::scope(|scope| -> Result<(), DatasetError> {
         let stop = &stop;
-        let (todo, strata, reference, shared) = (&todo, &strata, &reference, &shared);
-        let producer = scope.spawn(move || {
-            // A queue in id order rather than rayon's splitting of the range, which would fly
-            // both halves at once and leave no prefix behind a stop.
-            let next = AtomicUsize::new(0);
-            pool.scope(|s| {
-                for _ in 0..pool.current_num_threads() {
-                    let (tx, next) = (tx.clone(), &next);
-                    s.spawn(move |_| {
-                        while !stop.load(Ordering::Relaxed) {
-                            let Some(&id) = todo.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                                break;
-                            };
-                            let inputs = campaign.inputs(id, strata.as_ref());
-                            let row =
-                                fly_run(campaign, reference, &eta, shared.as_ref(), inputs, faults);
-                            // The receiver outlives the producers unless writing failed.
-                            if tx.send(row).is_err() {
-                                stop.store(true, Ordering::Relaxed);
-                            }
-                        }
-                    });
-                }
-                drop(tx);
-            });
-        });
+        let job = Job {
+            campaign,
+            reference: &reference,
+            eta: &eta,
+            shared: shared.as_ref(),
+            strata: strata.as_ref(),
+            faults,
+        };
+        let todo = &todo;
+        let producer = scope.spawn(move || fly_in_id_order(&pool, &job, todo, tx, stop));
         let mut buffer: Vec<RunRow> = Vec::with_capacity(part_runs);
         let mut result = Ok(());
         for row in rx.iter() {
