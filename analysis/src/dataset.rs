@@ -341,41 +341,35 @@ impl Results {
 
     /// A list-of-strings column, one list per row (empty for a null row).
     pub fn str_lists(&self, name: &str) -> Result<Vec<Vec<String>>, AnalysisError> {
-        let ca = self.series(name)?.list().map_err(|e| self.pol(e))?;
-        let mut out = Vec::with_capacity(ca.len());
-        for row in ca.amortized_iter() {
-            out.push(match row {
-                Some(s) => {
-                    let items = s.as_ref().str().map_err(|e| self.pol(e))?;
-                    items
-                        .iter()
-                        .map(|v| v.unwrap_or_default().to_string())
-                        .collect()
-                }
-                None => Vec::new(),
-            });
-        }
-        Ok(out)
+        self.lists(name, |s| {
+            Ok(s.str()?
+                .iter()
+                .map(|v| v.unwrap_or_default().to_string())
+                .collect())
+        })
     }
 
     /// A list-of-floats column, one list per row (empty for a null row, NaN for a null item).
     pub fn f64_lists(&self, name: &str) -> Result<Vec<Vec<f64>>, AnalysisError> {
+        self.lists(name, |s| {
+            let s = s.cast(&DataType::Float64)?;
+            Ok(s.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        })
+    }
+
+    /// A list column, each row's items by `items` (an empty list for a null row).
+    fn lists<T>(
+        &self,
+        name: &str,
+        items: impl Fn(&Series) -> PolarsResult<Vec<T>>,
+    ) -> Result<Vec<Vec<T>>, AnalysisError> {
         let ca = self.series(name)?.list().map_err(|e| self.pol(e))?;
-        let mut out = Vec::with_capacity(ca.len());
-        for row in ca.amortized_iter() {
-            out.push(match row {
-                Some(s) => {
-                    let s = s
-                        .as_ref()
-                        .cast(&DataType::Float64)
-                        .map_err(|e| self.pol(e))?;
-                    let items = s.f64().map_err(|e| self.pol(e))?;
-                    items.iter().map(|v| v.unwrap_or(f64::NAN)).collect()
-                }
-                None => Vec::new(),
-            });
-        }
-        Ok(out)
+        ca.amortized_iter()
+            .map(|row| match row {
+                Some(s) => items(s.as_ref()).map_err(|e| self.pol(e)),
+                None => Ok(Vec::new()),
+            })
+            .collect()
     }
 
     /// A boolean column.

@@ -520,7 +520,9 @@ mod tests {
         assert!(d[0].significant && d[0].p_value < 1e-3, "{:?}", d[0]);
         assert!(d[1..].iter().all(|e| !e.significant), "{:?}", d[1]);
         assert!(d[0].bins[0].failures > 3 * d[0].bins[4].failures.max(1));
-        // Uncorrected, the noise's p-values are spread as chance spreads them.
+        // Uncorrected, the noise's p-values are spread as chance spreads them: of 19 uniform
+        // p-values, more than 3 fall below 0.05 with probability 1 − BinomCDF(3; 19, 0.05) =
+        // 0.013 (scipy).
         let small = d[1..].iter().filter(|e| e.p_value < 0.05).count();
         assert!(small <= 3, "{small} of 19 noise quantities below 0.05");
     }

@@ -489,12 +489,11 @@ pub fn summarize_with(r: &Results, opts: &SummaryOptions) -> Result<Summary, Ana
     })
 }
 
-/// The CI gate: None if the dataset passes, else the one-sentence reason.
-pub fn check(
-    r: &Results,
-    min_success: f64,
-    confidence: f64,
-) -> Result<Option<String>, AnalysisError> {
+/// What makes a dataset unfit for any gate, in one sentence (None when fit): no manifest, no
+/// runs, a run stored twice, a run with status error, and with `whole` also runs missing for
+/// the shards present or a listed part gone (the sequential gate reads a prefix and needs
+/// neither).
+pub fn dataset_faults(r: &Results, whole: bool) -> Result<Option<String>, AnalysisError> {
     let dir = r.dir.display();
     if r.expected.is_none() {
         return Ok(Some(format!(
@@ -505,7 +504,7 @@ pub fn check(
     if n == 0 {
         return Ok(Some(format!("{dir} holds no runs")));
     }
-    let missing = r.missing_runs()?;
+    let missing = if whole { r.missing_runs()? } else { Vec::new() };
     if !missing.is_empty() {
         let gaps: Vec<String> = r
             .missing_shards()?
@@ -525,7 +524,7 @@ pub fn check(
         )));
     }
     // Every run present, and still a listed part gone: the manifest and the parts disagree.
-    if let Some(first) = r.absent_parts.first() {
+    if let Some(first) = r.absent_parts.first().filter(|_| whole) {
         return Ok(Some(format!(
             "{dir} is damaged: {first}{}",
             match r.absent_parts.len() {
@@ -548,15 +547,33 @@ pub fn check(
             "{errors} of {n} runs ended with status error"
         )));
     }
-    let s = summarize(r, confidence)?;
-    if s.success_interval.0 < min_success {
+    Ok(None)
+}
+
+/// Successes, runs and the lower bound of the two-sided Wilson interval at `confidence`.
+pub fn success_bound(r: &Results, confidence: f64) -> Result<(usize, usize, f64), AnalysisError> {
+    let success = r.bools(cols::SUCCESS.name)?;
+    let k = success.iter().filter(|s| **s).count();
+    let n = success.len();
+    Ok((k, n, stats::wilson(k as u64, n as u64, confidence).0))
+}
+
+/// The fixed-n CI gate: None if the dataset passes, else the one-sentence reason. Only the
+/// success count is needed, not a whole summary (whose permutation tests cost a second).
+pub fn check(
+    r: &Results,
+    min_success: f64,
+    confidence: f64,
+) -> Result<Option<String>, AnalysisError> {
+    if let Some(why) = dataset_faults(r, true)? {
+        return Ok(Some(why));
+    }
+    let (k, n, low) = success_bound(r, confidence)?;
+    if low < min_success {
         return Ok(Some(format!(
-            "success rate {}/{} = {:.3}: its {:.0} % lower confidence bound {:.3} is below the required {min_success}",
-            s.successes,
-            s.runs,
-            s.success_rate,
+            "success rate {k}/{n} = {:.3}: its {:.0} % lower confidence bound {low:.3} is below the required {min_success}",
+            k as f64 / n as f64,
             100.0 * confidence,
-            s.success_interval.0
         )));
     }
     Ok(None)

@@ -4,7 +4,7 @@
 use crate::gate::{GateArgs, conclude};
 use crate::outln;
 use crate::output::{Outcome, Stop, confidence_ok};
-use reentry_analysis::{Results, check, gate_report, summarize};
+use reentry_analysis::{Results, check, dataset_faults, gate_report, success_bound};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -39,41 +39,20 @@ pub fn run(a: Args) -> Outcome {
     if let Some(why) = check(&r, min, a.confidence).map_err(|e| e.to_string())? {
         return Err(Stop::Error(format!("check failed: {why}")));
     }
-    let s = summarize(&r, a.confidence).map_err(|e| e.to_string())?;
+    let (k, n, low) = success_bound(&r, a.confidence).map_err(|e| e.to_string())?;
     outln!(
-        "check passed: {}/{} successes, {:.0} % lower bound {:.3} ≥ {min}, no errors, all {} runs present",
-        s.successes,
-        s.runs,
+        "check passed: {k}/{n} successes, {:.0} % lower bound {low:.3} ≥ {min}, no errors, all {n} runs present",
         100.0 * a.confidence,
-        s.success_interval.0,
-        s.runs
     );
     Ok(())
 }
 
-/// The sequential gate over the dataset's prefix of run ids; a run with status error or a run
-/// stored twice fails the check as in the fixed-n one (a broken run is not a miss).
+/// The sequential gate over the dataset's prefix of run ids, on a dataset fit for a gate
+/// ([`dataset_faults`]: a broken or twice-stored run fails it as in the fixed-n check).
 fn sequential(r: &Results, g: &reentry_analysis::gate::Gate) -> Outcome {
     let dir = r.dir.display();
-    if r.expected.is_none() {
-        return Err(Stop::Error(format!(
-            "check failed: {dir} has no manifest: it is not a campaign's results"
-        )));
-    }
-    let errors = r
-        .count_status(reentry_schema::RunStatus::Error)
-        .map_err(|e| e.to_string())?;
-    if errors > 0 {
-        return Err(Stop::Error(format!(
-            "check failed: {errors} runs of {dir} ended with status error"
-        )));
-    }
-    let dup = r.duplicate_runs().map_err(|e| e.to_string())?;
-    if let Some(first) = dup.first() {
-        return Err(Stop::Error(format!(
-            "check failed: {dir} holds {} run(s) more than once (first: run {first}): shards of different runs were mixed into one directory",
-            dup.len()
-        )));
+    if let Some(why) = dataset_faults(r, false).map_err(|e| e.to_string())? {
+        return Err(Stop::Error(format!("check failed: {why}")));
     }
     let report = gate_report(r, *g).map_err(|e| e.to_string())?;
     let rest = match report.first_missing {

@@ -5,7 +5,7 @@ use crate::gate::{GateArgs, conclude};
 use crate::output::{Outcome, Stop, faults, read};
 use crate::{errln, outln};
 use reentry::campaign::{Campaign, Progress, RunOptions, Shard, run_campaign_observed};
-use reentry_analysis::gate::{Decision, SequentialGate};
+use reentry_analysis::gate::{Decision, Gate, SequentialGate};
 use std::io::IsTerminal as _;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -162,18 +162,23 @@ impl Observer {
     }
 }
 
-/// The gate asked for, fed with the runs already in `out` on a resume; refused with a shard.
-fn prepare_gate(a: &Args, shard: Shard, out: &Path) -> Result<Option<SequentialGate>, Stop> {
-    if a.gate.gate()?.is_some() && shard != Shard::ALL {
+/// `gate`, fed with the runs already in `out` on a resume; refused with a shard.
+fn prepare_gate(
+    gate: Option<Gate>,
+    shard: Shard,
+    resume: bool,
+    out: &Path,
+) -> Result<Option<SequentialGate>, Stop> {
+    let Some(g) = gate else {
+        return Ok(None);
+    };
+    if shard != Shard::ALL {
         return Err(Stop::Error(format!(
             "--gate with --shard {shard}: the gate decides on runs 0, 1, 2, … in order, which one shard does not hold; run the shards, then `reentry check DIR --gate P`"
         )));
     }
-    let Some(g) = a.gate.gate()? else {
-        return Ok(None);
-    };
     let fresh = SequentialGate::new(g);
-    Ok(Some(if a.resume {
+    Ok(Some(if resume {
         gate_with_stored(fresh, out)?
     } else {
         fresh
@@ -224,7 +229,7 @@ pub fn run(a: Args) -> Outcome {
         .clone()
         .unwrap_or_else(|| reentry::campaign::runner::default_out(&c));
     let gate = a.gate.gate()?;
-    let sequential = prepare_gate(&a, shard, &out)?;
+    let sequential = prepare_gate(gate, shard, a.resume, &out)?;
     if let (Some(g), Some(sg)) = (&gate, &sequential)
         && sg.state().decision != Decision::Undecided
     {
