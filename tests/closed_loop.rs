@@ -301,3 +301,60 @@ fn a_replan_is_switched_to_after_its_iterations_not_its_wall_time() {
     assert_eq!(first.switch_s, b.replans[0].switch_s);
     assert_eq!(a.terminal, b.terminal);
 }
+
+/// A flight that falls behind its reference replans from where it is (`[flight.replan.event]`
+/// `altitude_error_m`, `speed_error_mps`: the LQR's Bryson bounds in the dispersion campaign).
+/// Run 72 of `campaigns/dispersion.toml` (η_L0 1.10, η_L1 0.89) leaves its first
+/// replan's reference by more than a bound before its estimates drift; a tracking replan then
+/// gives it a reference that starts where it is, and it completes inside its limits and
+/// tolerances. With the two bounds off (and the three event
+/// replans of sessions 12–15) the same flight keeps chasing the old reference and is lost.
+#[test]
+fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
+    use reentry::campaign::Campaign;
+    use reentry::campaign::runner::{Faults, fly_run};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
+    let text = std::fs::read_to_string(path).expect("the shipped campaign");
+    let c = Campaign::from_toml(path, &text).expect("valid");
+    let plan = c.mission.reference().expect("the offline reference");
+    let fly_run_id = |c: &Campaign| {
+        let inputs = c.inputs(72, c.strata().as_ref());
+        fly_run(
+            c,
+            &plan.reference,
+            &c.mission.eta,
+            None,
+            inputs,
+            &Faults::none(),
+        )
+    };
+    let row = fly_run_id(&c);
+    let o = row.outcome().expect("flown");
+    let starts: Vec<f64> = o.replans.iter().map(|r| r.start_s).collect();
+    eprintln!("tracking replans on: {:?} {:?}", o.status, starts);
+    assert!(row.success(), "{:?}", o.status);
+    assert!(
+        o.path
+            .excess_pct(&c.vehicle.limits)
+            .iter()
+            .all(|e| *e <= 0.0),
+        "outside a limit"
+    );
+    // A replan between the first one and the drift replans of the low-speed terms: the
+    // estimates have not drifted yet, the flight has.
+    assert!(starts.iter().any(|&t| t > 150.0 && t < 400.0), "{starts:?}");
+
+    let mut off = c.clone();
+    let e = off.flight.replan.event.as_mut().expect("event replans");
+    e.altitude_error_m = f64::INFINITY;
+    e.speed_error_mps = f64::INFINITY;
+    e.max_replans = 3;
+    let row = fly_run_id(&off);
+    let o = row.outcome().expect("flown");
+    eprintln!(
+        "tracking replans off: {:?} {:?}",
+        o.status,
+        o.replans.iter().map(|r| r.start_s).collect::<Vec<_>>()
+    );
+    assert!(!row.success());
+}

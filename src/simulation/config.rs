@@ -322,6 +322,11 @@ pub struct EventReplan {
     /// reference's, m (∞: never): a flight that has left its reference by that much flies a
     /// reference it may no longer reach, whatever the coefficients say.
     pub altitude_error_m: f64,
+    /// Also replan when the estimated speed is further than this from the active
+    /// reference's, m/s (∞: never): a flight that has fallen behind its reference in energy
+    /// cannot catch it up (no thrust), and chasing the reference's position would make it
+    /// trade altitude for speed.
+    pub speed_error_mps: f64,
 }
 
 impl Default for EventReplan {
@@ -336,6 +341,7 @@ impl Default for EventReplan {
             window_s: 10.0,
             max_replans: 3,
             altitude_error_m: f64::INFINITY,
+            speed_error_mps: f64::INFINITY,
         }
     }
 }

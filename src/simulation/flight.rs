@@ -16,7 +16,7 @@ use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
     error_pct,
 };
-use super::replan_policy::{Pending, ReplanPolicy, coefficient_drift};
+use super::replan_policy::{Pending, ReplanPolicy, TrackingError, coefficient_drift};
 use super::replanning::{Asked, replan, target_miss_m};
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
@@ -387,11 +387,12 @@ impl<'a> Loop<'a> {
                 e.significance,
             );
             let remaining_s = f.active.reference.tf_s - t;
-            let altitude_error_m = est.nav[idx::R] - f.active.reference.state_at(t)[idx::R];
-            if let Some(switch_s) =
-                f.policy
-                    .event_fires(t, &e, remaining_s, drift, altitude_error_m)
-            {
+            let x_ref = f.active.reference.state_at(t);
+            let off = TrackingError {
+                altitude_m: est.nav[idx::R] - x_ref[idx::R],
+                speed_mps: est.nav[idx::V] - x_ref[idx::V],
+            };
+            if let Some(switch_s) = f.policy.event_fires(t, &e, remaining_s, drift, off) {
                 ask(f, switch_s);
             }
         }

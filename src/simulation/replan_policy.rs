@@ -37,6 +37,16 @@ fn switch_ready(t: f64, switch_s: f64, available_s: f64) -> bool {
     t >= switch_s - TICK_S && t >= available_s - TICK_S
 }
 
+/// How far the navigation estimate is from the active reference at one instant (estimate −
+/// reference).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackingError {
+    /// Altitude error, m.
+    pub altitude_m: f64,
+    /// Speed error, m/s.
+    pub speed_mps: f64,
+}
+
 /// The replan triggers' state over a flight.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplanPolicy {
@@ -106,23 +116,24 @@ impl ReplanPolicy {
         true
     }
 
-    /// After a check measured `drift` and the altitude error `altitude_error_m` with
-    /// `remaining_s` left on the active reference: whether to replan now (at most
-    /// `max_replans`, `min_interval_s` apart, not with less than `min_remaining_s` left, only
-    /// with the drift above `threshold` or the altitude error beyond `e.altitude_error_m`),
-    /// and if so its switch time.
+    /// After a check measured `drift` and the tracking error `off` with `remaining_s` left on
+    /// the active reference: whether to replan now (at most `max_replans`, `min_interval_s`
+    /// apart, not with less than `min_remaining_s` left, only with the drift above
+    /// `threshold` or a tracking error beyond its bound), and if so its switch time.
     pub fn event_fires(
         &mut self,
         t: f64,
         e: &EventReplan,
         remaining_s: f64,
         drift: f64,
-        altitude_error_m: f64,
+        off: TrackingError,
     ) -> Option<f64> {
         let fires = self.event_replans < e.max_replans
             && t - self.last_replan_s >= e.min_interval_s - TICK_S
             && remaining_s >= e.min_remaining_s
-            && (drift > e.threshold || altitude_error_m.abs() > e.altitude_error_m);
+            && (drift > e.threshold
+                || off.altitude_m.abs() > e.altitude_error_m
+                || off.speed_mps.abs() > e.speed_error_mps);
         if !fires {
             return None;
         }
@@ -288,7 +299,7 @@ mod tests {
         for t in (0..=(tf as usize)).map(|s| s as f64) {
             if p.event_check_due(t, &e, false) {
                 checks.push(t);
-                if let Some(sw) = p.event_fires(t, &e, tf - t, drift(t), 0.0) {
+                if let Some(sw) = p.event_fires(t, &e, tf - t, drift(t), TrackingError::default()) {
                     fired.push((t, sw));
                 }
             }
@@ -329,14 +340,59 @@ mod tests {
         };
         let mut p = ReplanPolicy::default();
         // 1.4 km below the reference: not yet; 1.6 km below or above: a replan.
-        assert_eq!(p.event_fires(300.0, &e, 1000.0, 0.0, -1400.0), None);
-        assert_eq!(p.event_fires(310.0, &e, 1000.0, 0.0, -1600.0), Some(320.0));
+        assert_eq!(p.event_fires(300.0, &e, 1000.0, 0.0, alt(-1400.0)), None);
+        assert_eq!(
+            p.event_fires(310.0, &e, 1000.0, 0.0, alt(-1600.0)),
+            Some(320.0)
+        );
         // Spaced like every event replan.
-        assert_eq!(p.event_fires(350.0, &e, 1000.0, 0.0, 1600.0), None);
-        assert_eq!(p.event_fires(410.0, &e, 1000.0, 0.0, 1600.0), Some(420.0));
+        assert_eq!(p.event_fires(350.0, &e, 1000.0, 0.0, alt(1600.0)), None);
+        assert_eq!(
+            p.event_fires(410.0, &e, 1000.0, 0.0, alt(1600.0)),
+            Some(420.0)
+        );
         // Off by default.
         let mut p = ReplanPolicy::default();
-        assert_eq!(p.event_fires(300.0, &event(), 1000.0, 0.0, -9000.0), None);
+        assert_eq!(
+            p.event_fires(300.0, &event(), 1000.0, 0.0, alt(-9000.0)),
+            None
+        );
+    }
+
+    fn alt(altitude_m: f64) -> TrackingError {
+        TrackingError {
+            altitude_m,
+            speed_mps: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_speed_error_beyond_its_bound_fires_without_drift() {
+        let e = EventReplan {
+            speed_error_mps: 30.0,
+            ..event()
+        };
+        let slow = |speed_mps| TrackingError {
+            altitude_m: 0.0,
+            speed_mps,
+        };
+        let mut p = ReplanPolicy::default();
+        assert_eq!(p.event_fires(300.0, &e, 1000.0, 0.0, slow(-29.0)), None);
+        assert_eq!(
+            p.event_fires(310.0, &e, 1000.0, 0.0, slow(-31.0)),
+            Some(320.0)
+        );
+        let mut p = ReplanPolicy::default();
+        assert_eq!(
+            p.event_fires(300.0, &e, 1000.0, 0.0, slow(31.0)),
+            Some(310.0)
+        );
+        // Off by default.
+        let mut p = ReplanPolicy::default();
+        assert_eq!(
+            p.event_fires(300.0, &event(), 1000.0, 0.0, slow(-500.0)),
+            None
+        );
     }
 
     #[test]

@@ -116,6 +116,7 @@ impl FlightConfig {
                 ("replan.event.window_s", e.window_s),
                 ("replan.event.max_replans", e.max_replans as f64),
                 ("replan.event.altitude_error_m", e.altitude_error_m),
+                ("replan.event.speed_error_mps", e.speed_error_mps),
             ]);
         }
         if let Some(e) = &rs.energy_reserve {
@@ -510,6 +511,7 @@ pub const FLIGHT_BOUNDS: &[Bound] = &[
         f64::INFINITY,
         "∞: off",
     ),
+    Bound::closed("replan.event.speed_error_mps", 1.0, f64::INFINITY, "∞: off"),
     Bound::closed(
         "replan.energy_reserve.caution_sigma",
         0.0,
