@@ -56,6 +56,12 @@ pub struct PathGuardSettings {
     pub damping: f64,
     /// Whether the guard may raise the AOA's floor when wings-level lift is not enough.
     pub raise_alpha: bool,
+    /// Whether the command's AOA is also capped where the estimated load factor at the
+    /// current dynamic pressure reaches (1 − `load_factor_margin`)·n_max
+    /// ([`load_factor_alpha_ceiling`]). The altitude floor cannot hold that limit alone: deep
+    /// in the atmosphere the LQR raises α to bleed a speed error, and the load factor follows
+    /// α at once, before any altitude moves.
+    pub cap_alpha_for_load: bool,
     /// Fastest change of the bank bound, deg/s: the bound moves the command no faster than
     /// the vehicle can roll, and the navigation noise in the barrier's rates does not reach
     /// the attitude loop as a chattering bound.
@@ -82,6 +88,7 @@ impl Default for PathGuardSettings {
             bandwidth_rad_s: 0.1,
             damping: 1.0,
             raise_alpha: true,
+            cap_alpha_for_load: false,
             bank_rate_deg_s: 5.0,
             alpha_rate_deg_s: 2.0,
         }
@@ -168,6 +175,20 @@ impl PathGuard {
     /// The bounds in force.
     pub fn bounds(&self) -> &GuardBounds {
         &self.bounds
+    }
+
+    /// The AOA ceiling of the load factor at the navigation state `nav` (its dynamic
+    /// pressure and speed; [`load_factor_alpha_ceiling`] with the margin's n_max), rad; +∞
+    /// unless the guard acts and caps the AOA.
+    pub fn alpha_ceiling(&self, vehicle: &Vehicle, eta: &CoeffFactors, nav: &[f64; 6]) -> f64 {
+        let s = &self.settings;
+        if !(s.enabled && s.cap_alpha_for_load) {
+            return f64::INFINITY;
+        }
+        let v_mps = nav[3];
+        let q_pa = crate::vehicle::dynamic_pressure_pa(vehicle, nav[0], v_mps);
+        let n_allowed = (1.0 - s.load_factor_margin) * vehicle.limits.load_factor_max;
+        load_factor_alpha_ceiling(vehicle, eta, q_pa, v_mps, n_allowed)
     }
 
     /// New bounds after `dt_s` at the navigation state `nav` with the command's AOA and bank
@@ -370,6 +391,58 @@ pub fn guard_bounds(
         out.alpha_min_rad = alpha_for_lift(vehicle, eta, nav[3], alpha_rad, cos_min);
     }
     out
+}
+
+/// The largest AOA, rad, at which the load factor q·S·√(C_L²+C_D²)/(m·g0) (eq. 5) at the
+/// dynamic pressure `q_pa` and speed `v_mps`, with the factors `eta`, stays at or below
+/// `n_allowed`: +∞ where the vehicle's whole AOA range does, its lower AOA limit where none of
+/// it does. C_R = √(C_L²+C_D²) grows with α over the upper part of the range only (C_L
+/// crosses zero near the lower limit), so the ceiling is searched down from the upper limit:
+/// 0.5° steps to the first AOA inside, then bisection to 10⁻⁴ rad.
+pub fn load_factor_alpha_ceiling(
+    vehicle: &Vehicle,
+    eta: &CoeffFactors,
+    q_pa: f64,
+    v_mps: f64,
+    n_allowed: f64,
+) -> f64 {
+    let lim = &vehicle.limits;
+    let (lo, hi) = (
+        lim.alpha_min_deg.to_radians(),
+        lim.alpha_max_deg.to_radians(),
+    );
+    let per_cr = q_pa * vehicle.s_ref_m2 / (vehicle.mass_kg * vehicle.earth.g0());
+    let inside = |a: f64| {
+        let cr = vehicle
+            .aero
+            .cl(a, v_mps, eta)
+            .hypot(vehicle.aero.cd(a, v_mps, eta));
+        per_cr * cr <= n_allowed
+    };
+    if inside(hi) {
+        return f64::INFINITY;
+    }
+    let step = 0.5_f64.to_radians();
+    let mut above = hi;
+    let mut a = hi - step;
+    while a > lo && !inside(a) {
+        above = a;
+        a -= step;
+    }
+    let a = a.max(lo);
+    if !inside(a) {
+        return lo;
+    }
+    let (mut ok, mut bad) = (a, above);
+    while bad - ok > 1e-4 {
+        let mid = 0.5 * (ok + bad);
+        if inside(mid) {
+            ok = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    ok
 }
 
 /// The AOA whose lift coefficient is `factor` times that at `alpha_rad` (C_L is affine in α,
@@ -576,5 +649,47 @@ mod tests {
             residual.abs() < 0.01 * (bdd.abs() + (k1 * bd).abs() + (k0 * b0).abs()),
             "{residual} {bdd} {bd} {b0}"
         );
+    }
+
+    /// The load factor of eq. 5 at AOA `a` (rad), as the truth computes it.
+    fn load_factor(v: &Vehicle, q_pa: f64, v_mps: f64, a: f64) -> f64 {
+        let eta = CoeffFactors::NOMINAL;
+        let cr = v.aero.cl(a, v_mps, &eta).hypot(v.aero.cd(a, v_mps, &eta));
+        q_pa * v.s_ref_m2 * cr / (v.mass_kg * v.earth.g0())
+    }
+
+    #[test]
+    fn the_alpha_ceiling_is_where_the_load_factor_reaches_its_limit() {
+        let v = vehicle();
+        let eta = CoeffFactors::NOMINAL;
+        let (q, speed) = (90_000.0, 3300.0);
+        let a = load_factor_alpha_ceiling(&v, &eta, q, speed, 2.85);
+        assert!(a.is_finite() && a > 0.0, "{a}");
+        assert!((load_factor(&v, q, speed, a) - 2.85).abs() < 2e-3);
+        assert!(load_factor(&v, q, speed, a + 0.01) > 2.85);
+        // At the dynamic pressure of high altitude the whole AOA range is inside.
+        assert_eq!(
+            load_factor_alpha_ceiling(&v, &eta, 5_000.0, 6000.0, 2.85),
+            f64::INFINITY
+        );
+        // Off unless the guard caps the AOA.
+        let nav = state(&v, 30_000.0, speed, 0.0);
+        let on = PathGuard::new(PathGuardSettings {
+            cap_alpha_for_load: true,
+            ..on()
+        });
+        assert!(
+            PathGuard::new(on_settings_without_cap())
+                .alpha_ceiling(&v, &eta, &nav)
+                .is_infinite()
+        );
+        assert!(on.alpha_ceiling(&v, &eta, &nav) <= v.limits.alpha_max_deg.to_radians());
+    }
+
+    fn on_settings_without_cap() -> PathGuardSettings {
+        PathGuardSettings {
+            cap_alpha_for_load: false,
+            ..on()
+        }
     }
 }

@@ -487,7 +487,8 @@ impl<'a> Loop<'a> {
         }
         // The bounds hold for the command issued: a command re-seeded from an attitude beyond
         // the path guard's bank bound goes back on it before the attitude loop sees it.
-        let (lo, hi) = lim.with_guard(f.guard.bounds());
+        let ceiling = f.guard.alpha_ceiling(&v, &est.eta_g, &est.nav);
+        let (lo, hi) = lim.with_guard(f.guard.bounds(), ceiling);
         let q_hat = dynamic_pressure_pa(&self.v, est.nav[idx::R], est.nav[idx::V]);
         let brake = lim.brake_at(&v, q_hat);
         f.cmd_model

@@ -81,9 +81,16 @@ impl Limits {
     }
 
     /// The command model's angle bounds with the path guard's: the bank's magnitude and the
-    /// AOA's floor tightened, never past the other side of the box.
-    pub(super) fn with_guard(&self, g: &GuardBounds) -> ([f64; 3], [f64; 3]) {
+    /// AOA's floor tightened, and the AOA's ceiling lowered to `alpha_ceiling_rad` (the load
+    /// factor's, [`PathGuard::alpha_ceiling`](crate::guidance::path_guard::PathGuard::alpha_ceiling)),
+    /// never past the other side of the box.
+    pub(super) fn with_guard(
+        &self,
+        g: &GuardBounds,
+        alpha_ceiling_rad: f64,
+    ) -> ([f64; 3], [f64; 3]) {
         let (mut lo, mut hi) = (self.cmd_lo, self.cmd_hi);
+        hi[0] = hi[0].min(alpha_ceiling_rad).max(lo[0]);
         if g.acts() {
             hi[2] = hi[2].min(g.bank_max_rad);
             lo[2] = lo[2].max(-g.bank_max_rad);
