@@ -209,3 +209,43 @@ fn an_escalated_penalty_turns_a_stall_into_the_nearest_reachable_plan() {
         "{name} ends {miss:.1} m from the target"
     );
 }
+
+/// A mesh sized to the remaining horizon (`mesh_horizon_s`) keeps the late replans of the set
+/// converged to their target on fewer segments: the same points per second, fewer of them.
+#[test]
+fn late_replans_converge_on_a_mesh_sized_to_their_horizon() {
+    let settings = PlannerSettings {
+        mesh_horizon_s: 1700.0,
+        ..PlannerSettings::online()
+    };
+    let late: Vec<(String, ReplanProblem)> = problems()
+        .into_iter()
+        .filter(|(_, p)| p.t0_s > 700.0)
+        .collect();
+    assert!(late.len() >= 5, "only {} late replans", late.len());
+    let results: Vec<(String, usize, Result<(Status, f64), String>)> = late
+        .par_iter()
+        .map(|(name, p)| {
+            let horizon_s = p.guess.times_s.last().copied().unwrap_or(f64::NAN) - p.t0_s;
+            let segments = settings.segments_for(horizon_s);
+            let r = p.solve(&settings).map_err(|e| e.to_string()).map(|r| {
+                let sol = &r.plan.reference;
+                (
+                    sol.status,
+                    p.cost.target_miss_m(&p.vehicle, &sol.final_state()),
+                )
+            });
+            (name.clone(), segments, r)
+        })
+        .collect();
+    for (name, segments, r) in &results {
+        assert!(*segments < 15, "{name}: {segments} segments");
+        match r {
+            Ok((status, miss_m)) => {
+                assert_eq!(*status, Status::Converged, "{name}");
+                assert!(*miss_m < 100.0, "{name}: {miss_m:.1} m from the target");
+            }
+            Err(e) => panic!("{name}: {e}"),
+        }
+    }
+}

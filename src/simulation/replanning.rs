@@ -289,8 +289,9 @@ fn solve_spending_reserve(
 }
 
 /// Solve `problem`; when its seed reached the target (a previous replan's reference: the
-/// 12-state stage alone, [`Stages::TwelveStateOnly`]) and that stalls, solve it again through
-/// both stages, the first solve's iterations charged to `rec`. Measured on 12 stalled event
+/// 12-state stage alone, [`Stages::TwelveStateOnly`]) and that stalls, or stops at a
+/// `reseed_max_iterations` below the stage's own limit, solve it again through both stages,
+/// the first solve's iterations charged to `rec`. Measured on 12 stalled event
 /// replans of lost or short flights (docs/trajectory.md, session 14): the 3-DOF stage shows
 /// a target out of reach in 0.25–0.5 s where the 12-state stage from the old seed took
 /// 3.5–5.5 s to stall, and it finds the plan of one of them (run 523 at 1310 s, 1.2 m) that
@@ -301,9 +302,13 @@ fn solve_reseeding_a_stall(
     rec: &mut ReplanRecord,
 ) -> Result<Replanned, GpmError> {
     let first = problem.solve(p)?;
-    if first.plan.reference.status != Status::Stalled
-        || problem.stages(p) != Stages::TwelveStateOnly
-    {
+    let capped = p.reseed_max_iterations < p.max_iterations;
+    let unfinished = match first.plan.reference.status {
+        Status::Stalled => true,
+        Status::IterationLimit => capped,
+        _ => false,
+    };
+    if !unfinished || problem.stages(p) != Stages::TwelveStateOnly {
         return Ok(first);
     }
     rec.iterations += first.plan.iterations();

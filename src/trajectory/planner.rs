@@ -21,6 +21,10 @@ pub const MAX_SEGMENTS: usize = 200;
 /// Most collocation nodes a planner may be given (186 is the paper's offline count; a
 /// subproblem of 2000 nodes already takes seconds).
 pub const MAX_NODES: usize = 2000;
+/// Fewest segments a mesh sized to a short problem keeps ([`PlannerSettings::mesh_horizon_s`]):
+/// a replan's first seconds bring the measured attitude onto the plan, and a mesh of fewer
+/// segments puts its first points tens of seconds apart even over a 200 s remainder.
+pub const MIN_SCALED_SEGMENTS: usize = 4;
 
 /// How the re-entry planner discretizes and solves (defaults measured in docs/trajectory.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -98,6 +102,17 @@ pub struct PlannerSettings {
     /// replan's reference: an event replan) skips the 3-DOF stage and seeds the 12-state stage
     /// from it ([`Stages::TwelveStateOnly`]); 0: always both stages.
     pub reseed_miss_m: f64,
+    /// SQP iteration limit of a 12-state stage seeded that way, capped by `max_iterations`
+    /// (as many online: no cap). From such a seed the stage converges in 2–5 iterations, and
+    /// one that has not within 8 is mostly a target out of reach, which the 3-DOF stage tells
+    /// faster (the flight then solves both stages, `simulation::replanning`); but a cap of 8
+    /// lost 6 flights of the 1000-run campaign and rescued none (docs/trajectory.md).
+    pub reseed_max_iterations: usize,
+    /// Length of problem the mesh is laid out for, s; a shorter problem (a late replan) gets
+    /// proportionally fewer segments and nodes, the same points per second
+    /// ([`PlannerSettings::segments_for`]); 0: the same mesh for every length. Each
+    /// subproblem's factorization grows with the segments at fixed points per segment.
+    pub mesh_horizon_s: f64,
     /// Wall-time budget of a whole plan (both stages), s; ∞: none. A finite budget makes the
     /// result depend on the machine when it binds.
     pub time_limit_s: f64,
@@ -140,6 +155,8 @@ impl PlannerSettings {
             qp_tolerance: 1e-8,
             qp_refinement_tolerance: 1e-10,
             reseed_miss_m: 0.0,
+            reseed_max_iterations: 100,
+            mesh_horizon_s: 0.0,
             exact_hessian: true,
             time_limit_s: f64::INFINITY,
             stall_after: 0,
@@ -174,6 +191,7 @@ impl PlannerSettings {
             recovery_s: 60.0,
             stall_after: 16,
             reseed_miss_m: 1000.0,
+            reseed_max_iterations: 40,
             ..Self::offline()
         }
     }
@@ -184,16 +202,22 @@ impl PlannerSettings {
     }
 
     /// The meshes of the 12-state and the 3-DOF stage for a problem expected to last
-    /// `duration_s`: uniform, behind the start segment when there is one.
+    /// `duration_s`: uniform, sized to it ([`PlannerSettings::mesh_horizon_s`]), behind the
+    /// start segment when there is one.
     pub fn meshes(&self, duration_s: f64) -> (Mesh, Mesh) {
         let n3 = if self.nodes_3dof > 0 {
             self.nodes_3dof
         } else {
             self.nodes
         };
-        let (m12, m3) = (self.mesh(), Mesh::uniform_total(self.segments, n3));
+        let segments = self.segments_for(duration_s);
+        let scaled = |n: usize| (n * segments).div_ceil(self.segments).max(segments);
+        let (m12, m3) = (
+            Mesh::uniform_total(segments, scaled(self.nodes)),
+            Mesh::uniform_total(segments, scaled(n3)),
+        );
         let f = self.start_segment_s / duration_s;
-        if self.start_segment_s > 0.0 && f > 0.0 && f < 0.5 / self.segments as f64 {
+        if self.start_segment_s > 0.0 && f > 0.0 && f < 0.5 / segments as f64 {
             (
                 m12.with_start_segment(f, self.start_segment_nodes),
                 m3.with_start_segment(f, self.start_segment_nodes),
@@ -201,6 +225,19 @@ impl PlannerSettings {
         } else {
             (m12, m3)
         }
+    }
+
+    /// Segments of the mesh of a problem expected to last `duration_s`: `segments`, or with a
+    /// `mesh_horizon_s` the share of them that keeps the points per second of a problem of
+    /// that length (rounded up, at least [`MIN_SCALED_SEGMENTS`], never more than `segments`).
+    pub fn segments_for(&self, duration_s: f64) -> usize {
+        if self.mesh_horizon_s <= 0.0 || !(duration_s > 0.0) {
+            return self.segments;
+        }
+        let share = (duration_s / self.mesh_horizon_s).min(1.0);
+        ((self.segments as f64 * share).ceil() as usize)
+            .max(MIN_SCALED_SEGMENTS)
+            .min(self.segments)
     }
 
     /// `vehicle` with its heating, dynamic-pressure and load-factor limits reduced by the
@@ -239,6 +276,9 @@ impl PlannerSettings {
         if self.max_iterations == 0 || self.max_iterations > 1000 {
             return bad("max_iterations", "must lie within 1…1000");
         }
+        if self.reseed_max_iterations == 0 || self.reseed_max_iterations > 1000 {
+            return bad("reseed_max_iterations", "must lie within 1…1000");
+        }
         if self.stall_window == 0 || self.stall_window > 100 {
             return bad("stall_window", "must lie within 1…100");
         }
@@ -267,6 +307,7 @@ impl PlannerSettings {
             ("recovery_weight", self.recovery_weight, 1e-6, 1e2),
             ("start_segment_s", self.start_segment_s, 0.0, 600.0),
             ("reseed_miss_m", self.reseed_miss_m, 0.0, 1e6),
+            ("mesh_horizon_s", self.mesh_horizon_s, 0.0, 20_000.0),
             (
                 "penalty_escalation_factor",
                 self.penalty_escalation_factor,
@@ -396,6 +437,10 @@ pub fn plan_stages(
         }
         Stages::TwelveStateOnly => (None, guess.clone()),
     };
+    let max_iterations = match stages {
+        Stages::Both => settings.max_iterations,
+        Stages::TwelveStateOnly => settings.max_iterations.min(settings.reseed_max_iterations),
+    };
     problem.moment_weight = settings.moment_weight;
     // The 3-DOF problem is a relaxation of the 12-state one (no rate or moment limits): when
     // it stalls the target is out of reach for both, and the 12-state stage would only stall
@@ -426,6 +471,7 @@ pub fn plan_stages(
             expand_ratio: settings.expand_ratio_12,
             regularization_residuals: settings.regularization_stop,
             time_limit_s: left_s,
+            max_iterations,
             ..scp
         },
     )?
@@ -475,4 +521,40 @@ pub fn paper_offline() -> (
         moment_weight: settings.moment_weight,
     };
     (problem, spec, guess, settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mesh sized to a short problem keeps the points per second of the horizon it is laid
+    /// out for: 15 segments of 89 points over 1700 s are 5 segments of 30 over 500 s.
+    #[test]
+    fn a_mesh_sized_to_the_horizon_keeps_its_points_per_second() {
+        let p = PlannerSettings {
+            mesh_horizon_s: 1700.0,
+            ..PlannerSettings::online()
+        };
+        let sized = |d: f64| {
+            let (m12, m3) = p.meshes(d);
+            (m12.segments(), m12.total_nodes(), m3.total_nodes())
+        };
+        assert_eq!(sized(1700.0), (15, 89, 45));
+        assert_eq!(sized(3000.0), (15, 89, 45));
+        assert_eq!(sized(500.0), (5, 30, 15));
+        assert_eq!(sized(100.0), (MIN_SCALED_SEGMENTS, 24, 12));
+        let unsized_mesh = PlannerSettings::online().meshes(500.0).0;
+        assert_eq!(
+            (unsized_mesh.segments(), unsized_mesh.total_nodes()),
+            (15, 89)
+        );
+        assert!(
+            PlannerSettings {
+                mesh_horizon_s: -1.0,
+                ..p
+            }
+            .validate()
+            .is_err()
+        );
+    }
 }
