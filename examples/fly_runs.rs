@@ -15,6 +15,20 @@ use reentry::campaign::Campaign;
 use reentry::campaign::runner::{Faults, fly_run};
 use reentry::simulation::ReplanStatus;
 
+/// What one flown run adds to the summary line.
+#[derive(Default)]
+struct Flown {
+    id: u64,
+    success: bool,
+    /// Inside all three path limits.
+    inside: bool,
+    replans: usize,
+    converged: usize,
+    replan_wall_s: f64,
+    /// Each replan's status and wall time, s.
+    replan_times: Vec<(ReplanStatus, f64)>,
+}
+
 /// The run ids of `spec`: `A..B` or a comma-separated list, each below `runs`.
 fn run_ids(spec: &str, runs: u64) -> Result<Vec<u64>, Box<dyn std::error::Error>> {
     let ids: Vec<u64> = if let Some((a, b)) = spec.split_once("..") {
@@ -41,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let plan = campaign.mission.plan()?;
     let strata = campaign.strata();
     let start = std::time::Instant::now();
-    let lines: Vec<(u64, bool, bool, usize, usize, f64, Vec<(ReplanStatus, f64)>)> = ids
+    let lines: Vec<Flown> = ids
         .par_iter()
         .map(|&id| {
             let mut inputs = campaign.inputs(id, strata.as_ref());
@@ -56,7 +70,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             let Some(o) = row.outcome() else {
                 println!("run {id:4} {}", row.status());
-                return (id, false, false, 0, 0, 0.0, Vec::new());
+                return Flown {
+                    id,
+                    ..Flown::default()
+                };
             };
             let lim = &campaign.vehicle.limits;
             let excess = o.path.excess_pct(lim);
@@ -87,29 +104,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 format_args!("{:.1}", o.replan_wall_s()),
                 times.join(" ")
             );
-            (
+            Flown {
                 id,
-                row.success(),
+                success: row.success(),
                 inside,
-                o.replans.len(),
+                replans: o.replans.len(),
                 converged,
-                o.replan_wall_s(),
-                o.replans.iter().map(|r| (r.status, r.wall_s)).collect(),
-            )
+                replan_wall_s: o.replan_wall_s(),
+                replan_times: o.replans.iter().map(|r| (r.status, r.wall_s)).collect(),
+            }
         })
         .collect();
     let n = lines.len();
-    let ok = lines.iter().filter(|l| l.1).count();
-    let inside = lines.iter().filter(|l| l.2).count();
-    let replans: usize = lines.iter().map(|l| l.3).sum();
-    let converged: usize = lines.iter().map(|l| l.4).sum();
-    let wall: f64 = lines.iter().map(|l| l.5).sum();
+    let ok = lines.iter().filter(|l| l.success).count();
+    let inside = lines.iter().filter(|l| l.inside).count();
+    let replans: usize = lines.iter().map(|l| l.replans).sum();
+    let converged: usize = lines.iter().map(|l| l.converged).sum();
+    let wall: f64 = lines.iter().map(|l| l.replan_wall_s).sum();
     let failed: Vec<String> = lines
         .iter()
-        .filter(|l| !l.1)
-        .map(|l| l.0.to_string())
+        .filter(|l| !l.success)
+        .map(|l| l.id.to_string())
         .collect();
-    print_replan_times(lines.iter().flat_map(|l| l.6.iter().copied()).collect());
+    print_replan_times(
+        lines
+            .iter()
+            .flat_map(|l| l.replan_times.iter().copied())
+            .collect(),
+    );
     println!(
         "{ok} of {n} succeed, {inside} inside all limits; {converged} of {replans} replans \
          converged, {wall:.0} s of replan wall time; {:.0} s in all; failed: {}",

@@ -223,29 +223,24 @@ fn late_replans_converge_on_a_mesh_sized_to_their_horizon() {
         .filter(|(_, p)| p.t0_s > 700.0)
         .collect();
     assert!(late.len() >= 5, "only {} late replans", late.len());
-    let results: Vec<(String, usize, Result<(Status, f64), String>)> = late
+    let faults: Vec<String> = late
         .par_iter()
-        .map(|(name, p)| {
+        .filter_map(|(name, p)| {
             let horizon_s = p.guess.times_s.last().copied().unwrap_or(f64::NAN) - p.t0_s;
             let segments = settings.segments_for(horizon_s);
-            let r = p.solve(&settings).map_err(|e| e.to_string()).map(|r| {
-                let sol = &r.plan.reference;
-                (
-                    sol.status,
-                    p.cost.target_miss_m(&p.vehicle, &sol.final_state()),
-                )
-            });
-            (name.clone(), segments, r)
+            if segments >= 15 {
+                return Some(format!("{name}: {segments} segments"));
+            }
+            match p.solve(&settings) {
+                Err(e) => Some(format!("{name}: {e}")),
+                Ok(r) => {
+                    let sol = &r.plan.reference;
+                    let miss_m = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
+                    (sol.status != Status::Converged || miss_m.is_nan() || miss_m >= 100.0)
+                        .then(|| format!("{name}: {:?}, {miss_m:.1} m from the target", sol.status))
+                }
+            }
         })
         .collect();
-    for (name, segments, r) in &results {
-        assert!(*segments < 15, "{name}: {segments} segments");
-        match r {
-            Ok((status, miss_m)) => {
-                assert_eq!(*status, Status::Converged, "{name}");
-                assert!(*miss_m < 100.0, "{name}: {miss_m:.1} m from the target");
-            }
-            Err(e) => panic!("{name}: {e}"),
-        }
-    }
+    assert!(faults.is_empty(), "{faults:#?}");
 }

@@ -231,7 +231,7 @@ impl PlannerSettings {
     /// `mesh_horizon_s` the share of them that keeps the points per second of a problem of
     /// that length (rounded up, at least [`MIN_SCALED_SEGMENTS`], never more than `segments`).
     pub fn segments_for(&self, duration_s: f64) -> usize {
-        if self.mesh_horizon_s <= 0.0 || !(duration_s > 0.0) {
+        if self.mesh_horizon_s <= 0.0 || duration_s.is_nan() || duration_s <= 0.0 {
             return self.segments;
         }
         let share = (duration_s / self.mesh_horizon_s).min(1.0);
