@@ -210,8 +210,9 @@ fn an_escalated_penalty_turns_a_stall_into_the_nearest_reachable_plan() {
     );
 }
 
-/// A mesh sized to the remaining horizon (`mesh_horizon_s`) keeps the late replans of the set
-/// converged to their target on fewer segments: the same points per second, fewer of them.
+/// A mesh sized to the remaining horizon (`mesh_horizon_s`, laid out for the 1680–1700 s of a
+/// first replan) keeps the late replans of the set converged to their target within the
+/// set's 100 m on fewer segments: the same points per second, fewer of them.
 #[test]
 fn late_replans_converge_on_a_mesh_sized_to_their_horizon() {
     let settings = PlannerSettings {
@@ -228,7 +229,7 @@ fn late_replans_converge_on_a_mesh_sized_to_their_horizon() {
         .filter_map(|(name, p)| {
             let horizon_s = p.guess.times_s.last().copied().unwrap_or(f64::NAN) - p.t0_s;
             let segments = settings.segments_for(horizon_s);
-            if segments >= 15 {
+            if segments >= settings.segments {
                 return Some(format!("{name}: {segments} segments"));
             }
             match p.solve(&settings) {

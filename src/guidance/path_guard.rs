@@ -28,6 +28,7 @@
 //! aerodynamic factors. A campaign sizes the margins from its dispersions
 //! (docs/guidance.md).
 
+use crate::dynamics::idx;
 use crate::dynamics::point_mass::PointMassTerms;
 use crate::vehicle::{CoeffFactors, HEATING_K_Q, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -185,8 +186,8 @@ impl PathGuard {
         if !(s.enabled && s.cap_alpha_for_load) {
             return f64::INFINITY;
         }
-        let v_mps = nav[3];
-        let q_pa = crate::vehicle::dynamic_pressure_pa(vehicle, nav[0], v_mps);
+        let v_mps = nav[idx::V];
+        let q_pa = crate::vehicle::dynamic_pressure_pa(vehicle, nav[idx::R], v_mps);
         let n_allowed = (1.0 - s.load_factor_margin) * vehicle.limits.load_factor_max;
         load_factor_alpha_ceiling(vehicle, eta, q_pa, v_mps, n_allowed)
     }
@@ -651,45 +652,42 @@ mod tests {
         );
     }
 
-    /// The load factor of eq. 5 at AOA `a` (rad), as the truth computes it.
-    fn load_factor(v: &Vehicle, q_pa: f64, v_mps: f64, a: f64) -> f64 {
-        let eta = CoeffFactors::NOMINAL;
-        let cr = v.aero.cl(a, v_mps, &eta).hypot(v.aero.cd(a, v_mps, &eta));
-        q_pa * v.s_ref_m2 * cr / (v.mass_kg * v.earth.g0())
-    }
-
+    /// At run 848's flight condition (about 90 kPa at 3.3 km/s: docs/guidance.md) the ceiling
+    /// is the AOA where the vehicle's own load factor (eq. 5, `Vehicle::path_quantities`, from
+    /// the radius rather than the dynamic pressure) reaches 95 % of the 3 g limit, 2.85.
     #[test]
     fn the_alpha_ceiling_is_where_the_load_factor_reaches_its_limit() {
         let v = vehicle();
         let eta = CoeffFactors::NOMINAL;
-        let (q, speed) = (90_000.0, 3300.0);
+        let (r, speed) = (v.earth.radius_m + 31_000.0, 3300.0);
+        let n_at = |a: f64| v.path_quantities(r, speed, a, &eta).load_factor;
+        let q = v.path_quantities(r, speed, 0.0, &eta).dynamic_pressure_pa;
+        assert!((80e3..100e3).contains(&q), "{q}");
         let a = load_factor_alpha_ceiling(&v, &eta, q, speed, 2.85);
         assert!(a.is_finite() && a > 0.0, "{a}");
-        assert!((load_factor(&v, q, speed, a) - 2.85).abs() < 2e-3);
-        assert!(load_factor(&v, q, speed, a + 0.01) > 2.85);
+        assert!((n_at(a) - 2.85).abs() < 2e-3, "{}", n_at(a));
+        assert!(n_at(a + 0.01) > 2.85);
         // At the dynamic pressure of high altitude the whole AOA range is inside.
         assert_eq!(
             load_factor_alpha_ceiling(&v, &eta, 5_000.0, 6000.0, 2.85),
             f64::INFINITY
         );
-        // Off unless the guard caps the AOA.
-        let nav = state(&v, 30_000.0, speed, 0.0);
-        let on = PathGuard::new(PathGuardSettings {
+        // The guard's ceiling is that of its margin's n_max, and none unless it caps the AOA.
+        let capping = PathGuardSettings {
             cap_alpha_for_load: true,
+            load_factor_margin: 0.05,
             ..on()
-        });
+        };
+        let n_allowed = (1.0 - capping.load_factor_margin) * v.limits.load_factor_max;
+        let nav = state(&v, 31_000.0, speed, 0.0);
+        assert_eq!(
+            PathGuard::new(capping).alpha_ceiling(&v, &eta, &nav),
+            load_factor_alpha_ceiling(&v, &eta, q, speed, n_allowed)
+        );
         assert!(
-            PathGuard::new(on_settings_without_cap())
+            PathGuard::new(on())
                 .alpha_ceiling(&v, &eta, &nav)
                 .is_infinite()
         );
-        assert!(on.alpha_ceiling(&v, &eta, &nav) <= v.limits.alpha_max_deg.to_radians());
-    }
-
-    fn on_settings_without_cap() -> PathGuardSettings {
-        PathGuardSettings {
-            cap_alpha_for_load: false,
-            ..on()
-        }
     }
 }

@@ -196,11 +196,6 @@ impl PlannerSettings {
         }
     }
 
-    /// The mesh.
-    pub fn mesh(&self) -> Mesh {
-        Mesh::uniform_total(self.segments, self.nodes)
-    }
-
     /// The meshes of the 12-state and the 3-DOF stage for a problem expected to last
     /// `duration_s`: uniform, sized to it ([`PlannerSettings::mesh_horizon_s`]), behind the
     /// start segment when there is one.
