@@ -60,6 +60,21 @@ impl Mesh {
         Self { breaks, nodes: n }
     }
 
+    /// This mesh squeezed into [0, 1 − `fraction`] ahead of `segments` equal segments of
+    /// `nodes_each` Gauss points over [1 − `fraction`, 1]: a fine end for a coarse mesh, since
+    /// the terminal conditions are met by a fast final manoeuvre (the dive and pull-up that
+    /// bleed the last speed) that a polynomial over one long last segment cannot represent.
+    pub fn with_end_segments(&self, fraction: f64, segments: usize, nodes_each: usize) -> Self {
+        let head = 1.0 - fraction;
+        let mut breaks: Vec<f64> = self.breaks.iter().map(|b| head * b).collect();
+        breaks.extend((1..=segments).map(|k| head + fraction * k as f64 / segments as f64));
+        let last = breaks.len() - 1;
+        breaks[last] = 1.0;
+        let mut nodes = self.nodes.clone();
+        nodes.extend(std::iter::repeat_n(nodes_each, segments));
+        Self { breaks, nodes }
+    }
+
     /// Check the mesh.
     pub fn validate(&self) -> Result<(), MeshError> {
         let b = &self.breaks;

@@ -113,6 +113,15 @@ pub struct PlannerSettings {
     /// ([`PlannerSettings::segments_for`]); 0: the same mesh for every length. Each
     /// subproblem's factorization grows with the segments at fixed points per segment.
     pub mesh_horizon_s: f64,
+    /// Length of the terminal window of the mesh, s (0: none): its last `end_window_s` get
+    /// `end_window_segments` segments of their own, and a problem shorter than two windows
+    /// is meshed at that density throughout. The terminal conditions are met by a fast final
+    /// manoeuvre (a dive and pull-up of 100–120 s that bleeds the last speed), which a mesh
+    /// sized to the horizon would cover with one 110 s polynomial: the flight then tracks a
+    /// reference its dynamics do not follow and ends 1.3–1.5 m/s off (docs/trajectory.md).
+    pub end_window_s: f64,
+    /// Segments of the terminal window, each with the mesh's mean points per segment.
+    pub end_window_segments: usize,
     /// Wall-time budget of a whole plan (both stages), s; ∞: none. A finite budget makes the
     /// result depend on the machine when it binds.
     pub time_limit_s: f64,
@@ -157,6 +166,8 @@ impl PlannerSettings {
             reseed_miss_m: 0.0,
             reseed_max_iterations: 100,
             mesh_horizon_s: 0.0,
+            end_window_s: 0.0,
+            end_window_segments: 5,
             exact_hessian: true,
             time_limit_s: f64::INFINITY,
             stall_after: 0,
@@ -197,22 +208,29 @@ impl PlannerSettings {
     }
 
     /// The meshes of the 12-state and the 3-DOF stage for a problem expected to last
-    /// `duration_s`: uniform, sized to it ([`PlannerSettings::mesh_horizon_s`]), behind the
-    /// start segment when there is one.
+    /// `duration_s`: uniform, sized to it ([`PlannerSettings::mesh_horizon_s`]), ahead of the
+    /// terminal window when there is one and behind the start segment when there is one.
     pub fn meshes(&self, duration_s: f64) -> (Mesh, Mesh) {
         let n3 = if self.nodes_3dof > 0 {
             self.nodes_3dof
         } else {
             self.nodes
         };
-        let segments = self.segments_for(duration_s);
+        let (segments, end_fraction) = self.layout(duration_s);
         let scaled = |n: usize| (n * segments).div_ceil(self.segments).max(segments);
-        let (m12, m3) = (
+        let (mut m12, mut m3) = (
             Mesh::uniform_total(segments, scaled(self.nodes)),
             Mesh::uniform_total(segments, scaled(n3)),
         );
+        if end_fraction > 0.0 {
+            let each = |n: usize| n.div_ceil(self.segments);
+            let k = self.end_window_segments;
+            m12 = m12.with_end_segments(end_fraction, k, each(self.nodes));
+            m3 = m3.with_end_segments(end_fraction, k, each(n3));
+        }
         let f = self.start_segment_s / duration_s;
-        if self.start_segment_s > 0.0 && f > 0.0 && f < 0.5 / segments as f64 {
+        let first_segment = m12.breaks[1];
+        if self.start_segment_s > 0.0 && f > 0.0 && f < 0.5 * first_segment {
             (
                 m12.with_start_segment(f, self.start_segment_nodes),
                 m3.with_start_segment(f, self.start_segment_nodes),
@@ -220,6 +238,31 @@ impl PlannerSettings {
         } else {
             (m12, m3)
         }
+    }
+
+    /// Segments of the uniform part of the mesh of a problem expected to last `duration_s`,
+    /// and the share of the problem in the terminal window behind it (0: none). A window
+    /// never makes a mesh of more than `segments` (a problem that long keeps its sized mesh:
+    /// a later replan plans its end again); a problem shorter than two
+    /// windows has no window but at least the window's density.
+    fn layout(&self, duration_s: f64) -> (usize, f64) {
+        let w = self.end_window_s;
+        if w <= 0.0 || duration_s.is_nan() || duration_s <= 0.0 {
+            return (self.segments_for(duration_s), 0.0);
+        }
+        if duration_s >= 2.0 * w {
+            let ahead = self.segments_for(duration_s - w);
+            return if ahead + self.end_window_segments <= self.segments {
+                (ahead, w / duration_s)
+            } else {
+                (self.segments_for(duration_s), 0.0)
+            };
+        }
+        let dense = (self.end_window_segments as f64 * duration_s / w).ceil() as usize;
+        (
+            self.segments_for(duration_s).max(dense).min(self.segments),
+            0.0,
+        )
     }
 
     /// Segments of the mesh of a problem expected to last `duration_s`: `segments`, or with a
@@ -268,6 +311,9 @@ impl PlannerSettings {
         if self.start_segment_nodes == 0 || self.start_segment_nodes > 50 {
             return bad("start_segment_nodes", "must lie within 1…50");
         }
+        if self.end_window_segments == 0 || self.end_window_segments > 50 {
+            return bad("end_window_segments", "must lie within 1…50");
+        }
         if self.max_iterations == 0 || self.max_iterations > 1000 {
             return bad("max_iterations", "must lie within 1…1000");
         }
@@ -303,6 +349,7 @@ impl PlannerSettings {
             ("start_segment_s", self.start_segment_s, 0.0, 600.0),
             ("reseed_miss_m", self.reseed_miss_m, 0.0, 1e6),
             ("mesh_horizon_s", self.mesh_horizon_s, 0.0, 20_000.0),
+            ("end_window_s", self.end_window_s, 0.0, 2_000.0),
             (
                 "penalty_escalation_factor",
                 self.penalty_escalation_factor,
@@ -551,5 +598,56 @@ mod tests {
             .validate()
             .is_err()
         );
+    }
+
+    /// The terminal window keeps 30 s segments over the last 150 s of a horizon-sized mesh,
+    /// whose other segments are 73 s long, a problem shorter than two windows is meshed at
+    /// the window's density throughout, and a long one keeps the full mesh.
+    #[test]
+    fn a_terminal_window_keeps_the_end_of_a_sized_mesh_fine() {
+        let p = PlannerSettings {
+            mesh_horizon_s: 1700.0,
+            end_window_s: 150.0,
+            end_window_segments: 5,
+            ..PlannerSettings::online()
+        };
+        let duration_s = 440.0;
+        let (m12, m3) = p.meshes(duration_s);
+        // 290 s ahead of the window: 15 × 290 / 1700 rounds up to 3, raised to 4 segments.
+        assert_eq!(m12.segments(), MIN_SCALED_SEGMENTS + 5);
+        assert_eq!(m12.nodes[MIN_SCALED_SEGMENTS..], [6; 5]);
+        assert_eq!(m3.nodes[MIN_SCALED_SEGMENTS..], [3; 5]);
+        assert!(m12.validate().is_ok() && m3.validate().is_ok());
+        let lengths: Vec<f64> = m12
+            .breaks
+            .windows(2)
+            .map(|b| (b[1] - b[0]) * duration_s)
+            .collect();
+        for l in &lengths[..MIN_SCALED_SEGMENTS] {
+            assert!((l - 290.0 / 4.0).abs() < 1e-9, "{lengths:?}");
+        }
+        for l in &lengths[MIN_SCALED_SEGMENTS..] {
+            assert!((l - 30.0).abs() < 1e-9, "{lengths:?}");
+        }
+        // 200 s: 5 × 200 / 150 rounds up to 7 uniform segments of 28.6 s.
+        assert_eq!(p.meshes(200.0).0.segments(), 7);
+        // 1700 s: 14 segments ahead of the window would make 19: the full mesh instead.
+        assert_eq!(p.meshes(1700.0).0.segments(), 15);
+        assert_eq!(
+            p.meshes(1700.0).0,
+            PlannerSettings::online().meshes(1700.0).0
+        );
+        for bad in [
+            PlannerSettings {
+                end_window_s: -1.0,
+                ..p
+            },
+            PlannerSettings {
+                end_window_segments: 0,
+                ..p
+            },
+        ] {
+            assert!(bad.validate().is_err());
+        }
     }
 }
