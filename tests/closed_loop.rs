@@ -358,3 +358,84 @@ fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
     );
     assert!(!row.success());
 }
+
+/// The terminal manoeuvre needs its own mesh: run 817 of the dispersion campaign, its last
+/// replan 440 s before the end, flown with the replans' mesh sized to their horizon
+/// (`mesh_horizon_s`, 4 segments of 110 s for that replan), ends more than 1 m/s off the
+/// terminal speed, since one polynomial cannot hold the final dive and pull-up and the flight
+/// tracks a reference its dynamics do not follow; with a 150 s terminal window of 5 segments
+/// (`end_window_s`) it ends within the 0.3 m/s of the full mesh (session 18: 0.2 m/s).
+#[test]
+fn a_terminal_window_keeps_a_sized_mesh_on_the_terminal_speed() {
+    use reentry::campaign::Campaign;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
+    let text = std::fs::read_to_string(path).expect("the shipped campaign");
+    let c = Campaign::from_toml(path, &text).expect("valid");
+    let plan = c
+        .mission
+        .reference()
+        .expect("the campaign's offline reference");
+    let strata = c.strata();
+    let speed_error_mps = |end_window_s: f64| {
+        let mut cfg = c.inputs(817, strata.as_ref()).flight;
+        cfg.history_hz = 0.0;
+        cfg.replan.planner.mesh_horizon_s = 1700.0;
+        cfg.replan.planner.end_window_s = end_window_s;
+        let o = fly(&cfg, &plan.reference, &c.mission.eta).expect("valid");
+        assert_eq!(o.status, FlightStatus::Completed, "{:?}", o.status);
+        let last = o.replans.last().expect("replans");
+        assert!(
+            last.start_s > 1200.0,
+            "last replan at {:.0} s",
+            last.start_s
+        );
+        o.terminal.speed_mps.abs()
+    };
+    let coarse = speed_error_mps(0.0);
+    let windowed = speed_error_mps(150.0);
+    assert!(coarse > 1.0, "without the window {coarse:.2} m/s");
+    assert!(windowed <= 0.3, "with the window {windowed:.2} m/s");
+}
+
+/// A flight that has fallen back keeps its fallback's aim: run 53 of the dispersion campaign
+/// finds its target out of reach at 1220 s and flies a plan aimed 2 km below it; its release
+/// replan at 1304 s aims there again and converges (before, it stalled on the target and fell
+/// back a second time), and the flight completes over the target that far below it.
+#[test]
+fn a_later_replan_aims_where_the_flights_fallback_goes() {
+    use reentry::campaign::Campaign;
+    use reentry::simulation::{ReplanPath, ReplanStatus};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
+    let text = std::fs::read_to_string(path).expect("the shipped campaign");
+    let c = Campaign::from_toml(path, &text).expect("valid");
+    let plan = c
+        .mission
+        .reference()
+        .expect("the campaign's offline reference");
+    let mut cfg = c.inputs(53, c.strata().as_ref()).flight;
+    cfg.history_hz = 0.0;
+    let o = fly(&cfg, &plan.reference, &c.mission.eta).expect("valid");
+    assert_eq!(o.status, FlightStatus::Completed, "{:?}", o.status);
+    let fell = o
+        .replans
+        .iter()
+        .position(|r| r.path == ReplanPath::Fallback && r.status == ReplanStatus::Stalled)
+        .expect("a fallback");
+    let drop_m = o.replans[fell].aim_drop_m;
+    assert!(drop_m >= 1000.0, "{:?}", o.replans[fell]);
+    let later = &o.replans[fell + 1..];
+    assert!(!later.is_empty(), "no replan after the fallback");
+    for r in later {
+        assert_eq!(
+            (r.status, r.path, r.aim_drop_m),
+            (ReplanStatus::Converged, ReplanPath::Fallback, drop_m),
+            "{r:?}"
+        );
+    }
+    // Over the target, `drop_m` below it: the miss is the drop within the tolerances.
+    assert!(
+        (o.target_miss_m - drop_m).abs() <= c.success.max_altitude_error_m,
+        "{} m from the target on a {drop_m} m fallback",
+        o.target_miss_m
+    );
+}

@@ -211,24 +211,31 @@ fn an_escalated_penalty_turns_a_stall_into_the_nearest_reachable_plan() {
 }
 
 /// A mesh sized to the remaining horizon (`mesh_horizon_s`, laid out for the 1680–1700 s of a
-/// first replan) keeps the late replans of the set converged to their target within the
-/// set's 100 m on fewer segments: the same points per second, fewer of them.
+/// first replan), with and without a 150 s terminal window of its own (`end_window_s`), keeps
+/// the late replans of the set converged to their target within the set's 100 m on fewer
+/// segments: the same points per second, fewer of them.
 #[test]
 fn late_replans_converge_on_a_mesh_sized_to_their_horizon() {
-    let settings = PlannerSettings {
-        mesh_horizon_s: 1700.0,
-        ..PlannerSettings::online()
-    };
     let late: Vec<(String, ReplanProblem)> = problems()
         .into_iter()
         .filter(|(_, p)| p.t0_s > 700.0)
         .collect();
     assert!(late.len() >= 5, "only {} late replans", late.len());
-    let faults: Vec<String> = late
+    let runs: Vec<(f64, &(String, ReplanProblem))> = [0.0, 150.0]
+        .into_iter()
+        .flat_map(|w| late.iter().map(move |p| (w, p)))
+        .collect();
+    let faults: Vec<String> = runs
         .par_iter()
-        .filter_map(|(name, p)| {
+        .filter_map(|(end_window_s, (name, p))| {
+            let settings = PlannerSettings {
+                mesh_horizon_s: 1700.0,
+                end_window_s: *end_window_s,
+                ..PlannerSettings::online()
+            };
+            let name = format!("{name}, window {end_window_s} s");
             let horizon_s = p.guess.times_s.last().copied().unwrap_or(f64::NAN) - p.t0_s;
-            let segments = settings.segments_for(horizon_s);
+            let segments = settings.meshes(horizon_s).0.segments();
             if segments >= settings.segments {
                 return Some(format!("{name}: {segments} segments"));
             }

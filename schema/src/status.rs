@@ -24,7 +24,8 @@ pub enum ReplanPath {
     /// problem is infeasible by construction; the flight kept the active reference.
     Skipped,
     /// The target was out of reach (the solve stalled) and the flight switched to the nearest
-    /// reachable plan over the target, aimed below it (`[flight.replan.fallback]`).
+    /// reachable plan over the target, aimed below it (`[flight.replan.fallback]`); or, with
+    /// status `converged`, a later replan of a flight flying such a plan, aimed where it goes.
     Fallback,
 }
 

@@ -301,6 +301,21 @@ pub fn state_error(x: &[f64; 12], x_ref: &[f64; 12]) -> [f64; 12] {
     })
 }
 
+/// The error ΔX the LQR acts on while the path guard binds the command (`path_guard`): the
+/// guard owns the vertical channel, so the altitude and flight-path errors are left out. The
+/// LQR's own correction of them would add its lift (through α) to the guard's and carry the
+/// vehicle past the floor's margin into a phugoid; a bound that exists but is not reached
+/// takes nothing from the tracking (with the vertical errors dropped whenever a bound
+/// existed, the altitude error grew unchecked for minutes beside the floor: run 210 of the
+/// dispersion campaign, 1140–1350 s). The speed error stays: leaving it out too (the AOA
+/// then tracks the reference's instead of shedding drag) rescued 1 of the 32 failures of the
+/// 1000-run campaign and lost run 335 sooner (docs/guidance.md).
+pub fn yield_to_guard(dx: &mut [f64; 12]) {
+    use crate::dynamics::idx;
+    dx[idx::R] = 0.0;
+    dx[idx::GAMMA] = 0.0;
+}
+
 /// An angle wrapped into (−π, π].
 pub fn wrap_pi(a: f64) -> f64 {
     use std::f64::consts::PI;

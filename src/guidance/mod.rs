@@ -9,6 +9,6 @@ pub mod path_guard;
 pub mod riccati;
 
 pub use command::{AttitudeCommand, CommandModel};
-pub use lqr::{GainKind, GainSchedule, LqrWeights, lqr_gain, state_error, wrap_pi};
+pub use lqr::{GainKind, GainSchedule, LqrWeights, lqr_gain, state_error, wrap_pi, yield_to_guard};
 pub use path_guard::{GuardBounds, PathGuard, PathGuardSettings, guard_bounds};
 pub use riccati::{RiccatiError, solve_care};

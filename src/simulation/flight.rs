@@ -23,7 +23,7 @@ use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::FlowInput;
 use crate::estimation::coefficients::navigation_measurement;
-use crate::guidance::{CommandModel, PathGuard, state_error, wrap_pi};
+use crate::guidance::{CommandModel, PathGuard, state_error, wrap_pi, yield_to_guard};
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle, altitude_m, dynamic_pressure_pa};
 use nalgebra::SVector;
@@ -355,6 +355,7 @@ impl<'a> Loop<'a> {
                 Asked {
                     switch_s,
                     reserve_released: f.policy.reserve_released(),
+                    active_drop_m: f.active.record.map_or(0.0, |i| f.replans[i].aim_drop_m),
                 },
                 &mut f.replans,
             );
@@ -427,18 +428,11 @@ impl<'a> Loop<'a> {
             Ok(g) => g,
             Err(e) => return Some(FlightStatus::GuidanceFailure(e.to_string())),
         };
-        let mut dx = SVector::<f64, 12>::from(state_error(&x_hat, &x_ref));
+        let mut dx = state_error(&x_hat, &x_ref);
         if binds {
-            // The guard owns the vertical channel while it binds: the LQR's own correction of
-            // an altitude or flight-path error would add its lift (through α) to the guard's
-            // and carry the vehicle past the floor's margin into a phugoid. A bound that
-            // exists but is not reached takes nothing from the tracking: with the vertical
-            // errors dropped whenever a bound existed, the altitude error grew unchecked for
-            // minutes beside the floor (run 210 of the dispersion campaign, 1140–1350 s).
-            dx[idx::R] = 0.0;
-            dx[idx::GAMMA] = 0.0;
+            yield_to_guard(&mut dx);
         }
-        let du = -(gain * dx);
+        let du = -(gain * SVector::<f64, 12>::from(dx));
         f.m_g = std::array::from_fn(|i| {
             (u_ref[i] + du[i]).clamp(-lim.moment_cap[i], lim.moment_cap[i])
         });

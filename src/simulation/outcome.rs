@@ -254,6 +254,10 @@ pub struct ReplanRecord {
     /// The problem solved, when the flight records them
     /// ([`FlightConfig::record_replan_problems`](super::FlightConfig)).
     pub problem: Option<Box<crate::trajectory::replan::ReplanProblem>>,
+    /// How far below the target's altitude the plan to fly aims, m: 0 for the target itself,
+    /// a fallback's drop, or the drop of the fallback the flight was flying (a later replan
+    /// aims where it goes; NaN: no plan to fly).
+    pub aim_drop_m: f64,
     /// What the flight did with the replan.
     pub path: ReplanPath,
     /// Why it was skipped or not accepted (the planner's message), empty otherwise.

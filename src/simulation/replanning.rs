@@ -20,11 +20,13 @@ use std::time::Instant;
 /// lose nothing.
 const GUESS_SAMPLES: usize = 120;
 
-/// What the flight asks of a replan beside its state: the switch time, s, and whether the
-/// energy reserve is already released.
+/// What the flight asks of a replan beside its state: the switch time, s, whether the
+/// energy reserve is already released, and how far below the target the active reference
+/// aims (0, or the drop of the fallback the flight flies), m.
 pub(super) struct Asked {
     pub(super) switch_s: f64,
     pub(super) reserve_released: bool,
+    pub(super) active_drop_m: f64,
 }
 
 /// Replan at `t` from `x0` with the estimated factors `eta` (covariance `eta_cov`; cautious,
@@ -45,6 +47,7 @@ pub(super) fn replan(
     let Asked {
         switch_s,
         reserve_released,
+        active_drop_m,
     } = when;
     let rs = &cfg.replan;
     let p = &rs.planner;
@@ -63,12 +66,23 @@ pub(super) fn replan(
     let reserve = rs
         .energy_reserve
         .filter(|r| !reserve_released && x_plan[idx::V] >= r.release_below_mps);
+    // A flight flying a fallback has found its target out of reach: a later replan aims where
+    // the fallback goes (and falls back further from there), instead of stalling on the
+    // target again, which every later replan of the 1000-run campaign did (82 of its 118
+    // stalls). Not while the energy reserve is carried: the low-speed terms that set the
+    // remaining range are not yet seen, and a fallback found then is provisional (run 292
+    // fell back 4 km at 890 s and reached a 1 km aim at 1066 s).
+    let aim_drop_m = if reserve.is_some() {
+        0.0
+    } else {
+        active_drop_m
+    };
     let mut problem = ReplanProblem {
         vehicle: planning,
         eta: planned_factors(&cfg.vehicle, reserve.as_ref(), active, t_plan, eta, eta_cov),
         t0_s: t_plan,
         x0: x_plan,
-        cost: target_cost(rs),
+        cost: target_cost(rs, aim_drop_m),
         terminal: aimed_terminal(rs, reserve.as_ref()),
         // A late replan has less than the planner's minimum final time left.
         final_time_s: [
@@ -91,6 +105,7 @@ pub(super) fn replan(
         recovery: None,
         flown_excess_pct: f64::NAN,
         problem: None,
+        aim_drop_m: f64::NAN,
         path: ReplanPath::Kept,
         note: String::new(),
     };
@@ -102,19 +117,18 @@ pub(super) fn replan(
     } else {
         let start = Instant::now();
         let with_reserve = reserve.map(|_| eta);
-        let result = solve_or_fall_back(&mut problem, p, rs, with_reserve, &mut rec);
+        let result = solve_or_fall_back(&mut problem, p, rs, with_reserve, aim_drop_m, &mut rec);
         let wall_s = start.elapsed().as_secs_f64();
         rec.wall_s = wall_s;
         match result {
-            Ok((solved, drop_m)) => {
-                record_solved(&mut rec, cfg, solved, drop_m).map(|reference| Pending {
+            Ok((solved, fell_back)) => record_solved(&mut rec, cfg, solved, aim_drop_m, fell_back)
+                .map(|reference| Pending {
                     reference,
                     eta: problem.eta,
                     available_s: t + rec.iterations as f64 * rs.iteration_s,
                     switch_s,
                     record: records.len(),
-                })
-            }
+                }),
             Err(e) => {
                 rec.status = ReplanStatus::Error;
                 rec.note = e.to_string();
@@ -162,28 +176,31 @@ fn planned_factors(
 }
 
 /// What a solved replan writes to its record; its reference when it is to be flown: converged
-/// to the target, or the fallback's plan aimed `drop_m` below a target out of reach (the
-/// record keeps the target solve's `stalled`, the path says `fallback`).
+/// to its aim (the target, or `aim_drop_m` below it where the flight's fallback goes), or the
+/// fallback's plan aimed `fell_back` m below a target out of reach (the record keeps the
+/// target solve's `stalled`, the path says `fallback`).
 fn record_solved(
     rec: &mut ReplanRecord,
     cfg: &FlightConfig,
     solved: Replanned,
-    drop_m: Option<f64>,
+    aim_drop_m: f64,
+    fell_back: Option<f64>,
 ) -> Option<Solution<12, 3>> {
     let Replanned { plan, recovery } = solved;
     rec.iterations += plan.iterations();
     rec.final_time_s = plan.reference.tf_s;
     rec.planned_miss_m = target_miss_m(&cfg.vehicle, &plan.reference.final_state(), &cfg.replan);
     rec.recovery = Some(recovery);
-    if let Some(drop_m) = drop_m {
+    let sep = if rec.note.is_empty() { "" } else { "; " };
+    if let Some(drop_m) = fell_back {
         rec.status = ReplanStatus::Stalled;
-        let sep = if rec.note.is_empty() { "" } else { "; " };
         rec.note = format!(
             "{}{sep}target out of reach (stalled): flying the nearest reachable plan, aimed \
              {drop_m:.0} m below it",
             rec.note
         );
         rec.accepted = true;
+        rec.aim_drop_m = drop_m;
         rec.path = ReplanPath::Fallback;
         return Some(plan.reference);
     }
@@ -193,31 +210,43 @@ fn record_solved(
         return None;
     }
     rec.accepted = true;
-    rec.path = ReplanPath::Switched;
+    rec.aim_drop_m = aim_drop_m;
+    if aim_drop_m > 0.0 {
+        rec.note = format!(
+            "{}{sep}aimed {aim_drop_m:.0} m below the target, where the flight's fallback goes",
+            rec.note
+        );
+        rec.path = ReplanPath::Fallback;
+    } else {
+        rec.path = ReplanPath::Switched;
+    }
     Some(plan.reference)
 }
 
-/// Solve `problem` (spending a stalled reserve), and when its target is out of reach (the
-/// solve stalled) fall back to the nearest reachable aim, if the settings have a fallback:
-/// the plan to fly and the drop of its aim, m (None: aimed at the target itself).
+/// Solve `problem` (spending a stalled reserve), and when its aim is out of reach (the solve
+/// stalled) fall back to the nearest reachable aim below it, if the settings have a fallback:
+/// the plan to fly and the drop of the aim it fell back to, m (None: the problem's own aim,
+/// `aim_drop_m` below the target).
 fn solve_or_fall_back(
     problem: &mut ReplanProblem,
     p: &PlannerSettings,
     rs: &ReplanSettings,
     with_reserve: Option<&CoeffFactors>,
+    aim_drop_m: f64,
     rec: &mut ReplanRecord,
 ) -> Result<(Replanned, Option<f64>), GpmError> {
     let solved = solve_spending_reserve(problem, p, rs, with_reserve, rec)?;
     match rs.fallback {
         Some(f) if solved.plan.reference.status == Status::Stalled => {
-            fall_back(problem, p, &f, solved, rec)
+            fall_back(problem, p, &f, solved, aim_drop_m, rec)
         }
         _ => Ok((solved, None)),
     }
 }
 
 /// The fallback of a replan that stalled (`stalled`): the same problem aimed `first_drop_m`
-/// below the target's altitude, then twice as far, up to `max_drop_m`; the first aim that
+/// below the target's altitude (twice the drop of the aim it stalled at, `aim_drop_m`, when
+/// that was a fallback's), then twice as far, up to `max_drop_m`; the first aim that
 /// converges and its drop, m, or the stalled solve when none does. Each aim has the planner's
 /// own wall-time budget; the ladder is bounded by its length (four aims for 1–8 km), and an
 /// aim out of reach costs a 3-DOF stage only (the 12-state stage is not run after a stalled
@@ -229,20 +258,26 @@ fn fall_back(
     p: &PlannerSettings,
     f: &ReplanFallback,
     stalled: Replanned,
+    aim_drop_m: f64,
     rec: &mut ReplanRecord,
 ) -> Result<(Replanned, Option<f64>), GpmError> {
     let ReentryCost::TargetMiss { altitude_m, .. } = problem.cost else {
         return Ok((stalled, None));
     };
+    let target_altitude_m = altitude_m + aim_drop_m;
     let mut aimed = problem.clone();
-    let mut drop_m = f.first_drop_m;
+    let mut drop_m = if aim_drop_m > 0.0 {
+        2.0 * aim_drop_m
+    } else {
+        f.first_drop_m
+    };
     while drop_m <= f.max_drop_m {
         if let ReentryCost::TargetMiss {
             altitude_m: ref mut a,
             ..
         } = aimed.cost
         {
-            *a = altitude_m - drop_m;
+            *a = target_altitude_m - drop_m;
         }
         let solved = aimed.solve(p)?;
         if solved.plan.reference.status == Status::Converged {
@@ -374,13 +409,14 @@ fn mean_lift_to_drag_gradient(v: &Vehicle, flow: &[(f64, f64)], eta: &CoeffFacto
 /// Distance from `x` to the replan target, m (altitude difference and great-circle distance at
 /// the target's radius, combined).
 pub(super) fn target_miss_m(v: &Vehicle, x: &[f64; 12], rs: &ReplanSettings) -> f64 {
-    target_cost(rs).target_miss_m(v, x)
+    target_cost(rs, 0.0).target_miss_m(v, x)
 }
 
 /// J_GPM2 to the replan target.
-fn target_cost(rs: &crate::simulation::config::ReplanSettings) -> ReentryCost {
+/// The replan's cost: the miss of the target, aimed `aim_drop_m` below its altitude.
+fn target_cost(rs: &crate::simulation::config::ReplanSettings, aim_drop_m: f64) -> ReentryCost {
     ReentryCost::TargetMiss {
-        altitude_m: rs.target.altitude_m,
+        altitude_m: rs.target.altitude_m - aim_drop_m,
         longitude_deg: rs.target.longitude_deg,
         latitude_deg: rs.target.latitude_deg,
     }
