@@ -24,6 +24,22 @@ fn offline() -> &'static Plan {
     })
 }
 
+/// `campaigns/dispersion.toml` and its offline reference, planned once for the tests that fly
+/// its runs.
+fn dispersion() -> &'static (reentry::campaign::Campaign, Plan) {
+    static D: OnceLock<(reentry::campaign::Campaign, Plan)> = OnceLock::new();
+    D.get_or_init(|| {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
+        let text = std::fs::read_to_string(path).expect("the shipped campaign");
+        let c = reentry::campaign::Campaign::from_toml(path, &text).expect("valid");
+        let plan = c
+            .mission
+            .reference()
+            .expect("the campaign's offline reference");
+        (c, plan)
+    })
+}
+
 fn run(s: PaperScenario) -> FlightOutcome {
     let o = fly(&s.config(), &offline().reference, &CoeffFactors::NOMINAL).expect("valid");
     let te = &o.terminal;
@@ -242,14 +258,7 @@ fn roll_effectiveness_losses_partial_absorbed_total_fails_the_run() {
 /// whole flight and meets the campaign's success tolerances.
 #[test]
 fn a_low_lift_dispersed_flight_stays_inside_every_path_limit() {
-    use reentry::campaign::Campaign;
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
-    let text = std::fs::read_to_string(path).expect("the shipped campaign");
-    let c = Campaign::from_toml(path, &text).expect("valid");
-    let plan = c
-        .mission
-        .reference()
-        .expect("the campaign's offline reference");
+    let (c, plan) = dispersion();
     let mut cfg = c.flight.clone();
     cfg.truth_eta.l0 = 1.15;
     cfg.truth_eta.d0 = 1.14;
@@ -313,10 +322,7 @@ fn a_replan_is_switched_to_after_its_iterations_not_its_wall_time() {
 fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
     use reentry::campaign::Campaign;
     use reentry::campaign::runner::{Faults, fly_run};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
-    let text = std::fs::read_to_string(path).expect("the shipped campaign");
-    let c = Campaign::from_toml(path, &text).expect("valid");
-    let plan = c.mission.reference().expect("the offline reference");
+    let (c, plan) = dispersion();
     let fly_run_id = |c: &Campaign| {
         let inputs = c.inputs(72, c.strata().as_ref());
         fly_run(
@@ -328,7 +334,7 @@ fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
             &Faults::none(),
         )
     };
-    let row = fly_run_id(&c);
+    let row = fly_run_id(c);
     let o = row.outcome().expect("flown");
     let starts: Vec<f64> = o.replans.iter().map(|r| r.start_s).collect();
     eprintln!("tracking replans on: {:?} {:?}", o.status, starts);
@@ -367,14 +373,7 @@ fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
 /// (`end_window_s`) it ends within the 0.3 m/s of the full mesh (session 18: 0.2 m/s).
 #[test]
 fn a_terminal_window_keeps_a_sized_mesh_on_the_terminal_speed() {
-    use reentry::campaign::Campaign;
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
-    let text = std::fs::read_to_string(path).expect("the shipped campaign");
-    let c = Campaign::from_toml(path, &text).expect("valid");
-    let plan = c
-        .mission
-        .reference()
-        .expect("the campaign's offline reference");
+    let (c, plan) = dispersion();
     let strata = c.strata();
     let speed_error_mps = |end_window_s: f64| {
         let mut cfg = c.inputs(817, strata.as_ref()).flight;
@@ -403,15 +402,8 @@ fn a_terminal_window_keeps_a_sized_mesh_on_the_terminal_speed() {
 /// back a second time), and the flight completes over the target that far below it.
 #[test]
 fn a_later_replan_aims_where_the_flights_fallback_goes() {
-    use reentry::campaign::Campaign;
     use reentry::simulation::{ReplanPath, ReplanStatus};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/dispersion.toml");
-    let text = std::fs::read_to_string(path).expect("the shipped campaign");
-    let c = Campaign::from_toml(path, &text).expect("valid");
-    let plan = c
-        .mission
-        .reference()
-        .expect("the campaign's offline reference");
+    let (c, plan) = dispersion();
     let mut cfg = c.inputs(53, c.strata().as_ref()).flight;
     cfg.history_hz = 0.0;
     let o = fly(&cfg, &plan.reference, &c.mission.eta).expect("valid");
