@@ -264,6 +264,30 @@ pub struct ReplanRecord {
     pub note: String,
 }
 
+impl ReplanRecord {
+    /// The record of a replan asked at `start_s`, before its solve: `Error` and the active
+    /// reference kept until the solve says otherwise (a record is only pushed once it has).
+    pub(crate) fn asked(start_s: f64) -> Self {
+        Self {
+            start_s,
+            wall_s: 0.0,
+            iterations: 0,
+            status: ReplanStatus::Error,
+            accepted: false,
+            switch_s: f64::NAN,
+            delay_s: f64::NAN,
+            planned_miss_m: f64::NAN,
+            final_time_s: f64::NAN,
+            recovery: None,
+            flown_excess_pct: f64::NAN,
+            problem: None,
+            aim_drop_m: f64::NAN,
+            path: ReplanPath::Kept,
+            note: String::new(),
+        }
+    }
+}
+
 pub use reentry_schema::{ReplanPath, ReplanStatus};
 
 /// The outcome of one flight.

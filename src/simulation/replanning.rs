@@ -91,24 +91,7 @@ pub(super) fn replan(
         ],
         guess: ReplanGuess::from_reference(active, t_plan, GUESS_SAMPLES),
     };
-    let mut rec = ReplanRecord {
-        start_s: t,
-        wall_s: 0.0,
-        iterations: 0,
-        // Until the solve says otherwise: a record is only pushed once it has.
-        status: ReplanStatus::Error,
-        accepted: false,
-        switch_s: f64::NAN,
-        delay_s: f64::NAN,
-        planned_miss_m: f64::NAN,
-        final_time_s: f64::NAN,
-        recovery: None,
-        flown_excess_pct: f64::NAN,
-        problem: None,
-        aim_drop_m: f64::NAN,
-        path: ReplanPath::Kept,
-        note: String::new(),
-    };
+    let mut rec = ReplanRecord::asked(t);
     let out = if let Some(outside) = problem.outside_domain() {
         rec.status = ReplanStatus::Skipped;
         rec.path = ReplanPath::Skipped;
