@@ -69,9 +69,10 @@ pub(super) fn replan(
     // A flight flying a fallback has found its target out of reach: a later replan aims where
     // the fallback goes (and falls back further from there), instead of stalling on the
     // target again, which every later replan did in session 18's 1000-run campaign on the
-    // horizon-sized mesh (82 of its 118 stalls). Not while the energy reserve is carried: the low-speed terms that set the
-    // remaining range are not yet seen, and a fallback found then is provisional (run 292
-    // fell back 4 km at 890 s and reached a 1 km aim at 1066 s).
+    // horizon-sized mesh (82 of its 118 stalls). Not while the energy reserve is carried:
+    // the low-speed terms that set the remaining range are not yet seen, and a fallback
+    // found then is provisional (run 292 fell back 4 km at 890 s and reached a 1 km aim at
+    // 1066 s).
     let aim_drop_m = if reserve.is_some() || !active_drop_m.is_finite() {
         0.0
     } else {
