@@ -1,7 +1,8 @@
 //! The crate's shape (docs/architecture.md), checked on its sources: modules import only
 //! what lies before them in the closed loop's data flow, no library file grows past 700
 //! lines, the library reads no environment variable, and no function of the command line
-//! (`cli/`) is longer than 60 lines.
+//! (`cli/`) is longer than 60 lines. Each rule is a function of the tree it reads, and each is
+//! also fed a planted violation in a temporary tree, where it must object.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -38,9 +39,9 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The top-level module a file of `src/` belongs to.
-fn module_of(path: &Path) -> String {
-    let rel = path.strip_prefix(root().join("src")).unwrap();
+/// The top-level module a file of the library tree `src` belongs to.
+fn module_of(src: &Path, path: &Path) -> String {
+    let rel = path.strip_prefix(src).unwrap();
     let first = rel
         .components()
         .next()
@@ -68,18 +69,25 @@ fn crate_uses(text: &str) -> BTreeSet<String> {
     out
 }
 
-#[test]
-fn blocks_import_only_what_lies_before_them_in_the_data_flow() {
+/// Every use in the library tree `src` of a block that lies after the user in the data flow,
+/// and every module that is in neither FLOW nor LEAVES.
+fn flow_violations(src: &Path) -> Vec<String> {
     let mut violations = Vec::new();
-    for f in rust_files(&root().join("src")) {
-        let m = module_of(&f);
+    for f in rust_files(src) {
+        let m = module_of(src, &f);
         if m == "lib" {
             continue;
         }
         let allowed: BTreeSet<&str> = match FLOW.iter().position(|b| *b == m) {
             Some(k) => FLOW[..k].iter().chain(LEAVES.iter()).copied().collect(),
             None if LEAVES.contains(&m.as_str()) => ["scalar", "config"].into_iter().collect(),
-            None => panic!("{}: module {m} is in neither FLOW nor LEAVES", f.display()),
+            None => {
+                violations.push(format!(
+                    "{}: module {m} is in neither FLOW nor LEAVES",
+                    f.display()
+                ));
+                continue;
+            }
         };
         let text = std::fs::read_to_string(&f).unwrap();
         for used in crate_uses(&text) {
@@ -88,27 +96,24 @@ fn blocks_import_only_what_lies_before_them_in_the_data_flow() {
             }
         }
     }
-    assert!(violations.is_empty(), "{violations:#?}");
+    violations
 }
 
-#[test]
-fn no_library_file_is_longer_than_700_lines() {
-    let long: Vec<String> = rust_files(&root().join("src"))
+/// The files of `dir` longer than `max` lines.
+fn long_files(dir: &Path, max: usize) -> Vec<String> {
+    rust_files(dir)
         .into_iter()
         .filter_map(|f| {
             let n = std::fs::read_to_string(&f).unwrap().lines().count();
-            (n > 700).then(|| format!("{}: {n} lines", f.display()))
+            (n > max).then(|| format!("{}: {n} lines", f.display()))
         })
-        .collect();
-    assert!(long.is_empty(), "{long:#?}");
+        .collect()
 }
 
-#[test]
-fn the_library_reads_no_environment_variable() {
-    // Tests reach fault paths through the API (`RunOptions::faults`), diagnostics through
-    // `Gpm::set_observer`. `env!` (compile time) is not a read.
+/// The reads of an environment variable in `dir`. `env!` (compile time) is not a read.
+fn env_reads(dir: &Path) -> Vec<String> {
     let mut reads = Vec::new();
-    for f in rust_files(&root().join("src")) {
+    for f in rust_files(dir) {
         let text = std::fs::read_to_string(&f).unwrap();
         for needle in ["env::var", "env::vars", "var_os("] {
             if text.contains(needle) {
@@ -116,13 +121,14 @@ fn the_library_reads_no_environment_variable() {
             }
         }
     }
-    assert!(reads.is_empty(), "{reads:#?}");
+    reads
 }
 
-#[test]
-fn no_command_line_function_is_longer_than_60_lines() {
+/// The functions of `dir` longer than `max` lines: from the `fn` line to the first closing
+/// brace at its own indentation.
+fn long_functions(dir: &Path, max: usize) -> Vec<String> {
     let mut long = Vec::new();
-    for f in rust_files(&root().join("cli/src")) {
+    for f in rust_files(dir) {
         let text = std::fs::read_to_string(&f).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         for (i, l) in lines.iter().enumerate() {
@@ -133,15 +139,148 @@ fn no_command_line_function_is_longer_than_60_lines() {
             if !is_fn || t.ends_with(';') {
                 continue;
             }
-            // The function ends at the first closing brace at its own indentation.
             let close = format!("{indent}}}");
             if let Some(end) = (i + 1..lines.len()).find(|&j| lines[j] == close) {
                 let n = end - i + 1;
-                if n > 60 {
+                if n > max {
                     long.push(format!("{}:{}: {n} lines", f.display(), i + 1));
                 }
             }
         }
     }
+    long
+}
+
+#[test]
+fn blocks_import_only_what_lies_before_them_in_the_data_flow() {
+    let violations = flow_violations(&root().join("src"));
+    assert!(violations.is_empty(), "{violations:#?}");
+}
+
+#[test]
+fn no_library_file_is_longer_than_700_lines() {
+    let long = long_files(&root().join("src"), 700);
     assert!(long.is_empty(), "{long:#?}");
+}
+
+#[test]
+fn the_library_reads_no_environment_variable() {
+    // Tests reach fault paths through the API (`RunOptions::faults`), diagnostics through
+    // `Gpm::set_observer`.
+    let reads = env_reads(&root().join("src"));
+    assert!(reads.is_empty(), "{reads:#?}");
+}
+
+#[test]
+fn no_command_line_function_is_longer_than_60_lines() {
+    let long = long_functions(&root().join("cli/src"), 60);
+    assert!(long.is_empty(), "{long:#?}");
+}
+
+/// A temporary source tree of `files` (path, text), removed when dropped.
+struct Planted(PathBuf);
+
+impl Planted {
+    fn new(name: &str, files: &[(&str, String)]) -> Self {
+        let dir = std::env::temp_dir().join(format!(
+            "reentry-architecture-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        for (path, text) in files {
+            let p = dir.join(path);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, text).unwrap();
+        }
+        Self(dir)
+    }
+}
+
+impl Drop for Planted {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// `n` lines of a function body (one statement each) inside `fn f() { … }`.
+fn function_of(lines: usize) -> String {
+    let body: String = (0..lines - 2)
+        .map(|i| format!("    let _x{i} = {i};\n"))
+        .collect();
+    format!("fn f() {{\n{body}}}\n")
+}
+
+#[test]
+fn a_planted_backward_import_is_caught() {
+    let tree = Planted::new(
+        "flow",
+        &[
+            ("lib.rs", "pub mod vehicle;\npub mod campaign;\n".into()),
+            ("vehicle/mod.rs", "use crate::scalar::Real;\n".into()),
+            (
+                "vehicle/aero.rs",
+                "use crate::campaign::Definition;\n".into(),
+            ),
+            ("campaign/mod.rs", "use crate::vehicle::Vehicle;\n".into()),
+            ("sensors.rs", "use crate::vehicle::Vehicle;\n".into()),
+        ],
+    );
+    let v = flow_violations(&tree.0);
+    assert_eq!(v.len(), 2, "{v:#?}");
+    assert!(
+        v[0].ends_with("sensors.rs: module sensors is in neither FLOW nor LEAVES"),
+        "{v:#?}"
+    );
+    assert!(
+        v[1].ends_with("aero.rs (vehicle) uses crate::campaign"),
+        "{v:#?}"
+    );
+}
+
+#[test]
+fn a_planted_long_file_is_caught() {
+    let line = |n: usize| "// a line\n".repeat(n);
+    let tree = Planted::new("file", &[("at.rs", line(700)), ("over.rs", line(701))]);
+    let v = long_files(&tree.0, 700);
+    assert_eq!(v.len(), 1, "{v:#?}");
+    assert!(v[0].ends_with("over.rs: 701 lines"), "{v:#?}");
+}
+
+#[test]
+fn a_planted_environment_read_is_caught() {
+    let tree = Planted::new(
+        "env",
+        &[
+            (
+                "compile_time.rs",
+                "const D: &str = env!(\"CARGO_MANIFEST_DIR\");\n".into(),
+            ),
+            (
+                "read.rs",
+                "fn f() -> bool { std::env::var(\"X\").is_ok() }\n".into(),
+            ),
+            (
+                "read_os.rs",
+                "fn f() -> bool { std::env::var_os(\"X\").is_some() }\n".into(),
+            ),
+        ],
+    );
+    let v = env_reads(&tree.0);
+    assert!(v.iter().any(|r| r.contains("read.rs")), "{v:#?}");
+    assert!(v.iter().any(|r| r.contains("read_os.rs")), "{v:#?}");
+    assert!(!v.iter().any(|r| r.contains("compile_time.rs")), "{v:#?}");
+}
+
+#[test]
+fn a_planted_long_function_is_caught() {
+    let tree = Planted::new(
+        "function",
+        &[
+            ("at.rs", function_of(60)),
+            ("over.rs", format!("pub fn g();\n{}", function_of(61))),
+        ],
+    );
+    let v = long_functions(&tree.0, 60);
+    assert_eq!(v.len(), 1, "{v:#?}");
+    assert!(v[0].ends_with("over.rs:2: 61 lines"), "{v:#?}");
 }
