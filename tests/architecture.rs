@@ -1,7 +1,7 @@
 //! The crate's shape (docs/architecture.md), checked on its sources: modules import only
 //! what lies before them in the closed loop's data flow, no library file grows past 700
 //! lines, the library reads no environment variable, and no function of the command line
-//! (`cli/`) is longer than 60 lines. Each rule is a function of the tree it reads, and each is
+//! (`cli/`) is longer than 60 lines, and the SCP solve is a loop of at most 80. Each rule is a function of the tree it reads, and each is
 //! also fed a planted violation in a temporary tree, where it must object.
 
 use std::collections::BTreeSet;
@@ -124,27 +124,43 @@ fn env_reads(dir: &Path) -> Vec<String> {
     reads
 }
 
-/// The functions of `dir` longer than `max` lines: from the `fn` line to the first closing
-/// brace at its own indentation.
+/// Each function of the source `text`: its name, first line (1-based) and length in lines,
+/// from the `fn` line to the first closing brace at its own indentation.
+fn functions(text: &str) -> Vec<(String, usize, usize)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    for (i, l) in lines.iter().enumerate() {
+        let t = l.trim_start();
+        let indent = &l[..l.len() - t.len()];
+        let Some(rest) = ["fn ", "pub fn ", "pub(crate) fn ", "pub(super) fn "]
+            .iter()
+            .find_map(|p| t.strip_prefix(p))
+        else {
+            continue;
+        };
+        if t.ends_with(';') {
+            continue;
+        }
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        let close = format!("{indent}}}");
+        if let Some(end) = (i + 1..lines.len()).find(|&j| lines[j] == close) {
+            out.push((name, i + 1, end - i + 1));
+        }
+    }
+    out
+}
+
+/// The functions of `dir` longer than `max` lines.
 fn long_functions(dir: &Path, max: usize) -> Vec<String> {
     let mut long = Vec::new();
     for f in rust_files(dir) {
         let text = std::fs::read_to_string(&f).unwrap();
-        let lines: Vec<&str> = text.lines().collect();
-        for (i, l) in lines.iter().enumerate() {
-            let t = l.trim_start();
-            let indent = &l[..l.len() - t.len()];
-            let is_fn =
-                t.starts_with("fn ") || t.starts_with("pub fn ") || t.starts_with("pub(crate) fn ");
-            if !is_fn || t.ends_with(';') {
-                continue;
-            }
-            let close = format!("{indent}}}");
-            if let Some(end) = (i + 1..lines.len()).find(|&j| lines[j] == close) {
-                let n = end - i + 1;
-                if n > max {
-                    long.push(format!("{}:{}: {n} lines", f.display(), i + 1));
-                }
+        for (_, line, n) in functions(&text) {
+            if n > max {
+                long.push(format!("{}:{line}: {n} lines", f.display()));
             }
         }
     }
@@ -169,6 +185,26 @@ fn the_library_reads_no_environment_variable() {
     // `Gpm::set_observer`.
     let reads = env_reads(&root().join("src"));
     assert!(reads.is_empty(), "{reads:#?}");
+}
+
+/// The length of the one function `solve` in the source `text`, lines.
+fn solve_lines(text: &str) -> Result<usize, String> {
+    let solve: Vec<_> = functions(text)
+        .into_iter()
+        .filter(|(name, _, _)| name == "solve")
+        .collect();
+    match solve.as_slice() {
+        [(_, _, n)] => Ok(*n),
+        _ => Err(format!("{} functions named solve", solve.len())),
+    }
+}
+
+/// The SCP solve reads as its loop of named steps (`trajectory::gpm::iteration`).
+#[test]
+fn the_scp_solve_is_a_loop_of_at_most_80_lines() {
+    let text = std::fs::read_to_string(root().join("src/trajectory/gpm/scp.rs")).unwrap();
+    let n = solve_lines(&text).unwrap();
+    assert!(n <= 80, "Gpm::solve has {n} lines");
 }
 
 #[test]
@@ -283,4 +319,14 @@ fn a_planted_long_function_is_caught() {
     let v = long_functions(&tree.0, 60);
     assert_eq!(v.len(), 1, "{v:#?}");
     assert!(v[0].ends_with("over.rs:2: 61 lines"), "{v:#?}");
+}
+
+#[test]
+fn a_planted_long_solve_is_caught() {
+    let long = format!(
+        "impl S {{\n{}}}\n",
+        function_of(81).replace("fn f()", "pub fn solve()")
+    );
+    assert_eq!(solve_lines(&long), Ok(81));
+    assert!(solve_lines(&function_of(10)).is_err());
 }

@@ -264,15 +264,21 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     }
 
     /// Largest absolute scaled defect at z, and the defects' ℓ1 penalty: each collocation row
-    /// weighted by its own penalty, the (linear) end-point rows by the virtual-control weight.
-    pub(super) fn defects(&self, z: &[f64], nodes: &[NodeEval<NX, NU>]) -> (f64, f64) {
+    /// weighted by its own penalty (`row_penalty`), the (linear) end-point rows and any row
+    /// without one by the virtual-control weight.
+    pub(super) fn defects(
+        &self,
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        row_penalty: &[f64],
+    ) -> (f64, f64) {
         let d = self.defect_rows(z, nodes);
         let worst = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let w = self.settings.virtual_control_weight;
         let pen: f64 = d
             .iter()
             .enumerate()
-            .map(|(r, v)| v.abs() * self.row_penalty.get(r).copied().unwrap_or(w))
+            .map(|(r, v)| v.abs() * row_penalty.get(r).copied().unwrap_or(w))
             .sum();
         if pen.is_finite() {
             (worst, pen)
@@ -394,6 +400,38 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         self.with_quadrature(z, nodes, b, |n| {
             n.l + 0.5 * n.r.iter().map(|r| r * r).sum::<f64>()
         })
+    }
+}
+
+/// Mark the entries of a (∂/∂x, ∂/∂u) row that are nonzero.
+fn mark_nonzero<const NX: usize, const NU: usize>(
+    mx: &mut [bool; NX],
+    mu: &mut [bool; NU],
+    dx: &[f64; NX],
+    du: &[f64; NU],
+) {
+    for l in 0..NX {
+        mx[l] |= dx[l] != 0.0;
+    }
+    for l in 0..NU {
+        mu[l] |= du[l] != 0.0;
+    }
+}
+
+/// Store the derivative along seed direction `c` of the stacked (x, u, t) into its part.
+fn put_derivative<const NX: usize, const NU: usize>(
+    c: usize,
+    d: f64,
+    dx: &mut [f64; NX],
+    du: &mut [f64; NU],
+    dt: &mut f64,
+) {
+    if c < NX {
+        dx[c] = d;
+    } else if c < NX + NU {
+        du[c - NX] = d;
+    } else {
+        *dt = d;
     }
 }
 

@@ -35,14 +35,16 @@ use std::time::Instant;
 
 mod assembly;
 mod eval;
+mod iteration;
+mod model;
 mod qp;
 mod scp;
 mod settings;
 
 pub use settings::ScpSettings;
 
-use assembly::*;
 use eval::*;
+use iteration::*;
 
 /// How a solve ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -364,17 +366,12 @@ pub struct Gpm<const NX: usize, const NU: usize> {
     n_ineq: usize,
     spec: ProblemSpec<NX, NU>,
     settings: ScpSettings,
-    trust_weight: f64,
     qp: Option<Qp>,
     /// Local (x, u) indices that appear in some second derivative of the dynamics, path
     /// constraints or Lagrange term.
     hess_vars: Vec<usize>,
     /// Rows (upper, lower) of each node's path constraints.
     path_rows: Vec<(Option<usize>, Option<usize>)>,
-    /// Multipliers of the last accepted subproblem.
-    duals: Option<Vec<f64>>,
-    /// ℓ1 penalty weight of each collocation row's defect (merit and virtual control).
-    row_penalty: Vec<f64>,
     /// Told of every [`ScpEvent`] ([`Gpm::set_observer`]).
     observer: Option<Observer>,
 }
@@ -488,12 +485,9 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             n_ineq: 0,
             spec: spec.clone(),
             settings,
-            trust_weight: settings.trust_weight,
             qp: None,
             hess_vars: Vec::new(),
             path_rows: Vec::new(),
-            duals: None,
-            row_penalty: Vec::new(),
             observer: None,
         })
     }

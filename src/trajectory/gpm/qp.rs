@@ -34,10 +34,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     pub(super) fn update_qp<P: OptimalControlProblem<NX, NU>>(
         &mut self,
         problem: &P,
-        z: &[f64],
-        nodes: &[NodeEval<NX, NU>],
-        bnd: &BoundaryEval<NX>,
+        x: &Iterate<NX, NU>,
+        weights: &Weights,
     ) -> Result<(), GpmError> {
+        let (z, nodes) = (&x.z[..], &x.nodes[..]);
         let bounds: Vec<(f64, f64)> = (0..self.np).map(|p| problem.path_bounds(p)).collect();
         let mut b = Vec::new();
         let mut q = Vec::new();
@@ -65,7 +65,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 self.n_ineq = rows - self.n_eq;
                 let (a_csc, a_map) = pa.compress(rows, self.n_var);
                 let mut pp = Pattern::default();
-                self.assemble_p(problem, z, nodes, bnd, &mut pp, &mut q);
+                self.assemble_p(problem, x, weights, &mut pp, &mut q);
                 let (p_csc, p_map) = pp.compress(self.n_var, self.n_var);
                 self.notify(ScpEvent::QpStructure {
                     variables: self.n_var,
@@ -96,7 +96,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             slot: &mut qp.p.slot,
             next: 0,
         };
-        self.assemble_p(problem, z, nodes, bnd, &mut fill, &mut q);
+        self.assemble_p(problem, x, weights, &mut fill, &mut q);
         qp.p.scatter();
         // Deviation form: b ← b − A z̄_ext, q ← q + P z̄_ext.
         let mut zx = z.to_vec();
