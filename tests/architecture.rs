@@ -1,5 +1,6 @@
 //! The crate's shape (docs/architecture.md), checked on its sources: modules import only
-//! what lies before them in the closed loop's data flow, no library file grows past 700
+//! what lies before them in the closed loop's data flow (and the simulation no table
+//! writer), no library file grows past 700
 //! lines, the library reads no environment variable, and no function of the command line
 //! (`cli/`) is longer than 60 lines, and the SCP solve is a loop of at most 80. Each rule is a function of the tree it reads, and each is
 //! also fed a planted violation in a temporary tree, where it must object.
@@ -70,7 +71,8 @@ fn crate_uses(text: &str) -> BTreeSet<String> {
 }
 
 /// Every use in the library tree `src` of a block that lies after the user in the data flow,
-/// and every module that is in neither FLOW nor LEAVES.
+/// every use of `results` by the simulation (which returns values: the campaign and the
+/// command line write the files), and every module that is in neither FLOW nor LEAVES.
 fn flow_violations(src: &Path) -> Vec<String> {
     let mut violations = Vec::new();
     for f in rust_files(src) {
@@ -79,7 +81,12 @@ fn flow_violations(src: &Path) -> Vec<String> {
             continue;
         }
         let allowed: BTreeSet<&str> = match FLOW.iter().position(|b| *b == m) {
-            Some(k) => FLOW[..k].iter().chain(LEAVES.iter()).copied().collect(),
+            Some(k) => FLOW[..k]
+                .iter()
+                .chain(LEAVES.iter())
+                .copied()
+                .filter(|u| !(m == "simulation" && *u == "results"))
+                .collect(),
             None if LEAVES.contains(&m.as_str()) => ["scalar", "config"].into_iter().collect(),
             None => {
                 violations.push(format!(
@@ -258,17 +265,25 @@ fn a_planted_backward_import_is_caught() {
                 "use crate::campaign::Definition;\n".into(),
             ),
             ("campaign/mod.rs", "use crate::vehicle::Vehicle;\n".into()),
+            (
+                "simulation/outcome.rs",
+                "use crate::results::Table;\n".into(),
+            ),
             ("sensors.rs", "use crate::vehicle::Vehicle;\n".into()),
         ],
     );
     let v = flow_violations(&tree.0);
-    assert_eq!(v.len(), 2, "{v:#?}");
+    assert_eq!(v.len(), 3, "{v:#?}");
     assert!(
         v[0].ends_with("sensors.rs: module sensors is in neither FLOW nor LEAVES"),
         "{v:#?}"
     );
     assert!(
-        v[1].ends_with("aero.rs (vehicle) uses crate::campaign"),
+        v[1].ends_with("outcome.rs (simulation) uses crate::results"),
+        "{v:#?}"
+    );
+    assert!(
+        v[2].ends_with("aero.rs (vehicle) uses crate::campaign"),
         "{v:#?}"
     );
 }

@@ -97,6 +97,31 @@ fn normal_conditions_meet_the_paper_bounds() {
 /// Paper section 4.3: with C_D +10 % and C_L0 −20 % the offline reference is no longer
 /// flyable; the paper reports ≈2700 m height, ≤5500 m position and ≈5 m/s speed errors. Here
 /// the errors must grow at least tenfold over the normal case.
+/// Every column a flight's tables and a planned reference are written with is its schema
+/// constant, in the schema's order (`reentry_schema::flight`).
+#[test]
+fn a_flights_tables_have_the_schemas_columns() {
+    use reentry::campaign::tables::{history_table, replan_table, summary_table};
+    use reentry_schema::flight::{history, replans, summary};
+    let names = |t: &reentry::results::Table| -> Vec<String> {
+        t.columns().iter().map(|(n, _)| n.clone()).collect()
+    };
+    let schema = |l: &[reentry_schema::run::Column]| -> Vec<String> {
+        l.iter().map(|c| c.name.to_string()).collect()
+    };
+    let o = normal();
+    assert_eq!(names(&summary_table(o)), schema(summary::COLUMNS));
+    assert_eq!(names(&replan_table(&o.replans)), schema(replans::COLUMNS));
+    let h = o.history.as_ref().expect("recorded");
+    assert_eq!(names(&history_table(h)), schema(history::COLUMNS));
+    let (c, plan) = dispersion();
+    let (reference, _) = reentry::trajectory::mission::reference_table(&c.mission, plan);
+    assert_eq!(
+        names(&reference),
+        schema(reentry_schema::flight::reference::COLUMNS)
+    );
+}
+
 #[test]
 fn coefficient_errors_on_the_offline_reference_grow_tenfold() {
     let n = normal().terminal;

@@ -139,13 +139,13 @@ fn write(
         ("seed", inp.config.seed.to_string()),
     ]);
     let mut written = vec![write_table(
-        &o.summary_table(),
+        &reentry::campaign::tables::summary_table(o),
         out,
         "summary.parquet",
         &meta,
     )?];
     written.push(write_table(
-        &o.replan_table(),
+        &reentry::campaign::tables::replan_table(&o.replans),
         out,
         "replans.parquet",
         &meta,

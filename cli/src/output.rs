@@ -111,7 +111,7 @@ pub fn write_history(
     meta: &[(&str, String)],
     title: Option<&str>,
 ) -> Result<Vec<std::path::PathBuf>, String> {
-    let table = history.table();
+    let table = reentry::campaign::tables::history_table(history);
     let mut written = vec![write_table(&table, dir, "history.parquet", meta)?];
     if let Some(title) = title {
         let figs = reentry_analysis::flight_plot::flight_figures(

@@ -85,7 +85,7 @@ fn write(
     let mut written = vec![write_table(&r.table, out, "run.parquet", &meta)?];
     if let Some(o) = r.row.outcome() {
         written.push(write_table(
-            &o.replan_table(),
+            &reentry::campaign::tables::replan_table(&o.replans),
             out,
             "replans.parquet",
             &meta,

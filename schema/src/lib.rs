@@ -4,9 +4,23 @@
 //! version, the manifest, the shard, the run and replan statuses, and the file layout of a
 //! results directory.
 //!
-//! A column is named here once ([`run`]); the writer and the reader refer to it by the same
+//! A column is named here once ([`run`] for the campaign's run table, [`flight`] for the
+//! tables of one flight and of a planned reference); the writer and the reader refer to it by the same
 //! constant, so renaming one breaks the build of both instead of a dataset at run time.
 
+/// Column constants and their list in file order (each module of a table uses it).
+macro_rules! columns {
+    ($list:ident; $($id:ident : $kind:ident = $name:literal, $doc:literal;)+) => {
+        $(
+            #[doc = $doc]
+            pub const $id: Column = Column { name: $name, kind: Kind::$kind, doc: $doc };
+        )+
+        /// These columns, in file order.
+        pub const $list: &[Column] = &[$($id),+];
+    };
+}
+
+pub mod flight;
 pub mod layout;
 pub mod run;
 pub mod shard;

@@ -31,17 +31,6 @@ pub struct Column {
     pub doc: &'static str,
 }
 
-macro_rules! columns {
-    ($list:ident; $($id:ident : $kind:ident = $name:literal, $doc:literal;)+) => {
-        $(
-            #[doc = $doc]
-            pub const $id: Column = Column { name: $name, kind: Kind::$kind, doc: $doc };
-        )+
-        /// These columns, in file order.
-        pub const $list: &[Column] = &[$($id),+];
-    };
-}
-
 columns! {
     HEAD;
     RUN_ID: U64 = "run_id", "0…runs−1";

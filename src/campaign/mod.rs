@@ -6,6 +6,7 @@ pub mod dispersion;
 pub mod replay;
 mod rows;
 pub mod runner;
+pub mod tables;
 mod verdict;
 
 pub use definition::{Campaign, RunInputs, Sampling, SuccessCriteria};

@@ -4,8 +4,8 @@
 use super::config::FlightConfig;
 use crate::dynamics::idx;
 use crate::estimation::CoefficientEstimator;
-use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Limits, PathQuantities, Vehicle};
+use reentry_schema::flight::history as h;
 
 /// How a flight ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -387,116 +387,6 @@ impl FlightOutcome {
             .copied()
             .fold(0.0, f64::max)
     }
-
-    /// A one-row summary table (columns documented in docs/simulation.md).
-    pub fn summary_table(&self) -> Table {
-        let mut t = Table::default();
-        let one = |x: f64| vec![x];
-        t.f64("end_time_s", one(self.end_time_s));
-        t.f64("reference_final_time_s", one(self.reference_final_time_s));
-        t.str("status", vec![self.status.as_str().to_string()]);
-        t.str("reason", vec![self.status.reason()]);
-        t.f64("terminal_altitude_error_m", one(self.terminal.altitude_m));
-        t.f64("terminal_position_error_m", one(self.terminal.position_m));
-        t.f64("terminal_speed_error_mps", one(self.terminal.speed_mps));
-        t.f64(
-            "terminal_flight_path_error_deg",
-            one(self.terminal.flight_path_deg),
-        );
-        t.f64("terminal_heading_error_deg", one(self.terminal.heading_deg));
-        t.f64("target_miss_m", one(self.target_miss_m));
-        let p = &self.path;
-        t.f64("heat_rate_max_w_m2", one(p.heat_rate_max_w_m2));
-        t.f64("dynamic_pressure_max_pa", one(p.dynamic_pressure_max_pa));
-        t.f64("load_factor_max", one(p.load_factor_max));
-        t.f64("heat_rate_over_s", one(p.heat_rate_over_s));
-        t.f64("dynamic_pressure_over_s", one(p.dynamic_pressure_over_s));
-        t.f64("load_factor_over_s", one(p.load_factor_over_s));
-        t.f64("alpha_over_s", one(p.alpha_over_s));
-        t.f64("beta_over_s", one(p.beta_over_s));
-        t.f64("bank_over_s", one(p.bank_over_s));
-        t.f64("alpha_min_deg", one(p.alpha_min_rad.to_degrees()));
-        t.f64("alpha_max_deg", one(p.alpha_max_rad.to_degrees()));
-        t.f64("beta_max_abs_deg", one(p.beta_max_abs_rad.to_degrees()));
-        t.f64("bank_max_abs_deg", one(p.bank_max_abs_rad.to_degrees()));
-        for (i, n) in ["alpha", "beta", "bank"].iter().enumerate() {
-            t.f64(
-                &format!("{n}_error_std_deg"),
-                one(self.attitude_error_std_deg[i]),
-            );
-            t.f64(
-                &format!("{n}_error_max_deg"),
-                one(self.attitude_error_max_deg[i]),
-            );
-        }
-        t.f64("cl_error_100s_pct", one(self.cl_error_100s_pct));
-        t.f64("cd_error_100s_pct", one(self.cd_error_100s_pct));
-        t.f64("cl_error_end_pct", one(self.cl_error_end_pct));
-        t.f64("cd_error_end_pct", one(self.cd_error_end_pct));
-        for (i, n) in ["d0", "d1", "d2", "l0", "l1", "l2"].iter().enumerate() {
-            t.f64(&format!("eta_{n}_estimate"), one(self.eta_estimate[i]));
-            t.f64(&format!("eta_{n}_truth"), one(self.truth_eta.to_array()[i]));
-        }
-        t.f64("replan_count", one(self.replans.len() as f64));
-        t.f64(
-            "replans_accepted",
-            one(self.replans.iter().filter(|r| r.accepted).count() as f64),
-        );
-        t.f64("replan_wall_s", one(self.replan_wall_s()));
-        t.f64(
-            "replan_iterations",
-            one(self.replans.iter().map(|r| r.iterations as f64).sum()),
-        );
-        t.f64(
-            "replan_delay_s",
-            one(self
-                .replans
-                .iter()
-                .map(|r| r.delay_s)
-                .fold(0.0, |a, b| if b.is_nan() { a } else { a + b })),
-        );
-        t.f64("filter_rejected", one(self.filter_rejected as f64));
-        t.f64("command_reseeds", one(self.command_reseeds as f64));
-        t.f64("command_limited_s", one(self.command_limited_s));
-        t.f64("path_guard_s", one(self.path_guard_s));
-        t.f64("wall_s", one(self.wall_s));
-        t
-    }
-
-    /// The replans as a table, one row each.
-    pub fn replan_table(&self) -> Table {
-        let r = &self.replans;
-        let col = |f: &dyn Fn(&ReplanRecord) -> f64| r.iter().map(f).collect::<Vec<f64>>();
-        let mut t = Table::default();
-        t.f64("start_s", col(&|x| x.start_s));
-        t.f64("wall_s", col(&|x| x.wall_s));
-        t.f64("iterations", col(&|x| x.iterations as f64));
-        t.bool("accepted", r.iter().map(|x| x.accepted).collect());
-        t.str(
-            "status",
-            r.iter().map(|x| x.status.as_str().to_string()).collect(),
-        );
-        t.f64("switch_s", col(&|x| x.switch_s));
-        t.f64("delay_s", col(&|x| x.delay_s));
-        t.f64("planned_miss_m", col(&|x| x.planned_miss_m));
-        t.f64("final_time_s", col(&|x| x.final_time_s));
-        let rec = |f: &dyn Fn(&crate::trajectory::replan::Recovery) -> f64| {
-            col(&|x| x.recovery.as_ref().map_or(f64::NAN, f))
-        };
-        t.f64("start_path_excess_pct", rec(&|r| 100.0 * r.start_excess));
-        t.f64(
-            "planned_path_excess_pct",
-            rec(&|r| 100.0 * r.planned_max_excess),
-        );
-        t.f64("recovered_after_s", rec(&|r| r.recovered_after_s));
-        t.f64("flown_path_excess_pct", col(&|x| x.flown_excess_pct));
-        t.str(
-            "path",
-            r.iter().map(|x| x.path.as_str().to_string()).collect(),
-        );
-        t.str("note", r.iter().map(|x| x.note.clone()).collect());
-        t
-    }
 }
 
 /// The sampled time history of a flight (columns documented in docs/simulation.md).
@@ -514,6 +404,11 @@ impl History {
     /// True if empty.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The columns in file order ([`reentry_schema::flight::history::COLUMNS`]), by name.
+    pub fn columns(&self) -> impl Iterator<Item = (&'static str, &[f64])> {
+        self.cols.iter().map(|(n, c)| (*n, c.as_slice()))
     }
 
     /// A column by name.
@@ -554,74 +449,65 @@ impl History {
         let eta = ukf.factors().to_array();
         let (cl, cd) = ukf.coefficients(x[idx::ALPHA]);
         let vals: [(&'static str, f64); 49] = [
-            ("t_s", t),
-            ("altitude_m", x[idx::R] - r0),
-            ("longitude_deg", deg(x[idx::THETA])),
-            ("latitude_deg", deg(x[idx::PHI])),
-            ("speed_mps", x[idx::V]),
-            ("flight_path_deg", deg(x[idx::GAMMA])),
-            ("heading_deg", deg(x[idx::PSI])),
-            ("alpha_deg", deg(x[idx::ALPHA])),
-            ("beta_deg", deg(x[idx::BETA])),
-            ("bank_deg", deg(x[idx::SIGMA])),
-            ("omega_x_deg_s", deg(x[idx::WX])),
-            ("omega_y_deg_s", deg(x[idx::WY])),
-            ("omega_z_deg_s", deg(x[idx::WZ])),
-            ("ref_altitude_m", x_ref[idx::R] - r0),
-            ("ref_longitude_deg", deg(x_ref[idx::THETA])),
-            ("ref_latitude_deg", deg(x_ref[idx::PHI])),
-            ("ref_speed_mps", x_ref[idx::V]),
-            ("ref_flight_path_deg", deg(x_ref[idx::GAMMA])),
-            ("ref_heading_deg", deg(x_ref[idx::PSI])),
-            ("ref_alpha_deg", deg(x_ref[idx::ALPHA])),
-            ("ref_bank_deg", deg(x_ref[idx::SIGMA])),
-            ("cmd_alpha_deg", deg(cmd[0])),
-            ("cmd_beta_deg", deg(cmd[1])),
-            ("cmd_bank_deg", deg(cmd[2])),
-            ("altitude_error_m", te.altitude_m),
-            ("position_error_m", te.position_m),
-            ("speed_error_mps", te.speed_mps),
-            ("flight_path_error_deg", te.flight_path_deg),
-            ("heading_error_deg", te.heading_deg),
-            ("guidance_mx_n_m", m_g[0]),
-            ("guidance_my_n_m", m_g[1]),
-            ("guidance_mz_n_m", m_g[2]),
-            ("control_mx_n_m", m_c[0]),
-            ("control_my_n_m", m_c[1]),
-            ("control_mz_n_m", m_c[2]),
-            ("deflection_roll_deg", deg(delta[0])),
-            ("deflection_pitch_deg", deg(delta[1])),
-            ("deflection_yaw_deg", deg(delta[2])),
-            ("eta_d0", eta[0]),
-            ("eta_d1", eta[1]),
-            ("eta_d2", eta[2]),
-            ("eta_l0", eta[3]),
-            ("eta_l1", eta[4]),
-            ("eta_l2", eta[5]),
+            (h::T_S.name, t),
+            (h::ALTITUDE_M.name, x[idx::R] - r0),
+            (h::LONGITUDE_DEG.name, deg(x[idx::THETA])),
+            (h::LATITUDE_DEG.name, deg(x[idx::PHI])),
+            (h::SPEED_MPS.name, x[idx::V]),
+            (h::FLIGHT_PATH_DEG.name, deg(x[idx::GAMMA])),
+            (h::HEADING_DEG.name, deg(x[idx::PSI])),
+            (h::ALPHA_DEG.name, deg(x[idx::ALPHA])),
+            (h::BETA_DEG.name, deg(x[idx::BETA])),
+            (h::BANK_DEG.name, deg(x[idx::SIGMA])),
+            (h::OMEGA_X_DEG_S.name, deg(x[idx::WX])),
+            (h::OMEGA_Y_DEG_S.name, deg(x[idx::WY])),
+            (h::OMEGA_Z_DEG_S.name, deg(x[idx::WZ])),
+            (h::REF_ALTITUDE_M.name, x_ref[idx::R] - r0),
+            (h::REF_LONGITUDE_DEG.name, deg(x_ref[idx::THETA])),
+            (h::REF_LATITUDE_DEG.name, deg(x_ref[idx::PHI])),
+            (h::REF_SPEED_MPS.name, x_ref[idx::V]),
+            (h::REF_FLIGHT_PATH_DEG.name, deg(x_ref[idx::GAMMA])),
+            (h::REF_HEADING_DEG.name, deg(x_ref[idx::PSI])),
+            (h::REF_ALPHA_DEG.name, deg(x_ref[idx::ALPHA])),
+            (h::REF_BANK_DEG.name, deg(x_ref[idx::SIGMA])),
+            (h::CMD_ALPHA_DEG.name, deg(cmd[0])),
+            (h::CMD_BETA_DEG.name, deg(cmd[1])),
+            (h::CMD_BANK_DEG.name, deg(cmd[2])),
+            (h::ALTITUDE_ERROR_M.name, te.altitude_m),
+            (h::POSITION_ERROR_M.name, te.position_m),
+            (h::SPEED_ERROR_MPS.name, te.speed_mps),
+            (h::FLIGHT_PATH_ERROR_DEG.name, te.flight_path_deg),
+            (h::HEADING_ERROR_DEG.name, te.heading_deg),
+            (h::GUIDANCE_MX_N_M.name, m_g[0]),
+            (h::GUIDANCE_MY_N_M.name, m_g[1]),
+            (h::GUIDANCE_MZ_N_M.name, m_g[2]),
+            (h::CONTROL_MX_N_M.name, m_c[0]),
+            (h::CONTROL_MY_N_M.name, m_c[1]),
+            (h::CONTROL_MZ_N_M.name, m_c[2]),
+            (h::DEFLECTION_ROLL_DEG.name, deg(delta[0])),
+            (h::DEFLECTION_PITCH_DEG.name, deg(delta[1])),
+            (h::DEFLECTION_YAW_DEG.name, deg(delta[2])),
+            (h::ETA_D0.name, eta[0]),
+            (h::ETA_D1.name, eta[1]),
+            (h::ETA_D2.name, eta[2]),
+            (h::ETA_L0.name, eta[3]),
+            (h::ETA_L1.name, eta[4]),
+            (h::ETA_L2.name, eta[5]),
             (
-                "cl_error_pct",
+                h::CL_ERROR_PCT.name,
                 error_pct(cl, v.aero.cl(x[idx::ALPHA], x[idx::V], truth_eta)),
             ),
             (
-                "cd_error_pct",
+                h::CD_ERROR_PCT.name,
                 error_pct(cd, v.aero.cd(x[idx::ALPHA], x[idx::V], truth_eta)),
             ),
-            ("heat_rate_w_m2", pq.heat_rate_w_m2),
-            ("dynamic_pressure_pa", pq.dynamic_pressure_pa),
-            ("load_factor", pq.load_factor),
+            (h::HEAT_RATE_W_M2.name, pq.heat_rate_w_m2),
+            (h::DYNAMIC_PRESSURE_PA.name, pq.dynamic_pressure_pa),
+            (h::LOAD_FACTOR.name, pq.load_factor),
         ];
         for (i, (name, val)) in vals.into_iter().enumerate() {
             self.put(i, name, val);
         }
-    }
-
-    /// As a table.
-    pub fn table(&self) -> Table {
-        let mut t = Table::default();
-        for (name, c) in &self.cols {
-            t.f64(name, c.clone());
-        }
-        t
     }
 }
 

@@ -11,6 +11,7 @@ use crate::config::{ConfigError, Invalid, parse_toml, require_finite};
 use crate::dynamics::EntryState;
 use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Vehicle};
+use reentry_schema::flight::reference as rf;
 use serde::{Deserialize, Serialize};
 
 /// The open-loop flight that seeds the planner: constant α and σ.
@@ -261,39 +262,36 @@ pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
     };
     let mut t = Table::default();
     let r0 = v.earth.radius_m;
-    t.f64("t_s", col(&|t, _| t));
-    t.f64("r_m", col(&|_, x| x[0]));
-    t.f64("altitude_m", col(&|_, x| x[0] - r0));
-    t.f64("lon_deg", col(&|_, x| x[1].to_degrees()));
-    t.f64("lat_deg", col(&|_, x| x[2].to_degrees()));
-    t.f64("speed_mps", col(&|_, x| x[3]));
-    t.f64("gamma_deg", col(&|_, x| x[4].to_degrees()));
-    t.f64("heading_deg", col(&|_, x| x[5].to_degrees()));
-    t.f64("alpha_deg", col(&|_, x| x[6].to_degrees()));
-    t.f64("beta_deg", col(&|_, x| x[7].to_degrees()));
-    t.f64("bank_deg", col(&|_, x| x[8].to_degrees()));
-    t.f64("omega_x_deg_s", col(&|_, x| x[9].to_degrees()));
-    t.f64("omega_y_deg_s", col(&|_, x| x[10].to_degrees()));
-    t.f64("omega_z_deg_s", col(&|_, x| x[11].to_degrees()));
-    for (i, name) in ["moment_x_n_m", "moment_y_n_m", "moment_z_n_m"]
-        .iter()
-        .enumerate()
-    {
-        t.f64(name, col(&|t, _| sol.control_at(t)[i]));
+    t.f64(rf::T_S.name, col(&|t, _| t));
+    t.f64(rf::R_M.name, col(&|_, x| x[0]));
+    t.f64(rf::ALTITUDE_M.name, col(&|_, x| x[0] - r0));
+    // The radius and speed in SI, the angles and body rates in degrees.
+    for (i, c) in rf::STATES.iter().enumerate().skip(1) {
+        let in_degrees = i != 3;
+        t.f64(
+            c.name,
+            col(&|_, x| if in_degrees { x[i].to_degrees() } else { x[i] }),
+        );
+    }
+    for (i, c) in rf::MOMENTS.iter().enumerate() {
+        t.f64(c.name, col(&|t, _| sol.control_at(t)[i]));
     }
     let pq: Vec<_> = pts
         .iter()
         .map(|(_, x)| v.path_quantities(x[0], x[3], x[6], &mission.eta))
         .collect();
     t.f64(
-        "heat_rate_w_m2",
+        rf::HEAT_RATE_W_M2.name,
         pq.iter().map(|p| p.heat_rate_w_m2).collect(),
     );
     t.f64(
-        "dynamic_pressure_pa",
+        rf::DYNAMIC_PRESSURE_PA.name,
         pq.iter().map(|p| p.dynamic_pressure_pa).collect(),
     );
-    t.f64("load_factor", pq.iter().map(|p| p.load_factor).collect());
+    t.f64(
+        rf::LOAD_FACTOR.name,
+        pq.iter().map(|p| p.load_factor).collect(),
+    );
     let max = |f: &dyn Fn(&crate::vehicle::PathQuantities<f64>) -> f64| {
         pq.iter().map(f).fold(0.0, f64::max)
     };
