@@ -69,7 +69,7 @@ columns! {
     ATTITUDE_ERROR_STD_DEG: F64 = "attitude_error_std_deg", "largest of the α, β, σ tracking-error standard deviations, deg";
     REPLAN_COUNT: F64 = "replan_count", "replans asked";
     REPLAN_WALL_S: F64 = "replan_wall_s", "total wall time of the replans, s";
-    REPLAN_ITERATIONS: F64 = "replan_iterations", "total SQP iterations of the replans";
+    REPLAN_ITERATIONS: F64 = "replan_iterations", "total SCP iterations of the replans";
     REPLAN_STATUS: StrList = "replan_status", "each replan's ReplanStatus, in replan order; empty without replans";
     REPLAN_PATH: StrList = "replan_path", "each replan's ReplanPath, in replan order; empty without replans";
     REPLAN_EACH_WALL_S: F64List = "replan_each_wall_s", "each replan's wall time, s, in replan order; empty without replans";

@@ -34,7 +34,7 @@ pub enum ReplanPath {
 pub enum ReplanStatus {
     /// Converged to the tolerances.
     Converged,
-    /// The SQP iteration cap was reached.
+    /// The SCP iteration cap was reached.
     IterationLimit,
     /// The QP subproblem was infeasible.
     Infeasible,

@@ -13,6 +13,15 @@ use serde::{Deserialize, Serialize};
 /// (`dynamics::idx`), where 6…11 are the attitude and rates.
 pub const FACTORS: std::ops::Range<usize> = 6..12;
 
+/// Process noise of the point-mass states per filter step, the floor that keeps P positive
+/// definite: the model is the truth's up to the hold of α and σ over a step and round-off.
+/// Position, m² (1 cm; θ and φ take it over r²).
+const POSITION_NOISE_M2: f64 = 1e-4;
+/// Speed, (m/s)² (1 mm/s).
+const SPEED_NOISE_M2_S2: f64 = 1e-6;
+/// Flight-path angle and heading, rad² (1 µrad).
+const FLOW_ANGLE_NOISE_RAD2: f64 = 1e-12;
+
 /// Filter settings; the defaults are those of a GNSS-aided inertial navigation system.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -185,17 +194,16 @@ impl CoefficientEstimator {
         for i in FACTORS {
             p0[i] = s.factor_sigma0.powi(2);
         }
-        // Process noise: the model is the truth's, up to the hold of α and σ over a step and
-        // round-off; a small floor keeps P positive definite. Factors walk slowly.
+        // Process noise: the point-mass floor, and the factors' slow walk.
         let dt = s.dt_s();
         let mut q = SVector::<f64, 12>::zeros();
         q.fixed_rows_mut::<6>(0).copy_from(&SVector::from([
-            1e-4,
-            1e-4 / (r * r),
-            1e-4 / (r * r),
-            1e-6,
-            1e-12,
-            1e-12,
+            POSITION_NOISE_M2,
+            POSITION_NOISE_M2 / (r * r),
+            POSITION_NOISE_M2 / (r * r),
+            SPEED_NOISE_M2_S2,
+            FLOW_ANGLE_NOISE_RAD2,
+            FLOW_ANGLE_NOISE_RAD2,
         ]));
         for i in FACTORS {
             q[i] = s.factor_walk_per_sqrt_s.powi(2) * dt;

@@ -11,7 +11,7 @@
 use super::TICK_S;
 use super::config::FlightConfig;
 use super::gains::{Gains, SharedGains, gains_for};
-use super::limits::Limits;
+use super::limits::CommandLimits;
 use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
     error_pct,
@@ -218,7 +218,7 @@ impl<'a> Loop<'a> {
                 return out;
             }
         };
-        let lim = Limits::of(self.cfg);
+        let lim = CommandLimits::of(self.cfg);
         let status = loop {
             // The active reference's end as the period starts (a switch within the period
             // does not shorten its step).
@@ -338,7 +338,12 @@ impl<'a> Loop<'a> {
 
     /// Guidance at its rate: replanning (the policy's triggers, then a pending switch), then
     /// LQR (eqs. 19–26), M_g = M_ref + ΔU, ΔU = −K ΔX. Some(status) ends the flight.
-    fn guide(&self, f: &mut FlightState, est: &Estimates, lim: &Limits) -> Option<FlightStatus> {
+    fn guide(
+        &self,
+        f: &mut FlightState,
+        est: &Estimates,
+        lim: &CommandLimits,
+    ) -> Option<FlightStatus> {
         let (cfg, v) = (self.cfg, self.v);
         let t = f.t;
         let x_hat: [f64; 12] =
@@ -471,7 +476,7 @@ impl<'a> Loop<'a> {
         &self,
         f: &mut FlightState,
         est: &Estimates,
-        lim: &Limits,
+        lim: &CommandLimits,
         tf: f64,
         t0: f64,
     ) -> (f64, [f64; 3]) {
@@ -541,7 +546,7 @@ impl<'a> Loop<'a> {
 
     /// What the period adds to the outcome: path constraints and limits on the truth, the
     /// attitude tracking error against the guidance's command, the time history.
-    fn record(&self, f: &mut FlightState, lim: &Limits, h: f64, m_c: &[f64; 3]) {
+    fn record(&self, f: &mut FlightState, lim: &CommandLimits, h: f64, m_c: &[f64; 3]) {
         let cfg = self.cfg;
         let xs: [f64; 12] = std::array::from_fn(|i| f.x[i]);
         let (alpha, beta, sigma) = (xs[idx::ALPHA], xs[idx::BETA], xs[idx::SIGMA]);

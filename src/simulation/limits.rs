@@ -6,7 +6,7 @@ use super::config::FlightConfig;
 use crate::guidance::GuardBounds;
 
 /// The limits a flight checks and commands within, rad and N·m.
-pub(super) struct Limits {
+pub(super) struct CommandLimits {
     /// The vehicle's AOA limits, rad.
     pub(super) alpha_lo: f64,
     pub(super) alpha_hi: f64,
@@ -32,7 +32,7 @@ pub(super) struct Limits {
 /// loop keeps the other half for the disturbances it rejects.
 const BRAKE_AUTHORITY_SHARE: f64 = 0.5;
 
-impl Limits {
+impl CommandLimits {
     /// The limits of the flight `cfg`.
     pub(super) fn of(cfg: &FlightConfig) -> Self {
         let v = cfg.vehicle;
@@ -67,10 +67,10 @@ impl Limits {
     }
 }
 
-impl Limits {
+impl CommandLimits {
     /// The angular accelerations (α, β, σ) at which the command may stop at its bounds at
     /// the dynamic pressure `q_pa`, rad/s²: half of what the surfaces' full deflection gives
-    /// the attitude loop there, never less than [`Limits::brake_rad_s2`]. The authority grows
+    /// the attitude loop there, never less than [`CommandLimits::brake_rad_s2`]. The authority grows
     /// with q, and with it how fast a command may run up to a bound.
     pub(super) fn brake_at(&self, v: &crate::vehicle::Vehicle, q_pa: f64) -> [f64; 3] {
         let m = v.moment_authority_n_m(q_pa);

@@ -232,7 +232,7 @@ pub struct ReplanRecord {
     pub start_s: f64,
     /// Wall time of the solve, s.
     pub wall_s: f64,
-    /// SQP iterations (both stages).
+    /// SCP iterations (both stages).
     pub iterations: usize,
     /// How the solve ended (`Error`: it could not be posed or solved; the note says why).
     pub status: ReplanStatus,

@@ -219,7 +219,7 @@ pub struct PlanSummary {
     pub status: String,
     /// Why, when not converged.
     pub message: String,
-    /// SQP iterations (3-DOF + 12-state).
+    /// SCP iterations (3-DOF + 12-state).
     pub iterations: usize,
     /// Iterations of the 3-DOF stage.
     pub iterations_3dof: usize,

@@ -44,7 +44,7 @@ pub struct PlannerSettings {
     pub expand_ratio_3dof: f64,
     /// The same for the 12-state stage.
     pub expand_ratio_12: f64,
-    /// SQP iteration limit of each stage.
+    /// SCP iteration limit of each stage.
     pub max_iterations: usize,
     /// Legendre–Gauss points of the 3-DOF stage's mesh (same segments); 0: as many as the
     /// 12-state stage.
@@ -102,7 +102,7 @@ pub struct PlannerSettings {
     /// replan's reference: an event replan) skips the 3-DOF stage and seeds the 12-state stage
     /// from it ([`Stages::TwelveStateOnly`]); 0: always both stages.
     pub reseed_miss_m: f64,
-    /// SQP iteration limit of a 12-state stage seeded that way, capped by `max_iterations`
+    /// SCP iteration limit of a 12-state stage seeded that way, capped by `max_iterations`
     /// (as many online: no cap). From such a seed the stage converges in 2–5 iterations, and
     /// one that has not within 8 is mostly a target out of reach, which the 3-DOF stage tells
     /// faster (the flight then solves both stages, `simulation::replanning`); but a cap of 8
@@ -185,7 +185,7 @@ impl PlannerSettings {
     /// Shorter segments make each subproblem cheaper (its factorization grows with the cube of
     /// the points per segment). A replan may start beyond a path limit: the limits are elastic
     /// for its first 60 s (the dispersed replans recover within 20–42 s). It gives up after
-    /// 40 SQP iterations a stage or after 16 accepted infeasible ones with a flat merit
+    /// 40 SCP iterations a stage or after 16 accepted infeasible ones with a flat merit
     /// (`stalled`), whichever comes first. No wall-time budget: a budget in seconds would make
     /// a flight's outcome depend on the machine and its load, and a replay differ from the
     /// campaign; the flight charges a replan its iterations instead (`[flight.replan]
@@ -403,7 +403,7 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// SQP iterations of both stages.
+    /// SCP iterations of both stages.
     pub fn iterations(&self) -> usize {
         self.point_mass.as_ref().map_or(0, |p| p.iterations) + self.reference.iterations
     }
