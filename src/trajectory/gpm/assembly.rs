@@ -8,7 +8,9 @@
 use super::*;
 
 impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
-    /// Assemble A and b (and count rows) at iterate z̄ into `sink`.
+    /// Assemble A and b (and count rows) at iterate z̄ into `sink`: the collocation rows, the
+    /// end-point rows, the fixed boundary conditions (equalities), then the bounds, the
+    /// linearized path constraints and the signs of the virtual controls and slacks.
     pub(super) fn assemble_a<S: Sink>(
         &self,
         problem_bounds: &[(f64, f64)],
@@ -18,13 +20,28 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         b: &mut Vec<f64>,
         path_rows: &mut Vec<(Option<usize>, Option<usize>)>,
     ) -> usize {
-        let m = self.masks.as_ref().expect("masks detected");
+        b.clear();
         path_rows.clear();
+        self.collocation_rows(z, nodes, sink, b);
+        self.end_point_rows(sink, b);
+        self.boundary_rows(sink, b);
+        self.bound_rows(sink, b);
+        self.path_constraint_rows(problem_bounds, z, nodes, sink, b, path_rows);
+        self.slack_sign_rows(sink, b)
+    }
+
+    /// The collocation rows: Σ_m D_jm X_m − (Δs/2)·T·f linearized, less the virtual control.
+    fn collocation_rows<S: Sink>(
+        &self,
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        sink: &mut S,
+        b: &mut Vec<f64>,
+    ) {
+        let m = self.masks.as_ref().expect("masks detected");
         let span = self.tf_of(z) - self.spec.t0_s;
         let vt = self.vt();
         let zt = z[vt];
-        b.clear();
-        // Collocation rows.
         for (k, seg) in self.segs.iter().enumerate() {
             let n = seg.tau.len();
             for j in 0..n {
@@ -62,10 +79,13 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 }
             }
         }
-        // End-point rows: X_end = X_start + Σ_j w_j (D X)_j, the Gauss quadrature of the
-        // collocated derivative. Equal to the GPM's X_end = X_start + (Δs/2)·T·Σ w_j f_j
-        // wherever the collocation rows hold, but linear and local to the state values, so it
-        // needs no Jacobians and no virtual control.
+    }
+
+    /// End-point rows: X_end = X_start + Σ_j w_j (D X)_j, the Gauss quadrature of the
+    /// collocated derivative. Equal to the GPM's X_end = X_start + (Δs/2)·T·Σ w_j f_j
+    /// wherever the collocation rows hold, but linear and local to the state values, so it
+    /// needs no Jacobians and no virtual control.
+    fn end_point_rows<S: Sink>(&self, sink: &mut S, b: &mut Vec<f64>) {
         for (k, seg) in self.segs.iter().enumerate() {
             let n = seg.tau.len();
             for i in 0..NX {
@@ -82,7 +102,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 b.push(0.0);
             }
         }
-        // Fixed boundary conditions and fixed final time.
+    }
+
+    /// The fixed boundary conditions and a fixed final time (equalities).
+    fn boundary_rows<S: Sink>(&self, sink: &mut S, b: &mut Vec<f64>) {
+        let vt = self.vt();
         let mut row = self.n_dyn;
         for (k, bc) in [(0, &self.spec.initial), (self.n_seg, &self.spec.terminal)] {
             for i in 0..NX {
@@ -99,7 +123,12 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             row += 1;
         }
         debug_assert_eq!(row, b.len());
-        // Inequalities (A z ≤ b): bounds.
+    }
+
+    /// The bounds of states, controls and a free final time (A z ≤ b).
+    fn bound_rows<S: Sink>(&self, sink: &mut S, b: &mut Vec<f64>) {
+        let vt = self.vt();
+        let mut row = b.len();
         let bound =
             |sink: &mut S, b: &mut Vec<f64>, row: &mut usize, var: usize, lo: f64, hi: f64| {
                 if hi.is_finite() {
@@ -171,7 +200,23 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 (upper - self.ct) / self.st,
             );
         }
-        // Linearized path constraints with slack.
+    }
+
+    /// The linearized path constraints with their slacks; each node's (upper, lower) rows
+    /// into `path_rows`.
+    fn path_constraint_rows<S: Sink>(
+        &self,
+        problem_bounds: &[(f64, f64)],
+        z: &[f64],
+        nodes: &[NodeEval<NX, NU>],
+        sink: &mut S,
+        b: &mut Vec<f64>,
+        path_rows: &mut Vec<(Option<usize>, Option<usize>)>,
+    ) {
+        let m = self.masks.as_ref().expect("masks detected");
+        let vt = self.vt();
+        let zt = z[vt];
+        let mut row = b.len();
         for (g, e) in nodes.iter().enumerate() {
             for p in 0..self.np {
                 let (lo, hi) = problem_bounds[p];
@@ -221,7 +266,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 path_rows.push(rows);
             }
         }
-        // Nonnegativity of virtual controls and slacks.
+    }
+
+    /// The nonnegativity of the virtual controls and slacks; the row count.
+    fn slack_sign_rows<S: Sink>(&self, sink: &mut S, b: &mut Vec<f64>) -> usize {
+        let mut row = b.len();
         for v in self.n_core..self.n_var {
             sink.put(row, v, -1.0);
             b.push(0.0);

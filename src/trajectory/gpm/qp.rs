@@ -37,60 +37,18 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         x: &Iterate<NX, NU>,
         weights: &Weights,
     ) -> Result<(), GpmError> {
-        let (z, nodes) = (&x.z[..], &x.nodes[..]);
         let bounds: Vec<(f64, f64)> = (0..self.np).map(|p| problem.path_bounds(p)).collect();
-        let mut b = Vec::new();
-        let mut q = Vec::new();
         let mut qp = match self.qp.take() {
             Some(qp) => qp,
-            None => {
-                let mut pa = Pattern::default();
-                let mut path_rows = Vec::new();
-                let rows = self.assemble_a(&bounds, z, nodes, &mut pa, &mut b, &mut path_rows);
-                self.path_rows = path_rows;
-                self.n_eq = self.n_dyn
-                    + self
-                        .spec
-                        .initial
-                        .iter()
-                        .filter(|b| matches!(b, Boundary::Fixed(_)))
-                        .count()
-                    + self
-                        .spec
-                        .terminal
-                        .iter()
-                        .filter(|b| matches!(b, Boundary::Fixed(_)))
-                        .count()
-                    + usize::from(matches!(self.spec.final_time, FinalTime::Fixed(_)));
-                self.n_ineq = rows - self.n_eq;
-                let (a_csc, a_map) = pa.compress(rows, self.n_var);
-                let mut pp = Pattern::default();
-                self.assemble_p(problem, x, weights, &mut pp, &mut q);
-                let (p_csc, p_map) = pp.compress(self.n_var, self.n_var);
-                self.notify(ScpEvent::QpStructure {
-                    variables: self.n_var,
-                    rows,
-                    equalities: self.n_eq,
-                    a_nonzeros: a_csc.rowval.len(),
-                    p_nonzeros: p_csc.rowval.len(),
-                });
-                Qp {
-                    solver: None,
-                    a: Values::new(a_map, a_csc.nzval.len()),
-                    p: Values::new(p_map, p_csc.nzval.len()),
-                    a_csc,
-                    p_csc,
-                    q: Vec::new(),
-                    b: Vec::new(),
-                }
-            }
+            None => self.pattern(problem, &bounds, x, weights),
         };
+        let (mut b, mut q) = (Vec::new(), Vec::new());
         let mut fill = Fill {
             slot: &mut qp.a.slot,
             next: 0,
         };
         let mut path_rows = Vec::new();
-        self.assemble_a(&bounds, z, nodes, &mut fill, &mut b, &mut path_rows);
+        self.assemble_a(&bounds, &x.z, &x.nodes, &mut fill, &mut b, &mut path_rows);
         qp.a.scatter();
         let mut fill = Fill {
             slot: &mut qp.p.slot,
@@ -98,7 +56,62 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         };
         self.assemble_p(problem, x, weights, &mut fill, &mut q);
         qp.p.scatter();
-        // Deviation form: b ← b − A z̄_ext, q ← q + P z̄_ext.
+        self.deviation_form(&qp, &x.z, &mut b, &mut q);
+        qp.q = q;
+        qp.b = b;
+        let handed = self.hand_to_clarabel(&mut qp);
+        self.qp = Some(qp);
+        handed
+    }
+
+    /// The subproblem's fixed structure, from the first iterate: the sparsity patterns of A
+    /// and P (explicit zeros kept), the row counts of each cone, the path constraints' rows.
+    fn pattern<P: OptimalControlProblem<NX, NU>>(
+        &mut self,
+        problem: &P,
+        bounds: &[(f64, f64)],
+        x: &Iterate<NX, NU>,
+        weights: &Weights,
+    ) -> Qp {
+        let (mut b, mut q) = (Vec::new(), Vec::new());
+        let mut pa = Pattern::default();
+        let mut path_rows = Vec::new();
+        let rows = self.assemble_a(bounds, &x.z, &x.nodes, &mut pa, &mut b, &mut path_rows);
+        self.path_rows = path_rows;
+        let fixed = |bc: &[Boundary; NX]| {
+            bc.iter()
+                .filter(|b| matches!(b, Boundary::Fixed(_)))
+                .count()
+        };
+        self.n_eq = self.n_dyn
+            + fixed(&self.spec.initial)
+            + fixed(&self.spec.terminal)
+            + usize::from(matches!(self.spec.final_time, FinalTime::Fixed(_)));
+        self.n_ineq = rows - self.n_eq;
+        let (a_csc, a_map) = pa.compress(rows, self.n_var);
+        let mut pp = Pattern::default();
+        self.assemble_p(problem, x, weights, &mut pp, &mut q);
+        let (p_csc, p_map) = pp.compress(self.n_var, self.n_var);
+        self.notify(ScpEvent::QpStructure {
+            variables: self.n_var,
+            rows,
+            equalities: self.n_eq,
+            a_nonzeros: a_csc.rowval.len(),
+            p_nonzeros: p_csc.rowval.len(),
+        });
+        Qp {
+            solver: None,
+            a: Values::new(a_map, a_csc.nzval.len()),
+            p: Values::new(p_map, p_csc.nzval.len()),
+            a_csc,
+            p_csc,
+            q: Vec::new(),
+            b: Vec::new(),
+        }
+    }
+
+    /// b ← b − A z̄_ext, q ← q + P z̄_ext: the subproblem in the step δ.
+    fn deviation_form(&self, qp: &Qp, z: &[f64], b: &mut [f64], q: &mut [f64]) {
         let mut zx = z.to_vec();
         zx[self.n_core..].iter_mut().for_each(|v| *v = 0.0);
         let a = &qp.a_csc;
@@ -120,6 +133,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 }
             }
         }
+    }
+
+    /// Build Clarabel's solver on the first subproblem `qp` (presolve off, explicit zeros kept,
+    /// the settings' tolerances), update its data in place on every later one.
+    fn hand_to_clarabel(&self, qp: &mut Qp) -> Result<(), GpmError> {
         match qp.solver.as_mut() {
             None => {
                 let a_mat = with_values(&qp.a_csc, &qp.a.nz);
@@ -141,7 +159,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     iterative_refinement_abstol: self.settings.qp_refinement_tolerance,
                     ..DefaultSettings::default()
                 };
-                let solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings)
+                let solver = DefaultSolver::new(&p_mat, &qp.q, &a_mat, &qp.b, &cones, settings)
                     .map_err(|e| GpmError::Solver(format!("{e:?}")))?;
                 qp.solver = Some(solver);
             }
@@ -152,13 +170,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 >| { r.map_err(|e| GpmError::Solver(format!("{e:?}"))) };
                 upd(solver.update_A(&qp.a.nz))?;
                 upd(solver.update_P(&qp.p.nz))?;
-                upd(solver.update_q(&q))?;
-                upd(solver.update_b(&b))?;
+                upd(solver.update_q(&qp.q))?;
+                upd(solver.update_b(&qp.b))?;
             }
         }
-        qp.q = q;
-        qp.b = b;
-        self.qp = Some(qp);
         Ok(())
     }
 }
