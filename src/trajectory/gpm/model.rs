@@ -7,7 +7,9 @@
 use super::*;
 
 impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
-    /// Assemble the upper triangle of P and the vector q at z̄.
+    /// Assemble the upper triangle of P and the vector q at z̄: the trust region and the
+    /// penalties, the Mayer term, then at every node its Lagrange term, the Gauss–Newton model
+    /// of its residuals and the Lagrangian's Hessian.
     pub(super) fn assemble_p<P: OptimalControlProblem<NX, NU>, S: Sink>(
         &self,
         problem: &P,
@@ -16,28 +18,50 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         sink: &mut S,
         q: &mut Vec<f64>,
     ) {
-        let (z, nodes, bnd) = (&x.z[..], &x.nodes[..], &x.bnd);
-        let m = self.masks.as_ref().expect("masks detected");
-        let w_tr = weights.trust;
-        let wc = 1.0 / self.spec.cost_scale;
-        let span = self.tf_of(z) - self.spec.t0_s;
-        let vt = self.vt();
         q.clear();
         q.resize(self.n_var, 0.0);
+        self.penalty_terms(x, weights, sink, q);
+        self.mayer_terms(x, sink, q);
+        for seg in &self.segs {
+            for j in 0..seg.tau.len() {
+                self.lagrange_terms(x, seg, j, q);
+                self.lagrange_residual_terms(x, seg, j, sink, q);
+                self.lagrangian_hessian(problem, x, seg, j, weights, sink, q);
+            }
+        }
+    }
+
+    /// The trust region w_tr‖z − z̄‖² on the core variables, the virtual controls' and the
+    /// slacks' ℓ1 weights.
+    fn penalty_terms<S: Sink>(
+        &self,
+        x: &Iterate<NX, NU>,
+        weights: &Weights,
+        sink: &mut S,
+        q: &mut [f64],
+    ) {
+        let w_tr = weights.trust;
         for v in 0..self.n_core {
             sink.put(v, v, 2.0 * w_tr);
-            q[v] = -2.0 * w_tr * z[v];
+            q[v] = -2.0 * w_tr * x.z[v];
         }
         for r in 0..2 * self.n_vc {
             q[self.n_core + r] = weights.row_penalty[r % self.n_vc];
         }
-        for (g, n) in nodes.iter().enumerate() {
+        for (g, n) in x.nodes.iter().enumerate() {
             let w = self.slack_weight_at(n.t);
             for p in 0..self.np {
                 q[self.vslack(g, p)] = w;
             }
         }
-        // Mayer: linear part and Gauss–Newton on residuals.
+    }
+
+    /// Mayer: linear part and Gauss–Newton on residuals.
+    fn mayer_terms<S: Sink>(&self, x: &Iterate<NX, NU>, sink: &mut S, q: &mut [f64]) {
+        let (z, bnd) = (&x.z[..], &x.bnd);
+        let m = self.masks.as_ref().expect("masks detected");
+        let wc = 1.0 / self.spec.cost_scale;
+        let vt = self.vt();
         if self.has_mayer {
             for i in 0..NX {
                 q[self.vb(0, i)] += wc * bnd.phi_x0[i] * self.sx[i];
@@ -61,86 +85,135 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             };
             self.gauss_newton(&vars, self.nmr, &|r| bnd.r[r], &jac, z, wc, sink, q);
         }
-        // Lagrange terms and Lagrangian Hessians at every node.
-        for seg in &self.segs {
-            for j in 0..seg.tau.len() {
-                let g = seg.first + j;
-                let e = &nodes[g];
-                let sj = seg.s_of(j);
-                let w = seg.half * seg.w[j];
-                if self.has_lagrange {
-                    for l in 0..NX {
-                        q[self.vx(g, l)] += wc * w * span * e.lx[l] * self.sx[l];
-                    }
-                    for l in 0..NU {
-                        q[self.vu(g, l)] += wc * w * span * e.lu[l] * self.su[l];
-                    }
-                    q[vt] += wc * w * (e.l + span * e.lt * sj) * self.st;
-                }
-                if self.nlr > 0 {
-                    let mut vars: Vec<usize> = (0..NX)
-                        .filter(|&i| m.rx[i])
-                        .map(|i| self.vx(g, i))
-                        .collect();
-                    vars.extend((0..NU).filter(|&l| m.ru[l]).map(|l| self.vu(g, l)));
-                    if m.rt {
-                        vars.push(vt);
-                    }
-                    // ρ̂ = √(w T) ρ(x, u, t_j) with t_j = t0 + s_j T.
-                    let sq = (w * span).sqrt();
-                    let jac = |r: usize, v: usize| -> f64 {
-                        if v == vt {
-                            (0.5 * (w / span).sqrt() * e.r[r] + sq * e.rt[r] * sj) * self.st
-                        } else if v >= self.vu(g, 0) && v < self.vu(g, 0) + NU {
-                            let l = v - self.vu(g, 0);
-                            sq * e.ru[r][l] * self.su[l]
-                        } else {
-                            let i = v - self.vx(g, 0);
-                            sq * e.rx[r][i] * self.sx[i]
-                        }
-                    };
-                    self.gauss_newton(&vars, self.nlr, &|r| sq * e.r[r], &jac, z, wc, sink, q);
-                }
-                if !self.hess_vars.is_empty() {
-                    let h = match &weights.duals {
-                        Some(y) => {
-                            let mu: [f64; NX] =
-                                std::array::from_fn(|i| -(seg.half / self.sx[i]) * y[g * NX + i]);
-                            let nu: Vec<f64> = (0..self.np)
-                                .map(|p| {
-                                    let (up, lo) = self.path_rows[g * self.np + p];
-                                    up.map_or(0.0, |r| y[r]) - lo.map_or(0.0, |r| y[r])
-                                })
-                                .collect();
-                            let lag_w = if self.has_lagrange {
-                                wc * w * span
-                            } else {
-                                0.0
-                            };
-                            self.node_hessian(problem, e, span, &mu, &nu, lag_w)
-                        }
-                        None => vec![0.0; self.hess_vars.len().pow(2)],
-                    };
-                    let nh = self.hess_vars.len();
-                    let var = |a: usize| {
-                        let v = self.hess_vars[a];
-                        if v < NX {
-                            self.vx(g, v)
-                        } else {
-                            self.vu(g, v - NX)
-                        }
-                    };
-                    // ½(z − z̄)ᵀH(z − z̄): H into P, −H z̄ into q.
-                    for a in 0..nh {
-                        for bb in a..nh {
-                            sink.put(var(a), var(bb), h[a * nh + bb]);
-                        }
-                        let hz: f64 = (0..nh).map(|bb| h[a * nh + bb] * z[var(bb)]).sum();
-                        q[var(a)] -= hz;
-                    }
-                }
-            }
+    }
+
+    /// The linear part of the Lagrange term at Gauss point `j` of `seg`.
+    fn lagrange_terms(&self, x: &Iterate<NX, NU>, seg: &Segment, j: usize, q: &mut [f64]) {
+        if !self.has_lagrange {
+            return;
         }
+        let (g, wc, span, vt) = (
+            seg.first + j,
+            1.0 / self.spec.cost_scale,
+            self.span(x),
+            self.vt(),
+        );
+        let e = &x.nodes[g];
+        let w = seg.half * seg.w[j];
+        for l in 0..NX {
+            q[self.vx(g, l)] += wc * w * span * e.lx[l] * self.sx[l];
+        }
+        for l in 0..NU {
+            q[self.vu(g, l)] += wc * w * span * e.lu[l] * self.su[l];
+        }
+        q[vt] += wc * w * (e.l + span * e.lt * seg.s_of(j)) * self.st;
+    }
+
+    /// Gauss–Newton on the Lagrange residuals at Gauss point `j` of `seg`.
+    fn lagrange_residual_terms<S: Sink>(
+        &self,
+        x: &Iterate<NX, NU>,
+        seg: &Segment,
+        j: usize,
+        sink: &mut S,
+        q: &mut [f64],
+    ) {
+        if self.nlr == 0 {
+            return;
+        }
+        let m = self.masks.as_ref().expect("masks detected");
+        let (g, wc, span, vt) = (
+            seg.first + j,
+            1.0 / self.spec.cost_scale,
+            self.span(x),
+            self.vt(),
+        );
+        let e = &x.nodes[g];
+        let (sj, w) = (seg.s_of(j), seg.half * seg.w[j]);
+        let mut vars: Vec<usize> = (0..NX)
+            .filter(|&i| m.rx[i])
+            .map(|i| self.vx(g, i))
+            .collect();
+        vars.extend((0..NU).filter(|&l| m.ru[l]).map(|l| self.vu(g, l)));
+        if m.rt {
+            vars.push(vt);
+        }
+        // ρ̂ = √(w T) ρ(x, u, t_j) with t_j = t0 + s_j T.
+        let sq = (w * span).sqrt();
+        let jac = |r: usize, v: usize| -> f64 {
+            if v == vt {
+                (0.5 * (w / span).sqrt() * e.r[r] + sq * e.rt[r] * sj) * self.st
+            } else if v >= self.vu(g, 0) && v < self.vu(g, 0) + NU {
+                let l = v - self.vu(g, 0);
+                sq * e.ru[r][l] * self.su[l]
+            } else {
+                let i = v - self.vx(g, 0);
+                sq * e.rx[r][i] * self.sx[i]
+            }
+        };
+        self.gauss_newton(&vars, self.nlr, &|r| sq * e.r[r], &jac, &x.z, wc, sink, q);
+    }
+
+    /// The Lagrangian's Hessian at Gauss point `j` of `seg`, with the last accepted
+    /// subproblem's multipliers (zero before there are any): ½(z − z̄)ᵀH(z − z̄), H into P and
+    /// −H z̄ into q.
+    #[allow(clippy::too_many_arguments)]
+    fn lagrangian_hessian<P: OptimalControlProblem<NX, NU>, S: Sink>(
+        &self,
+        problem: &P,
+        x: &Iterate<NX, NU>,
+        seg: &Segment,
+        j: usize,
+        weights: &Weights,
+        sink: &mut S,
+        q: &mut [f64],
+    ) {
+        if self.hess_vars.is_empty() {
+            return;
+        }
+        let (g, wc, span) = (seg.first + j, 1.0 / self.spec.cost_scale, self.span(x));
+        let e = &x.nodes[g];
+        let w = seg.half * seg.w[j];
+        let h = match &weights.duals {
+            Some(y) => {
+                let mu: [f64; NX] =
+                    std::array::from_fn(|i| -(seg.half / self.sx[i]) * y[g * NX + i]);
+                let nu: Vec<f64> = (0..self.np)
+                    .map(|p| {
+                        let (up, lo) = self.path_rows[g * self.np + p];
+                        up.map_or(0.0, |r| y[r]) - lo.map_or(0.0, |r| y[r])
+                    })
+                    .collect();
+                let lag_w = if self.has_lagrange {
+                    wc * w * span
+                } else {
+                    0.0
+                };
+                self.node_hessian(problem, e, span, &mu, &nu, lag_w)
+            }
+            None => vec![0.0; self.hess_vars.len().pow(2)],
+        };
+        let nh = self.hess_vars.len();
+        let var = |a: usize| {
+            let v = self.hess_vars[a];
+            if v < NX {
+                self.vx(g, v)
+            } else {
+                self.vu(g, v - NX)
+            }
+        };
+        for a in 0..nh {
+            for bb in a..nh {
+                sink.put(var(a), var(bb), h[a * nh + bb]);
+            }
+            let hz: f64 = (0..nh).map(|bb| h[a * nh + bb] * x.z[var(bb)]).sum();
+            q[var(a)] -= hz;
+        }
+    }
+
+    /// The iterate's time span T = t_f − t_0, s.
+    fn span(&self, x: &Iterate<NX, NU>) -> f64 {
+        self.tf_of(&x.z) - self.spec.t0_s
     }
 
     /// Active variables of the node Hessians, from second derivatives at sample points.
