@@ -66,13 +66,50 @@ const MAX_NEWTON_STEPS: usize = 12;
 const NEWTON_FLOOR: f64 = 1e-12;
 
 /// The stabilizing solution P of AᵀP + PA − PBR⁻¹BᵀP + Q = 0 (eq. 26), symmetric, with
-/// A − BR⁻¹BᵀP Hurwitz.
+/// A − BR⁻¹BᵀP Hurwitz: the inputs checked, B whitened by R's Cholesky factor, the sign of
+/// the Hamiltonian, P from its stable invariant subspace, Newton–Kleinman refinement, and
+/// the closed loop and the residual checked.
 pub fn solve_care(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
 ) -> Result<DMatrix<f64>, RiccatiError> {
+    check_inputs(a, b, q, r)?;
+    let b_white = whitened(b, r)?;
+    let g = &b_white * b_white.transpose(); // B R⁻¹ Bᵀ
+    let qs = (q + q.transpose()) * 0.5;
+    let sign = hamiltonian_sign(a, &g, &qs)?;
+    let p = stable_subspace_solution(&sign)?;
+    let p = newton_kleinman(a, &b_white, &g, &qs, p)?;
+    // The solution must stabilize the closed loop.
+    let acl = a - &g * &p;
+    let max_re = acl
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if max_re.is_nan() || max_re >= 0.0 {
+        return Err(RiccatiError::NotStabilizable(format!(
+            "closed loop has an eigenvalue with real part {max_re:e}"
+        )));
+    }
+    let res = care_residual(a, b, q, r, &p);
+    // NaN (a singular R cannot get here) fails too.
+    if res.is_nan() || res > RESIDUAL_TOLERANCE {
+        return Err(RiccatiError::Inaccurate(res));
+    }
+    Ok(p)
+}
+
+/// The shapes agree, every entry is finite, R is positive definite and Q positive
+/// semidefinite (to rounding).
+fn check_inputs(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Result<(), RiccatiError> {
     let n = a.nrows();
     let m = b.ncols();
     if a.ncols() != n || b.nrows() != n || q.shape() != (n, n) || r.shape() != (m, m) {
@@ -89,36 +126,47 @@ pub fn solve_care(
             return Err(RiccatiError::NonFinite(name));
         }
     }
+    if r.clone().cholesky().is_none() {
+        return Err(RiccatiError::RNotPositiveDefinite);
+    }
+    let qs = (q + q.transpose()) * 0.5;
+    let lo = qs
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    if lo < -1e-12 * qs.norm().max(1.0) {
+        return Err(RiccatiError::QIndefinite(lo));
+    }
+    Ok(())
+}
+
+/// B̃ = BL⁻ᵀ with R = LLᵀ, so BR⁻¹Bᵀ = B̃B̃ᵀ: a triangular solve, never R⁻¹, and G
+/// symmetric positive semidefinite by construction however badly conditioned R is.
+fn whitened(b: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
     let r_chol = r
         .clone()
         .cholesky()
         .ok_or(RiccatiError::RNotPositiveDefinite)?;
-    {
-        let qs = (q + q.transpose()) * 0.5;
-        let lo = qs
-            .symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        if lo < -1e-12 * qs.norm().max(1.0) {
-            return Err(RiccatiError::QIndefinite(lo));
-        }
-    }
-    // B̃ = BL⁻ᵀ with R = LLᵀ, so BR⁻¹Bᵀ = B̃B̃ᵀ: a triangular solve, never R⁻¹, and G
-    // symmetric positive semidefinite by construction however badly conditioned R is.
-    let b_white = r_chol
+    Ok(r_chol
         .l()
         .solve_lower_triangular(&b.transpose())
         .ok_or(RiccatiError::RNotPositiveDefinite)?
-        .transpose();
-    let g = &b_white * b_white.transpose(); // B R⁻¹ Bᵀ
-    let qs = (q + q.transpose()) * 0.5;
+        .transpose())
+}
 
-    // Hamiltonian H = [A, −G; −Q, −Aᵀ] and its sign by scaled Newton iteration.
+/// The sign of the Hamiltonian H = [A, −G; −Q, −Aᵀ] by the determinant-scaled Newton
+/// iteration Z ← (cZ + (cZ)⁻¹)/2.
+fn hamiltonian_sign(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    qs: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, RiccatiError> {
+    let n = a.nrows();
     let mut z = DMatrix::<f64>::zeros(2 * n, 2 * n);
     z.view_mut((0, 0), (n, n)).copy_from(a);
-    z.view_mut((0, n), (n, n)).copy_from(&(-&g));
-    z.view_mut((n, 0), (n, n)).copy_from(&(-&qs));
+    z.view_mut((0, n), (n, n)).copy_from(&(-g));
+    z.view_mut((n, 0), (n, n)).copy_from(&(-qs));
     z.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
     let hamiltonian = z.clone();
     let axis = |why: &str| {
@@ -133,7 +181,6 @@ pub fn solve_care(
             "{why}; the nearest eigenvalue has |Re λ| = {near:.1e} ‖H‖"
         ))
     };
-    let mut converged = false;
     let mut last_change = f64::INFINITY;
     for _ in 0..100 {
         let lu = z.clone().lu();
@@ -153,19 +200,21 @@ pub fn solve_care(
             break;
         }
         if change < SIGN_TOLERANCE || (change < SIGN_STAGNATION && change > 0.5 * last_change) {
-            converged = true;
-            break;
+            return Ok(z);
         }
         last_change = change;
     }
-    if !converged {
-        return Err(axis("the Hamiltonian's sign iteration did not converge"));
-    }
-    // (sign(H) + I)[I; P] = 0  ⇒  [W12; W22 + I] P = −[W11 + I; W21].
-    let w11 = z.view((0, 0), (n, n)).into_owned();
-    let w12 = z.view((0, n), (n, n)).into_owned();
-    let w21 = z.view((n, 0), (n, n)).into_owned();
-    let w22 = z.view((n, n), (n, n)).into_owned();
+    Err(axis("the Hamiltonian's sign iteration did not converge"))
+}
+
+/// P from the sign W of the Hamiltonian: (W + I)[I; P] = 0, i.e. [W12; W22 + I] P =
+/// −[W11 + I; W21], solved in least squares and symmetrized.
+fn stable_subspace_solution(w: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
+    let n = w.nrows() / 2;
+    let w11 = w.view((0, 0), (n, n)).into_owned();
+    let w12 = w.view((0, n), (n, n)).into_owned();
+    let w21 = w.view((n, 0), (n, n)).into_owned();
+    let w22 = w.view((n, n), (n, n)).into_owned();
     let eye = DMatrix::<f64>::identity(n, n);
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n)).copy_from(&w12);
@@ -177,22 +226,30 @@ pub fn solve_care(
         .svd(true, true)
         .solve(&rhs, 1e-14)
         .map_err(|e| RiccatiError::NotStabilizable(e.to_string()))?;
-    let mut p = (&p + p.transpose()) * 0.5;
+    Ok((&p + p.transpose()) * 0.5)
+}
 
-    // Newton–Kleinman in correction form: (A − GP)ᵀΔ + Δ(A − GP) = −Res(P), P ← P + Δ.
-    // Solving for the correction rather than for P afresh keeps the residual's own rounding
-    // out of the step; the sign function's P is a few digits short when R is badly
-    // conditioned (cond(R) 1e10 leaves a residual ~1e-3), and Newton recovers them in a few
-    // steps. The iterate with the smallest residual is kept: near the rounding floor a step
-    // can make it worse.
+/// Newton–Kleinman in correction form from `p`: (A − GP)ᵀΔ + Δ(A − GP) = −Res(P), P ← P + Δ.
+/// Solving for the correction rather than for P afresh keeps the residual's own rounding
+/// out of the step; the sign function's P is a few digits short when R is badly
+/// conditioned (cond(R) 1e10 leaves a residual ~1e-3), and Newton recovers them in a few
+/// steps. The iterate with the smallest residual is kept: near the rounding floor a step
+/// can make it worse.
+fn newton_kleinman(
+    a: &DMatrix<f64>,
+    b_white: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    qs: &DMatrix<f64>,
+    mut p: DMatrix<f64>,
+) -> Result<DMatrix<f64>, RiccatiError> {
     let residual_of = |p: &DMatrix<f64>| {
-        let pb = p * &b_white;
-        a.transpose() * p + p * a - &pb * pb.transpose() + &qs
+        let pb = p * b_white;
+        a.transpose() * p + p * a - &pb * pb.transpose() + qs
     };
     let mut res = residual_of(&p);
     let mut best = (res.norm(), p.clone());
     for _ in 0..MAX_NEWTON_STEPS {
-        let acl = a - &g * &p;
+        let acl = a - g * &p;
         let delta = lyapunov(&acl, &(-&res))?;
         let change = delta.norm() / p.norm().max(f64::MIN_POSITIVE);
         p += delta;
@@ -211,25 +268,7 @@ pub fn solve_care(
             break;
         }
     }
-    let p = best.1;
-    // The solution must stabilize the closed loop.
-    let acl = a - &g * &p;
-    let max_re = acl
-        .complex_eigenvalues()
-        .iter()
-        .map(|l| l.re)
-        .fold(f64::NEG_INFINITY, f64::max);
-    if max_re.is_nan() || max_re >= 0.0 {
-        return Err(RiccatiError::NotStabilizable(format!(
-            "closed loop has an eigenvalue with real part {max_re:e}"
-        )));
-    }
-    let res = care_residual(a, b, q, r, &p);
-    // NaN (a singular R cannot get here) fails too.
-    if res.is_nan() || res > RESIDUAL_TOLERANCE {
-        return Err(RiccatiError::Inaccurate(res));
-    }
-    Ok(p)
+    Ok(best.1)
 }
 
 /// Solve AᵀX + XA = C for symmetric X by Bartels–Stewart on the complex Schur form
