@@ -13,17 +13,16 @@ use super::config::FlightConfig;
 use super::gains::{Gains, SharedGains, gains_for};
 use super::limits::CommandLimits;
 use super::outcome::{
-    FlightOutcome, FlightStatus, History, ReplanPath, ReplanRecord, RunningStats, TerminalErrors,
-    error_pct,
+    FlightOutcome, FlightStatus, History, ReplanRecord, RunningStats, TerminalErrors, error_pct,
 };
-use super::replan_policy::{Pending, ReplanPolicy, TrackingError, coefficient_drift};
-use super::replanning::{Asked, replan, target_miss_m};
+use super::replan_policy::{Pending, ReplanPolicy};
+use super::replanning::target_miss_m;
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::FlowInput;
 use crate::estimation::coefficients::navigation_measurement;
-use crate::guidance::{CommandModel, PathGuard, state_error, wrap_pi, yield_to_guard};
+use crate::guidance::{CommandModel, PathGuard, wrap_pi};
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle, altitude_m, dynamic_pressure_pa};
 use nalgebra::SVector;
@@ -31,6 +30,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::time::Instant;
+
+mod guide;
 
 /// The reference being flown, the factors it was planned with and its gains.
 struct Active {
@@ -333,139 +334,6 @@ impl<'a> Loop<'a> {
             f.snapshot_taken = true;
             (f.out.cl_error_100s_pct, f.out.cd_error_100s_pct) =
                 coefficient_errors_pct(&self.v, &f.ukf, &self.cfg.truth_eta, &f.x, f.att_meas[0]);
-        }
-    }
-
-    /// Guidance at its rate: replanning (the policy's triggers, then a pending switch), then
-    /// LQR (eqs. 19–26), M_g = M_ref + ΔU, ΔU = −K ΔX. Some(status) ends the flight.
-    fn guide(
-        &self,
-        f: &mut FlightState,
-        est: &Estimates,
-        lim: &CommandLimits,
-    ) -> Option<FlightStatus> {
-        let (cfg, v) = (self.cfg, self.v);
-        let t = f.t;
-        let x_hat: [f64; 12] =
-            std::array::from_fn(|i| if i < 6 { est.nav[i] } else { f.att_meas[i - 6] });
-        // A replan from the state now, for a switch at `switch_s`: it replaces any pending one.
-        let ask = |f: &mut FlightState, switch_s: f64| {
-            f.pending = replan(
-                cfg,
-                t,
-                &x_hat,
-                &est.eta_hat,
-                &f.ukf.factor_covariance(),
-                &f.active.reference,
-                Asked {
-                    switch_s,
-                    reserve_released: f.policy.reserve_released(),
-                    active_drop_m: f.active.record.map_or(0.0, |i| f.replans[i].aim_drop_m),
-                },
-                &mut f.replans,
-            );
-        };
-        if let Some(switch_s) = f.policy.scheduled(t, cfg.replan.scheduled.as_ref()) {
-            ask(f, switch_s);
-        }
-        // The release replan switches after the event replans' window (their default when
-        // the flight has none).
-        let window_s = cfg.replan.event.unwrap_or_default().window_s;
-        if let Some(switch_s) = f.policy.release(
-            t,
-            est.nav[idx::V],
-            cfg.replan.energy_reserve.as_ref(),
-            cfg.replan.scheduled.as_ref(),
-            window_s,
-        ) {
-            ask(f, switch_s);
-        }
-        if let Some(e) = cfg.replan.event
-            && f.policy.event_check_due(t, &e, f.pending.is_some())
-        {
-            let drift = coefficient_drift(
-                &v,
-                &f.active.reference,
-                t,
-                &f.active.eta,
-                &est.eta_hat,
-                &f.ukf.factor_std(),
-                e.significance,
-            );
-            let remaining_s = f.active.reference.tf_s - t;
-            let x_ref = f.active.reference.state_at(t);
-            let off = TrackingError {
-                altitude_m: est.nav[idx::R] - x_ref[idx::R],
-                speed_mps: est.nav[idx::V] - x_ref[idx::V],
-            };
-            if let Some(switch_s) = f.policy.event_fires(t, &e, remaining_s, drift, off) {
-                ask(f, switch_s);
-            }
-        }
-        if let Some(p) = f.pending.take() {
-            if p.ready(t) {
-                self.switch(f, p, &est.eta_g);
-                if t >= f.active.reference.tf_s - TICK_S {
-                    return Some(FlightStatus::Completed);
-                }
-            } else {
-                f.pending = Some(p);
-            }
-        }
-        let mut x_ref = f.active.reference.state_at(t);
-        let c = &f.cmd_model.state;
-        let x_ref_pm: [f64; 6] = std::array::from_fn(|i| x_ref[i]);
-        let guard = f.guard.update(
-            &v,
-            &est.eta_g,
-            &est.nav,
-            [c[0], c[2]],
-            (&x_ref_pm, [x_ref[idx::ALPHA], x_ref[idx::SIGMA]]),
-            self.guidance_every as f64 * self.dt,
-        );
-        let binds = guard.binds(x_ref[idx::ALPHA], x_ref[idx::SIGMA]) || guard.binds(c[0], c[2]);
-        // Tracking yields to the guard: the LQR tracks the reference's bank and AOA held
-        // within the guard's bounds, so it does not fight the bounded command.
-        (x_ref[idx::ALPHA], x_ref[idx::SIGMA]) =
-            guard.bound_reference(x_ref[idx::ALPHA], x_ref[idx::SIGMA]);
-        let u_ref = f.active.reference.control_at(t);
-        let gain = match f.active.gains.gain(t, &v, &est.eta_g, &f.active.reference) {
-            Ok(g) => g,
-            Err(e) => return Some(FlightStatus::GuidanceFailure(e.to_string())),
-        };
-        let mut dx = state_error(&x_hat, &x_ref);
-        if binds {
-            yield_to_guard(&mut dx);
-        }
-        let du = -(gain * SVector::<f64, 12>::from(dx));
-        f.m_g = std::array::from_fn(|i| {
-            (u_ref[i] + du[i]).clamp(-lim.moment_cap[i], lim.moment_cap[i])
-        });
-        f.cmd_model.moment_n_m = f.m_g;
-        None
-    }
-
-    /// Fly the pending reference from now, with its own gains (no gains: keep the active
-    /// reference, and say so in the replan's record).
-    fn switch(&self, f: &mut FlightState, p: Pending, eta_g: &CoeffFactors) {
-        let t = f.t;
-        let rec = &mut f.replans[p.record];
-        match gains_for(self.cfg, &p.reference, eta_g) {
-            Ok(gains) => {
-                rec.switch_s = t;
-                rec.delay_s = (t - p.switch_s).max(0.0);
-                f.active = Active {
-                    gains,
-                    reference: p.reference,
-                    eta: p.eta,
-                    record: Some(p.record),
-                };
-            }
-            Err(e) => {
-                rec.accepted = false;
-                rec.path = ReplanPath::Kept;
-                rec.note = format!("no gains: {e}");
-            }
         }
     }
 
