@@ -7,16 +7,32 @@ use crate::results::Table;
 use crate::simulation::FlightOutcome;
 use reentry_schema::run as col;
 
-/// The run table of `rows` (columns documented in docs/results.md).
+/// The run table of `rows` (columns documented in docs/results.md): the run's identity and
+/// inputs, its terminal errors, its path figures, its replans, its estimates.
 pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
-    let quantities = campaign.quantities();
-    let limits = campaign.vehicle.limits;
     let mut t = Table::default();
-    let f = |g: &dyn Fn(&FlightOutcome) -> f64| -> Vec<f64> {
-        rows.iter()
-            .map(|r| r.outcome.as_ref().map_or(f64::NAN, g))
-            .collect()
-    };
+    identity_columns(&mut t, campaign, rows);
+    terminal_columns(&mut t, rows);
+    path_columns(&mut t, campaign, rows);
+    replan_columns(&mut t, rows);
+    let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
+    t.f64(col::UKF_CL_ERROR_PCT_100S.name, f(&|o| o.cl_error_100s_pct));
+    t.f64(col::UKF_CD_ERROR_PCT_100S.name, f(&|o| o.cd_error_100s_pct));
+    t.f64(col::RUN_WALL_S.name, f(&|o| o.wall_s));
+    t
+}
+
+/// Each run's value of `g`, NaN for a run without an outcome.
+fn per_run(rows: &[RunRow], g: &dyn Fn(&FlightOutcome) -> f64) -> Vec<f64> {
+    rows.iter()
+        .map(|r| r.outcome.as_ref().map_or(f64::NAN, g))
+        .collect()
+}
+
+/// The run's id, seed, status, success and reason, its dispersed quantities and whether it
+/// had an actuator failure.
+fn identity_columns(t: &mut Table, campaign: &Campaign, rows: &[RunRow]) {
+    let quantities = campaign.quantities();
     t.u64(
         col::RUN_ID.name,
         rows.iter().map(|r| r.inputs.run_id).collect(),
@@ -40,6 +56,11 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
             .map(|r| r.inputs.flight.failure.is_some())
             .collect(),
     );
+}
+
+/// The terminal errors against the active reference's final point and the target miss.
+fn terminal_columns(t: &mut Table, rows: &[RunRow]) {
+    let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
     t.f64(col::FINAL_TIME_S.name, f(&|o| o.end_time_s));
     t.f64(
         col::FINAL_ALTITUDE_ERROR_M.name,
@@ -64,6 +85,13 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
         f(&|o| o.terminal.heading_deg),
     );
     t.f64(col::TARGET_MISS_M.name, f(&|o| o.target_miss_m));
+}
+
+/// The path figures: the maxima of eq. 5's quantities, the time over and the excess of each
+/// limit, the guard's time, the flow-angle figures.
+fn path_columns(t: &mut Table, campaign: &Campaign, rows: &[RunRow]) {
+    let limits = campaign.vehicle.limits;
+    let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
     t.f64(
         col::MAX_HEAT_RATE_W_M2.name,
         f(&|o| o.path.heat_rate_max_w_m2),
@@ -116,6 +144,12 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
         col::ATTITUDE_ERROR_STD_DEG.name,
         f(&|o| o.attitude_error_std_max_deg()),
     );
+}
+
+/// The replans: counts, wall times, iterations, each replan's status, path and wall time, and
+/// the largest path excess a replan started from and planned.
+fn replan_columns(t: &mut Table, rows: &[RunRow]) {
+    let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
     t.f64(col::REPLAN_COUNT.name, f(&|o| o.replans.len() as f64));
     t.f64(col::REPLAN_WALL_S.name, f(&|o| o.replan_wall_s()));
     t.f64(
@@ -174,8 +208,4 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
                 .fold(f64::NAN, f64::max)
         }),
     );
-    t.f64(col::UKF_CL_ERROR_PCT_100S.name, f(&|o| o.cl_error_100s_pct));
-    t.f64(col::UKF_CD_ERROR_PCT_100S.name, f(&|o| o.cd_error_100s_pct));
-    t.f64(col::RUN_WALL_S.name, f(&|o| o.wall_s));
-    t
 }
