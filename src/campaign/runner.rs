@@ -408,15 +408,7 @@ pub fn run_campaign_observed(
     let strata = campaign.strata();
     validate_draws(campaign, opts.shard, strata.as_ref())?;
     let start = std::time::Instant::now();
-    let manifest = Manifest {
-        campaign: campaign.name.clone(),
-        campaign_hash: Campaign::text_hash(text),
-        schema_version: SCHEMA_VERSION,
-        crate_version: crate::VERSION.to_string(),
-        master_seed: campaign.seed,
-        runs: campaign.runs,
-        shard: opts.shard,
-    };
+    let manifest = manifest_of(campaign, text, opts);
     // The directory's checks before the offline solve: a wrong --out costs nothing.
     Dataset::preflight(&opts.out, &manifest, opts.resume)?;
     Dataset::probe_writable(&opts.out, &manifest)?;
@@ -426,39 +418,99 @@ pub fn run_campaign_observed(
         .reference()
         .map_err(|e| CampaignError::Reference(e.to_string()))?;
     let reference_wall_s = t_ref.elapsed().as_secs_f64();
-    let reference = plan.reference;
-    let eta = campaign.mission.eta;
     let mut dataset = Dataset::open(&opts.out, &manifest, text, opts.resume)?;
     let done = dataset.completed_run_ids()?;
-    let todo: Vec<u64> = (0..campaign.runs)
-        .filter(|id| opts.shard.contains(*id) && !done.contains(id))
-        .collect();
-    let in_shard = (0..campaign.runs)
+    let in_shard: Vec<u64> = (0..campaign.runs)
         .filter(|id| opts.shard.contains(*id))
-        .count() as u64;
-    let already = in_shard - todo.len() as u64;
-
+        .collect();
+    let todo: Vec<u64> = in_shard
+        .iter()
+        .copied()
+        .filter(|id| !done.contains(id))
+        .collect();
     // The gain table of the undispersed flight; runs whose dispersions change the vehicle
     // model or the guidance compute their own. A failure here is each run's to report.
-    let shared = SharedGains::new(&campaign.flight, &reference)
+    let shared = SharedGains::new(&campaign.flight, &plan.reference)
         .ok()
         .flatten();
-
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if opts.threads > 0 {
-            b = b.num_threads(opts.threads);
-        }
-        b.build().map_err(|e| CampaignError::Pool(e.to_string()))?
+    let job = Job {
+        campaign,
+        reference: &plan.reference,
+        eta: &campaign.mission.eta,
+        shared: shared.as_ref(),
+        strata: strata.as_ref(),
+        faults: &opts.faults,
     };
+    let pool = thread_pool(opts.threads)?;
+    let mut tally = Tally::default();
+    fly_and_write(&pool, job, &todo, &mut dataset, opts, on_run, &mut tally).map_err(|source| {
+        CampaignError::Write {
+            source,
+            flown: tally.flown,
+            to_fly: todo.len() as u64,
+        }
+    })?;
+    Ok(CampaignSummary {
+        runs_in_shard: in_shard.len() as u64,
+        already_done: (in_shard.len() - todo.len()) as u64,
+        flown: tally.flown,
+        successes: tally.successes,
+        errors: tally.errors,
+        wall_s: start.elapsed().as_secs_f64(),
+        reference_wall_s,
+    })
+}
+
+/// What a campaign's results directory says of it: the campaign, its text's hash, the
+/// versions that write it, its seed, size and shard.
+fn manifest_of(campaign: &Campaign, text: &str, opts: &RunOptions) -> Manifest {
+    Manifest {
+        campaign: campaign.name.clone(),
+        campaign_hash: Campaign::text_hash(text),
+        schema_version: SCHEMA_VERSION,
+        crate_version: crate::VERSION.to_string(),
+        master_seed: campaign.seed,
+        runs: campaign.runs,
+        shard: opts.shard,
+    }
+}
+
+/// The runs' thread pool: `threads` workers, or rayon's default for 0.
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, CampaignError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if threads > 0 {
+        b = b.num_threads(threads);
+    }
+    b.build().map_err(|e| CampaignError::Pool(e.to_string()))
+}
+
+/// The runs flown so far, their successes and errors.
+#[derive(Default)]
+struct Tally {
+    flown: u64,
+    successes: u64,
+    errors: u64,
+}
+
+/// Fly `todo` on `pool` and write the rows as they come, a part of `part_runs` rows at a
+/// time, telling `on_run` of each run. On the first write error or when the observer asks,
+/// the workers start no further run; the runs in flight end, and the complete parts stay
+/// (`--resume` continues from them).
+fn fly_and_write(
+    pool: &rayon::ThreadPool,
+    job: Job<'_>,
+    todo: &[u64],
+    dataset: &mut Dataset,
+    opts: &RunOptions,
+    on_run: &mut dyn FnMut(Progress) -> ControlFlow<()>,
+    tally: &mut Tally,
+) -> Result<(), DatasetError> {
+    let campaign = job.campaign;
+    let part_runs = campaign.output.part_runs;
     let n_todo = todo.len() as u64;
     let (tx, rx) = mpsc::channel::<RunRow>();
-    let part_runs = campaign.output.part_runs;
-    let (mut successes, mut errors, mut flown) = (0u64, 0u64, 0u64);
-    // Set on the first write error or when the observer asks: the workers start no further
-    // run (the complete parts stay; `--resume` continues from them).
     let stop = AtomicBool::new(false);
-    let faults = &opts.faults;
+    let faults = job.faults;
     let mut parts_written = 0usize;
     let mut write = |dataset: &mut Dataset, rows: &[RunRow]| -> Result<(), DatasetError> {
         if faults
@@ -474,28 +526,19 @@ pub fn run_campaign_observed(
         parts_written += 1;
         Ok(())
     };
-    let write_result = std::thread::scope(|scope| -> Result<(), DatasetError> {
+    std::thread::scope(|scope| -> Result<(), DatasetError> {
         let stop = &stop;
-        let job = Job {
-            campaign,
-            reference: &reference,
-            eta: &eta,
-            shared: shared.as_ref(),
-            strata: strata.as_ref(),
-            faults,
-        };
-        let todo = &todo;
-        let producer = scope.spawn(move || fly_in_id_order(&pool, &job, todo, tx, stop));
+        let producer = scope.spawn(move || fly_in_id_order(pool, &job, todo, tx, stop));
         let mut buffer: Vec<RunRow> = Vec::with_capacity(part_runs);
         let mut result = Ok(());
         for row in rx.iter() {
-            flown += 1;
-            successes += row.success as u64;
-            errors += (row.status == RunStatus::Error) as u64;
+            tally.flown += 1;
+            tally.successes += row.success as u64;
+            tally.errors += (row.status == RunStatus::Error) as u64;
             let asked = on_run(Progress {
-                flown,
+                flown: tally.flown,
                 to_fly: n_todo,
-                successes,
+                successes: tally.successes,
                 run_id: row.inputs.run_id,
                 success: row.success,
             });
@@ -504,7 +547,7 @@ pub fn run_campaign_observed(
             }
             buffer.push(row);
             if buffer.len() >= part_runs {
-                result = write(&mut dataset, &buffer);
+                result = write(dataset, &buffer);
                 buffer.clear();
                 if result.is_err() {
                     stop.store(true, Ordering::Relaxed);
@@ -515,24 +558,10 @@ pub fn run_campaign_observed(
         // Dropping the receiver makes the runs in flight end their workers' loops.
         drop(rx);
         if !buffer.is_empty() && result.is_ok() {
-            result = write(&mut dataset, &buffer);
+            result = write(dataset, &buffer);
         }
         let _ = producer.join();
         result
-    });
-    write_result.map_err(|source| CampaignError::Write {
-        source,
-        flown,
-        to_fly: n_todo,
-    })?;
-    Ok(CampaignSummary {
-        runs_in_shard: in_shard,
-        already_done: already,
-        flown,
-        successes,
-        errors,
-        wall_s: start.elapsed().as_secs_f64(),
-        reference_wall_s,
     })
 }
 
