@@ -1,9 +1,10 @@
 //! The crate's shape (docs/architecture.md), checked on its sources: modules import only
 //! what lies before them in the closed loop's data flow (and the simulation no table
-//! writer), no library file grows past 700
-//! lines, the library reads no environment variable, and no function of the command line
-//! (`cli/`) is longer than 60 lines, and the SCP solve is a loop of at most 80. Each rule is a function of the tree it reads, and each is
-//! also fed a planted violation in a temporary tree, where it must object.
+//! writer), no library file grows past 700 lines and no library function past 100, the
+//! library reads no environment variable, no function of the command line (`cli/`) is longer
+//! than 60 lines, and the SCP solve is a loop of at most 80. Each rule is a function of the
+//! tree it reads, and each is also fed a planted violation in a temporary tree, where it must
+//! object.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -212,6 +213,12 @@ fn the_scp_solve_is_a_loop_of_at_most_80_lines() {
     let text = std::fs::read_to_string(root().join("src/trajectory/gpm/scp.rs")).unwrap();
     let n = solve_lines(&text).unwrap();
     assert!(n <= 80, "Gpm::solve has {n} lines");
+}
+
+#[test]
+fn no_library_function_is_longer_than_100_lines() {
+    let long = long_functions(&root().join("src"), 100);
+    assert!(long.is_empty(), "{long:#?}");
 }
 
 #[test]

@@ -80,14 +80,8 @@ const DRAW_SIGMAS: f64 = 9.0;
 impl Distribution {
     /// Check the parameters; the error names the field under `path`.
     pub fn validate(&self, path: &str) -> Result<(), Invalid> {
-        let bad = |field: &str, msg: &str| Err(Invalid::new(format!("{path}.{field}"), msg));
-        let finite = |field: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                bad(field, "must be a finite number")
-            }
-        };
+        let bad = |field: &str, msg: &str| refuse(path, field, msg);
+        let finite = |field: &str, v: f64| require_finite_at(path, field, v);
         match self {
             Distribution::Fixed { value } => finite("value", *value),
             Distribution::Normal { mean, sigma } => {
@@ -107,29 +101,7 @@ impl Distribution {
                 sigma,
                 low,
                 high,
-            } => {
-                for (f, v) in [
-                    ("mean", mean),
-                    ("sigma", sigma),
-                    ("low", low),
-                    ("high", high),
-                ] {
-                    finite(f, *v)?;
-                }
-                if *sigma <= 0.0 {
-                    return bad("sigma", "must be > 0");
-                }
-                if low >= high {
-                    return bad("low", "must be below high");
-                }
-                // The kept mass must not vanish numerically.
-                let n = std_normal();
-                let mass = n.cdf((high - mean) / sigma) - n.cdf((low - mean) / sigma);
-                if mass < 1e-9 {
-                    return bad("low", "the interval [low, high] holds no probability");
-                }
-                Ok(())
-            }
+            } => check_truncated_normal(path, *mean, *sigma, *low, *high),
             Distribution::Uniform { low, high } => {
                 finite("low", *low)?;
                 finite("high", *high)?;
@@ -162,24 +134,7 @@ impl Distribution {
                 Ok(())
             }
             Distribution::Choice { values, weights } => {
-                if values.is_empty() {
-                    return bad("values", "must not be empty");
-                }
-                for v in values {
-                    finite("values", *v)?;
-                }
-                if let Some(w) = weights {
-                    if w.len() != values.len() {
-                        return bad("weights", "must have as many entries as values");
-                    }
-                    if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-                        return bad("weights", "must be finite and ≥ 0");
-                    }
-                    if w.iter().sum::<f64>() <= 0.0 {
-                        return bad("weights", "must not all be 0");
-                    }
-                }
-                Ok(())
+                check_choice(path, values, weights.as_deref())
             }
         }
     }
@@ -451,4 +406,127 @@ pub fn lhs_permutation(master: u64, runs: u64, name: &str) -> Vec<u64> {
         perm.swap(i, j);
     }
     perm
+}
+
+/// The error of `path.field`: `msg`.
+fn refuse(path: &str, field: &str, msg: &str) -> Result<(), Invalid> {
+    Err(Invalid::new(format!("{path}.{field}"), msg))
+}
+
+/// `v` finite, else the error of `path.field`.
+fn require_finite_at(path: &str, field: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        refuse(path, field, "must be a finite number")
+    }
+}
+
+/// A truncated normal: finite parameters, σ > 0, low < high, and an interval that holds a
+/// probability the draws can see.
+fn check_truncated_normal(
+    path: &str,
+    mean: f64,
+    sigma: f64,
+    low: f64,
+    high: f64,
+) -> Result<(), Invalid> {
+    for (f, v) in [
+        ("mean", mean),
+        ("sigma", sigma),
+        ("low", low),
+        ("high", high),
+    ] {
+        require_finite_at(path, f, v)?;
+    }
+    if sigma <= 0.0 {
+        return refuse(path, "sigma", "must be > 0");
+    }
+    if low >= high {
+        return refuse(path, "low", "must be below high");
+    }
+    // The kept mass must not vanish numerically.
+    let n = std_normal();
+    let mass = n.cdf((high - mean) / sigma) - n.cdf((low - mean) / sigma);
+    if mass < 1e-9 {
+        return refuse(path, "low", "the interval [low, high] holds no probability");
+    }
+    Ok(())
+}
+
+/// A choice: some finite values, and weights (if any) one per value, finite, ≥ 0, not all 0.
+fn check_choice(path: &str, values: &[f64], weights: Option<&[f64]>) -> Result<(), Invalid> {
+    if values.is_empty() {
+        return refuse(path, "values", "must not be empty");
+    }
+    for v in values {
+        require_finite_at(path, "values", *v)?;
+    }
+    if let Some(w) = weights {
+        if w.len() != values.len() {
+            return refuse(path, "weights", "must have as many entries as values");
+        }
+        if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return refuse(path, "weights", "must be finite and ≥ 0");
+        }
+        if w.iter().sum::<f64>() <= 0.0 {
+            return refuse(path, "weights", "must not all be 0");
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn refused(d: Distribution) -> (String, String) {
+        let e = d.validate("dispersions.x").unwrap_err();
+        (e.path, e.message)
+    }
+
+    #[test]
+    fn a_bad_distribution_is_refused_naming_its_field() {
+        let tn = |mean, sigma, low, high| Distribution::TruncatedNormal {
+            mean,
+            sigma,
+            low,
+            high,
+        };
+        assert!(tn(1.0, 0.05, 0.7, 1.3).validate("d").is_ok());
+        assert_eq!(
+            refused(tn(1.0, f64::NAN, 0.7, 1.3)).0,
+            "dispersions.x.sigma"
+        );
+        assert_eq!(refused(tn(1.0, 0.0, 0.7, 1.3)).0, "dispersions.x.sigma");
+        assert_eq!(refused(tn(1.0, 0.05, 1.3, 0.7)).0, "dispersions.x.low");
+        // 20σ above the mean the interval holds no probability a draw can see.
+        let (path, message) = refused(tn(0.0, 0.05, 1.0, 2.0));
+        assert_eq!(path, "dispersions.x.low");
+        assert!(message.contains("no probability"), "{message}");
+        let choice =
+            |values: Vec<f64>, weights: Option<Vec<f64>>| Distribution::Choice { values, weights };
+        assert!(
+            choice(vec![1.0, 2.0], Some(vec![1.0, 3.0]))
+                .validate("d")
+                .is_ok()
+        );
+        assert_eq!(refused(choice(vec![], None)).0, "dispersions.x.values");
+        assert_eq!(
+            refused(choice(vec![1.0, f64::INFINITY], None)).0,
+            "dispersions.x.values"
+        );
+        assert_eq!(
+            refused(choice(vec![1.0], Some(vec![1.0, 2.0]))).0,
+            "dispersions.x.weights"
+        );
+        assert_eq!(
+            refused(choice(vec![1.0, 2.0], Some(vec![0.0, 0.0]))).0,
+            "dispersions.x.weights"
+        );
+        assert_eq!(
+            refused(Distribution::Bernoulli { p: 1.5 }).0,
+            "dispersions.x.p"
+        );
+    }
 }

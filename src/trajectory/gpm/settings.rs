@@ -1,6 +1,8 @@
 //! The SCP method's settings: tolerances, weights and every heuristic of the iteration, each
 //! named, documented and range-checked.
 
+use crate::config::{Invalid, require_nonnegative, require_positive, require_within};
+
 /// Settings of the sequential convex solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScpSettings {
@@ -125,8 +127,14 @@ impl ScpSettings {
     /// Every setting within its range: positive weights and tolerances, 0 < accept_ratio ≤
     /// shrink_ratio ≤ expand_ratio < 1, trust factors on the right side of 1, bounded
     /// iteration counts.
-    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
-        use crate::config::{Invalid, require_nonnegative, require_positive, require_within};
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.counts_in_range()?;
+        self.magnitudes_in_range()?;
+        self.ratios_in_order()
+    }
+
+    /// The iteration counts and the stall window.
+    fn counts_in_range(&self) -> Result<(), Invalid> {
         if self.max_iterations == 0 || self.max_iterations > 100_000 {
             return Err(Invalid::new(
                 "max_iterations",
@@ -139,6 +147,12 @@ impl ScpSettings {
         if self.stall_window == 0 {
             return Err(Invalid::new("stall_window", "must be at least 1"));
         }
+        Ok(())
+    }
+
+    /// Weights and tolerances positive, the prediction and improvement floors nonnegative,
+    /// the time limit positive.
+    fn magnitudes_in_range(&self) -> Result<(), Invalid> {
         for (name, v) in [
             ("trust_weight", self.trust_weight),
             ("virtual_control_weight", self.virtual_control_weight),
@@ -175,6 +189,13 @@ impl ScpSettings {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// 0 < accept_ratio ≤ shrink_ratio ≤ expand_ratio < 1, the trust and penalty factors on
+    /// the right side of 1, the trust weight within its bounds, the penalty floor below its
+    /// cap.
+    fn ratios_in_order(&self) -> Result<(), Invalid> {
         require_within(
             "accept_ratio",
             self.accept_ratio,
