@@ -171,26 +171,16 @@ pub mod history {
     pub const FACTORS: [Column; 6] = [ETA_D0, ETA_D1, ETA_D2, ETA_L0, ETA_L1, ETA_L2];
 }
 
-/// `reference.parquet`: a planned reference at its boundary and collocation points.
+/// `reference.parquet`: a planned reference at its boundary and collocation points. Its states
+/// are the history's columns (one name per quantity); the radius, the moments and the path
+/// quantities of the plan are its own.
 pub mod reference {
+    use super::history as h;
     use crate::run::{Column, Kind};
 
     columns! {
-        COLUMNS;
-        T_S: F64 = "t_s", "time, s";
+        OWN;
         R_M: F64 = "r_m", "radius, m";
-        ALTITUDE_M: F64 = "altitude_m", "altitude, m";
-        LONGITUDE_DEG: F64 = "longitude_deg", "longitude θ, deg";
-        LATITUDE_DEG: F64 = "latitude_deg", "latitude φ, deg";
-        SPEED_MPS: F64 = "speed_mps", "speed, m/s";
-        FLIGHT_PATH_DEG: F64 = "flight_path_deg", "flight-path angle γ, deg";
-        HEADING_DEG: F64 = "heading_deg", "heading ψ, deg";
-        ALPHA_DEG: F64 = "alpha_deg", "angle of attack, deg";
-        BETA_DEG: F64 = "beta_deg", "sideslip, deg";
-        BANK_DEG: F64 = "bank_deg", "bank angle, deg";
-        OMEGA_X_DEG_S: F64 = "omega_x_deg_s", "body rate about x, deg/s";
-        OMEGA_Y_DEG_S: F64 = "omega_y_deg_s", "body rate about y, deg/s";
-        OMEGA_Z_DEG_S: F64 = "omega_z_deg_s", "body rate about z, deg/s";
         MOMENT_X_N_M: F64 = "moment_x_n_m", "planned moment about x, N·m";
         MOMENT_Y_N_M: F64 = "moment_y_n_m", "planned moment about y, N·m";
         MOMENT_Z_N_M: F64 = "moment_z_n_m", "planned moment about z, N·m";
@@ -199,25 +189,52 @@ pub mod reference {
         LOAD_FACTOR: F64 = "load_factor", "load factor";
     }
 
+    pub use h::{ALTITUDE_M, T_S};
+
     /// The 12 states in the model's order (eq. 21): the radius in m, the angles and rates in
     /// degrees.
     pub const STATES: [Column; 12] = [
         R_M,
-        LONGITUDE_DEG,
-        LATITUDE_DEG,
-        SPEED_MPS,
-        FLIGHT_PATH_DEG,
-        HEADING_DEG,
-        ALPHA_DEG,
-        BETA_DEG,
-        BANK_DEG,
-        OMEGA_X_DEG_S,
-        OMEGA_Y_DEG_S,
-        OMEGA_Z_DEG_S,
+        h::LONGITUDE_DEG,
+        h::LATITUDE_DEG,
+        h::SPEED_MPS,
+        h::FLIGHT_PATH_DEG,
+        h::HEADING_DEG,
+        h::ALPHA_DEG,
+        h::BETA_DEG,
+        h::BANK_DEG,
+        h::OMEGA_X_DEG_S,
+        h::OMEGA_Y_DEG_S,
+        h::OMEGA_Z_DEG_S,
     ];
 
     /// The planned moments.
     pub const MOMENTS: [Column; 3] = [MOMENT_X_N_M, MOMENT_Y_N_M, MOMENT_Z_N_M];
+
+    /// The columns in file order: time, radius, altitude, the other states, the moments, the
+    /// path quantities.
+    pub const COLUMNS: &[Column] = &[
+        T_S,
+        R_M,
+        ALTITUDE_M,
+        h::LONGITUDE_DEG,
+        h::LATITUDE_DEG,
+        h::SPEED_MPS,
+        h::FLIGHT_PATH_DEG,
+        h::HEADING_DEG,
+        h::ALPHA_DEG,
+        h::BETA_DEG,
+        h::BANK_DEG,
+        h::OMEGA_X_DEG_S,
+        h::OMEGA_Y_DEG_S,
+        h::OMEGA_Z_DEG_S,
+        MOMENT_X_N_M,
+        MOMENT_Y_N_M,
+        MOMENT_Z_N_M,
+        HEAT_RATE_W_M2,
+        DYNAMIC_PRESSURE_PA,
+        LOAD_FACTOR,
+    ];
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ macro_rules! columns {
             #[doc = $doc]
             pub const $id: Column = Column { name: $name, kind: Kind::$kind, doc: $doc };
         )+
-        /// These columns, in file order.
+        /// These columns, in the order declared.
         pub const $list: &[Column] = &[$($id),+];
     };
 }
