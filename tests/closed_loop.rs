@@ -118,7 +118,7 @@ fn a_flights_tables_have_the_schemas_columns() {
     let (reference, _) = reentry::trajectory::mission::reference_table(&c.mission, plan);
     assert_eq!(
         names(&reference),
-        schema(reentry_schema::flight::reference::COLUMNS)
+        schema(&reentry_schema::flight::reference::COLUMNS)
     );
 }
 

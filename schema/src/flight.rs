@@ -213,28 +213,23 @@ pub mod reference {
 
     /// The columns in file order: time, radius, altitude, the other states, the moments, the
     /// path quantities.
-    pub const COLUMNS: &[Column] = &[
-        T_S,
-        R_M,
-        ALTITUDE_M,
-        h::LONGITUDE_DEG,
-        h::LATITUDE_DEG,
-        h::SPEED_MPS,
-        h::FLIGHT_PATH_DEG,
-        h::HEADING_DEG,
-        h::ALPHA_DEG,
-        h::BETA_DEG,
-        h::BANK_DEG,
-        h::OMEGA_X_DEG_S,
-        h::OMEGA_Y_DEG_S,
-        h::OMEGA_Z_DEG_S,
-        MOMENT_X_N_M,
-        MOMENT_Y_N_M,
-        MOMENT_Z_N_M,
-        HEAT_RATE_W_M2,
-        DYNAMIC_PRESSURE_PA,
-        LOAD_FACTOR,
-    ];
+    pub const COLUMNS: [Column; 20] = {
+        let mut c = [T_S; 20];
+        c[1] = R_M;
+        c[2] = ALTITUDE_M;
+        let mut i = 1;
+        while i < 12 {
+            c[2 + i] = STATES[i];
+            i += 1;
+        }
+        c[14] = MOMENTS[0];
+        c[15] = MOMENTS[1];
+        c[16] = MOMENTS[2];
+        c[17] = HEAT_RATE_W_M2;
+        c[18] = DYNAMIC_PRESSURE_PA;
+        c[19] = LOAD_FACTOR;
+        c
+    };
 }
 
 #[cfg(test)]
@@ -247,7 +242,7 @@ mod tests {
             summary::COLUMNS,
             replans::COLUMNS,
             history::COLUMNS,
-            reference::COLUMNS,
+            &reference::COLUMNS,
         ] {
             let mut names: Vec<&str> = list.iter().map(|c| c.name).collect();
             let n = names.len();
