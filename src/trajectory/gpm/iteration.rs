@@ -82,7 +82,7 @@ pub(super) struct Trial<const NX: usize, const NU: usize> {
     pub predicted: f64,
     /// Actual over predicted reduction.
     pub ratio: f64,
-    /// Largest scaled step over the core variables.
+    /// Largest scaled step over the core variables, once the trial is final.
     pub step: f64,
     /// ℓ1 norm of the subproblem's virtual control.
     pub virtual_control: f64,
@@ -243,7 +243,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     /// Second-order correction against the Maratos effect: when the curvature of the
     /// constraints spoils the step, re-solve with the constraints shifted by their
     /// second-order residual at the trial point (same matrices, new b), and take the
-    /// corrected point if its merit is lower. Then measure the step.
+    /// corrected point if its merit is lower.
     pub(super) fn correct<P: OptimalControlProblem<NX, NU>>(
         &mut self,
         problem: &P,
@@ -272,10 +272,14 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 }
             }
         }
-        trial.step = (0..self.n_core)
-            .map(|i| (trial.point.z[i] - x.z[i]).abs())
-            .fold(0.0, f64::max);
         Ok(())
+    }
+
+    /// The largest scaled step from `x` to `to` over the core variables.
+    pub(super) fn step_length(&self, x: &Iterate<NX, NU>, to: &Iterate<NX, NU>) -> f64 {
+        (0..self.n_core)
+            .map(|i| (to.z[i] - x.z[i]).abs())
+            .fold(0.0, f64::max)
     }
 
     /// Whether iteration `it` takes the trial step. The first step is always taken: it is

@@ -45,6 +45,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             };
             let mut trial = self.trial(problem, it, &x, &sub, &w);
             self.correct(problem, &x, &sub, &mut trial, &w)?;
+            trial.step = self.step_length(&x, &trial.point);
             let accepted = self.judge(it, &x, &trial);
             run.history.push(self.log(&trial, &sub, &w, accepted));
             if !accepted {
