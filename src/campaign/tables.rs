@@ -9,75 +9,97 @@ use crate::trajectory::replan::Recovery;
 use reentry_schema::flight::{replans as rp, summary as sm};
 use reentry_schema::run::Column;
 
+/// One value as a one-row f64 column `c` of `t`.
+fn one(t: &mut Table, c: Column, x: f64) {
+    t.f64(c.name, vec![x]);
+}
+
 /// The one-row summary of `o` ([`reentry_schema::flight::summary::COLUMNS`]).
 pub fn summary_table(o: &FlightOutcome) -> Table {
     let mut t = Table::default();
-    let mut f = |c: Column, x: f64| {
-        t.f64(c.name, vec![x]);
-    };
-    f(sm::END_TIME_S, o.end_time_s);
-    f(sm::REFERENCE_FINAL_TIME_S, o.reference_final_time_s);
+    one(&mut t, sm::END_TIME_S, o.end_time_s);
+    one(&mut t, sm::REFERENCE_FINAL_TIME_S, o.reference_final_time_s);
     t.str(sm::STATUS.name, vec![o.status.as_str().to_string()]);
     t.str(sm::REASON.name, vec![o.status.reason()]);
-    let mut f = |c: Column, x: f64| {
-        t.f64(c.name, vec![x]);
-    };
     let e = &o.terminal;
-    f(sm::TERMINAL_ALTITUDE_ERROR_M, e.altitude_m);
-    f(sm::TERMINAL_POSITION_ERROR_M, e.position_m);
-    f(sm::TERMINAL_SPEED_ERROR_MPS, e.speed_mps);
-    f(sm::TERMINAL_FLIGHT_PATH_ERROR_DEG, e.flight_path_deg);
-    f(sm::TERMINAL_HEADING_ERROR_DEG, e.heading_deg);
-    f(sm::TARGET_MISS_M, o.target_miss_m);
+    one(&mut t, sm::TERMINAL_ALTITUDE_ERROR_M, e.altitude_m);
+    one(&mut t, sm::TERMINAL_POSITION_ERROR_M, e.position_m);
+    one(&mut t, sm::TERMINAL_SPEED_ERROR_MPS, e.speed_mps);
+    one(
+        &mut t,
+        sm::TERMINAL_FLIGHT_PATH_ERROR_DEG,
+        e.flight_path_deg,
+    );
+    one(&mut t, sm::TERMINAL_HEADING_ERROR_DEG, e.heading_deg);
+    one(&mut t, sm::TARGET_MISS_M, o.target_miss_m);
     let p = &o.path;
-    f(sm::HEAT_RATE_MAX_W_M2, p.heat_rate_max_w_m2);
-    f(sm::DYNAMIC_PRESSURE_MAX_PA, p.dynamic_pressure_max_pa);
-    f(sm::LOAD_FACTOR_MAX, p.load_factor_max);
-    f(sm::HEAT_RATE_OVER_S, p.heat_rate_over_s);
-    f(sm::DYNAMIC_PRESSURE_OVER_S, p.dynamic_pressure_over_s);
-    f(sm::LOAD_FACTOR_OVER_S, p.load_factor_over_s);
-    f(sm::ALPHA_OVER_S, p.alpha_over_s);
-    f(sm::BETA_OVER_S, p.beta_over_s);
-    f(sm::BANK_OVER_S, p.bank_over_s);
-    f(sm::ALPHA_MIN_DEG, p.alpha_min_rad.to_degrees());
-    f(sm::ALPHA_MAX_DEG, p.alpha_max_rad.to_degrees());
-    f(sm::BETA_MAX_ABS_DEG, p.beta_max_abs_rad.to_degrees());
-    f(sm::BANK_MAX_ABS_DEG, p.bank_max_abs_rad.to_degrees());
+    one(&mut t, sm::HEAT_RATE_MAX_W_M2, p.heat_rate_max_w_m2);
+    one(
+        &mut t,
+        sm::DYNAMIC_PRESSURE_MAX_PA,
+        p.dynamic_pressure_max_pa,
+    );
+    one(&mut t, sm::LOAD_FACTOR_MAX, p.load_factor_max);
+    one(&mut t, sm::HEAT_RATE_OVER_S, p.heat_rate_over_s);
+    one(
+        &mut t,
+        sm::DYNAMIC_PRESSURE_OVER_S,
+        p.dynamic_pressure_over_s,
+    );
+    one(&mut t, sm::LOAD_FACTOR_OVER_S, p.load_factor_over_s);
+    one(&mut t, sm::ALPHA_OVER_S, p.alpha_over_s);
+    one(&mut t, sm::BETA_OVER_S, p.beta_over_s);
+    one(&mut t, sm::BANK_OVER_S, p.bank_over_s);
+    one(&mut t, sm::ALPHA_MIN_DEG, p.alpha_min_rad.to_degrees());
+    one(&mut t, sm::ALPHA_MAX_DEG, p.alpha_max_rad.to_degrees());
+    one(
+        &mut t,
+        sm::BETA_MAX_ABS_DEG,
+        p.beta_max_abs_rad.to_degrees(),
+    );
+    one(
+        &mut t,
+        sm::BANK_MAX_ABS_DEG,
+        p.bank_max_abs_rad.to_degrees(),
+    );
     for (i, (std, max)) in sm::ATTITUDE_ERRORS.into_iter().enumerate() {
-        f(std, o.attitude_error_std_deg[i]);
-        f(max, o.attitude_error_max_deg[i]);
+        one(&mut t, std, o.attitude_error_std_deg[i]);
+        one(&mut t, max, o.attitude_error_max_deg[i]);
     }
-    f(sm::CL_ERROR_100S_PCT, o.cl_error_100s_pct);
-    f(sm::CD_ERROR_100S_PCT, o.cd_error_100s_pct);
-    f(sm::CL_ERROR_END_PCT, o.cl_error_end_pct);
-    f(sm::CD_ERROR_END_PCT, o.cd_error_end_pct);
+    one(&mut t, sm::CL_ERROR_100S_PCT, o.cl_error_100s_pct);
+    one(&mut t, sm::CD_ERROR_100S_PCT, o.cd_error_100s_pct);
+    one(&mut t, sm::CL_ERROR_END_PCT, o.cl_error_end_pct);
+    one(&mut t, sm::CD_ERROR_END_PCT, o.cd_error_end_pct);
     let truth = o.truth_eta.to_array();
     for (i, (estimate, truth_col)) in sm::FACTORS.into_iter().enumerate() {
-        f(estimate, o.eta_estimate[i]);
-        f(truth_col, truth[i]);
+        one(&mut t, estimate, o.eta_estimate[i]);
+        one(&mut t, truth_col, truth[i]);
     }
     let r = &o.replans;
-    f(sm::REPLAN_COUNT, r.len() as f64);
-    f(
+    one(&mut t, sm::REPLAN_COUNT, r.len() as f64);
+    one(
+        &mut t,
         sm::REPLANS_ACCEPTED,
         r.iter().filter(|r| r.accepted).count() as f64,
     );
-    f(sm::REPLAN_WALL_S, o.replan_wall_s());
-    f(
+    one(&mut t, sm::REPLAN_WALL_S, o.replan_wall_s());
+    one(
+        &mut t,
         sm::REPLAN_ITERATIONS,
         r.iter().map(|r| r.iterations as f64).sum(),
     );
-    f(
+    one(
+        &mut t,
         sm::REPLAN_DELAY_S,
         r.iter()
             .map(|r| r.delay_s)
             .fold(0.0, |a, b| if b.is_nan() { a } else { a + b }),
     );
-    f(sm::FILTER_REJECTED, o.filter_rejected as f64);
-    f(sm::COMMAND_RESEEDS, o.command_reseeds as f64);
-    f(sm::COMMAND_LIMITED_S, o.command_limited_s);
-    f(sm::PATH_GUARD_S, o.path_guard_s);
-    f(sm::WALL_S, o.wall_s);
+    one(&mut t, sm::FILTER_REJECTED, o.filter_rejected as f64);
+    one(&mut t, sm::COMMAND_RESEEDS, o.command_reseeds as f64);
+    one(&mut t, sm::COMMAND_LIMITED_S, o.command_limited_s);
+    one(&mut t, sm::PATH_GUARD_S, o.path_guard_s);
+    one(&mut t, sm::WALL_S, o.wall_s);
     t
 }
 

@@ -91,8 +91,8 @@ pub struct ProblemSpec<const NX: usize, const NU: usize> {
     pub cost_scale: f64,
     /// Recovery window of the path constraints, s from t0 (0: none). At collocation points
     /// within it a path constraint is elastic: its violation is still penalized in the merit
-    /// and in every subproblem (the same exact ℓ1 penalty as everywhere, so a solution
-    /// violates it only where it cannot do otherwise), but it does not count against
+    /// and in every subproblem (an ℓ1 penalty weighted by `ScpSettings::recovery_weight`,
+    /// lighter than the slack weight outside the window), but it does not count against
     /// feasibility. A problem that starts at or beyond a path limit, as an online replan of a
     /// dispersed flight can, is then well posed: the excess it cannot undo is admitted, and
     /// the limit holds again after the window.
