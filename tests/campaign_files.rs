@@ -58,6 +58,8 @@ fn planner_settings_out_of_range_are_named() {
         ("flight.replan.planner", "time_limit_s", "0.0"),
         ("flight.replan.planner", "stall_after", "1"),
         ("flight.replan.planner", "segments", "0"),
+        ("flight.replan.planner", "virtual_control_cap", "10.0"),
+        ("flight.replan.planner", "miss_tolerance_m", "-1.0"),
     ] {
         let text = format!("{base}[{table}]\n{key} = {value}\n");
         let e = Campaign::from_toml("c.toml", &text).expect_err(&text);

@@ -332,7 +332,7 @@ fn scp_settings_out_of_range_are_refused_naming_the_setting() {
     assert!(ScpSettings::default().validate().is_ok());
     let (spec, _) = brachistochrone_spec(2.0, 2.0, 6.0);
     let mesh = Mesh::uniform(4, 8);
-    let cases: [(&str, ScpSettings); 8] = [
+    let cases: [(&str, ScpSettings); 10] = [
         (
             "max_iterations",
             ScpSettings {
@@ -386,6 +386,20 @@ fn scp_settings_out_of_range_are_refused_naming_the_setting() {
             "cost_tolerance",
             ScpSettings {
                 cost_tolerance: -1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "virtual_control_cap",
+            ScpSettings {
+                virtual_control_cap: 10.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "residual_tolerance",
+            ScpSettings {
+                residual_tolerance: f64::NAN,
                 ..Default::default()
             },
         ),

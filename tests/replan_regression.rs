@@ -252,3 +252,66 @@ fn late_replans_converge_on_a_mesh_sized_to_their_horizon() {
         .collect();
     assert!(faults.is_empty(), "{faults:#?}");
 }
+
+/// Three event replans whose target lies out of reach by 0.5–1.4 km, from flights of the
+/// dispersion campaign's lowest lift-to-drag ratios (runs 53, 294 and 590 of seed 20261213,
+/// captured with `capture_replans … ids=53,294,590`; tests/data/README.md), with the nearest
+/// reachable plan of each found independently: the same problem collocated on 15 × 6
+/// Legendre–Gauss points and solved by CasADi + IPOPT (`analysis/peer_replan.py`).
+fn out_of_reach_problems() -> Vec<(String, ReplanProblem, f64)> {
+    let peer_miss_m = [916.0, 1398.7, 497.5];
+    named_problems(include_str!("data/out_of_reach_replans.jsonl"))
+        .into_iter()
+        .zip(peer_miss_m)
+        .map(|((name, p), m)| (name, p, m))
+        .collect()
+}
+
+/// J_GPM2 is a least-squares miss: with its target out of reach its optimum is the nearest
+/// reachable plan, and the planner must converge there. Under the default cap of the
+/// dynamics rows' penalty weights (1e2) each of these stalls 50–60 m from the target with
+/// defects the cap makes cheaper than the miss; with the cap at 1e4 and the convergence test
+/// on the miss itself (1 m an iteration) each converges onto the plan the independent solve
+/// found, within 1 % (the meshes differ).
+#[test]
+fn a_target_out_of_reach_converges_onto_the_nearest_reachable_plan() {
+    let margins = PlannerSettings {
+        heat_rate_margin: 0.12,
+        dynamic_pressure_margin: 0.12,
+        qp_tolerance: 1e-4,
+        ..PlannerSettings::online()
+    };
+    let reaching = PlannerSettings {
+        virtual_control_cap: 1e4,
+        miss_tolerance_m: 1.0,
+        ..margins
+    };
+    let set = out_of_reach_problems();
+    assert_eq!(set.len(), 3);
+    let faults: Vec<String> = set
+        .par_iter()
+        .flat_map(|(name, p, peer_m)| {
+            let mut faults = Vec::new();
+            let capped = p.solve(&margins).expect("solves");
+            let sol = &capped.plan.reference;
+            let miss = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
+            if sol.status == Status::Converged || miss > 100.0 {
+                faults.push(format!("{name}, cap 1e2: {:?} {miss:.1} m", sol.status));
+            }
+            let r = p.solve(&reaching).expect("solves");
+            let sol = &r.plan.reference;
+            let miss = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
+            if sol.status != Status::Converged
+                || sol.max_defect > reaching.defect_tolerance
+                || (miss - peer_m).abs() > 0.01 * peer_m
+            {
+                faults.push(format!(
+                    "{name}, cap 1e4: {:?} {miss:.1} m (peer {peer_m} m), defect {:.1e}",
+                    sol.status, sol.max_defect
+                ));
+            }
+            faults
+        })
+        .collect();
+    assert!(faults.is_empty(), "{faults:#?}");
+}

@@ -133,6 +133,12 @@ pub struct PlannerSettings {
     pub penalty_escalations: usize,
     /// Factor of each escalation ([`ScpSettings::penalty_escalation_factor`]).
     pub penalty_escalation_factor: f64,
+    /// Cap of the dynamics rows' exact-penalty weights
+    /// ([`ScpSettings::virtual_control_cap`]; each row starts at 1e2).
+    pub virtual_control_cap: f64,
+    /// A plan whose miss moved by less than this over the last accepted iteration is
+    /// converged once feasible, m (0: off; [`ScpSettings::residual_tolerance`]).
+    pub miss_tolerance_m: f64,
 }
 
 impl PlannerSettings {
@@ -173,6 +179,8 @@ impl PlannerSettings {
             stall_after: 0,
             penalty_escalations: 0,
             penalty_escalation_factor: 1e2,
+            virtual_control_cap: 1e2,
+            miss_tolerance_m: 0.0,
         }
     }
 
@@ -356,6 +364,8 @@ impl PlannerSettings {
                 1.0,
                 1e6,
             ),
+            ("virtual_control_cap", self.virtual_control_cap, 1e2, 1e8),
+            ("miss_tolerance_m", self.miss_tolerance_m, 0.0, 1e4),
             ("qp_tolerance", self.qp_tolerance, 1e-12, 1e-3),
             (
                 "qp_refinement_tolerance",
@@ -457,6 +467,8 @@ pub fn plan_stages(
         stall_after: settings.stall_after,
         penalty_escalations: settings.penalty_escalations,
         penalty_escalation_factor: settings.penalty_escalation_factor,
+        virtual_control_cap: settings.virtual_control_cap,
+        residual_tolerance: settings.miss_tolerance_m * super::reentry::RESIDUAL_PER_MISS_M,
         time_limit_s: settings.time_limit_s,
         recovery_weight: settings.recovery_weight,
         qp_tolerance: settings.qp_tolerance,

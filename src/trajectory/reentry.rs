@@ -79,6 +79,9 @@ pub struct ReentryProblem {
 /// Distance unit of the terminal-miss cost, m: J_GPM2 is minimized in km².
 const MISS_SCALE_M: f64 = 1000.0;
 
+/// Norm of J_GPM2's Mayer residuals per metre of miss: J = ½‖r‖² = (miss / MISS_SCALE_M)².
+pub(crate) const RESIDUAL_PER_MISS_M: f64 = std::f64::consts::SQRT_2 / MISS_SCALE_M;
+
 impl ReentryProblem {
     fn moment_max(&self) -> [f64; 3] {
         self.vehicle.planning_moment_max_n_m()
@@ -137,7 +140,7 @@ impl OptimalControlProblem<12, 3> for ReentryProblem {
         {
             let r0 = self.vehicle.earth.radius_m;
             let phi_t = latitude_deg.to_radians();
-            let k = std::f64::consts::SQRT_2 / MISS_SCALE_M;
+            let k = RESIDUAL_PER_MISS_M;
             out[0] = (xf[0] - (r0 + altitude_m)) * k;
             out[1] = (xf[1] - longitude_deg.to_radians()) * (k * r0 * phi_t.cos());
             out[2] = (xf[2] - phi_t) * (k * r0);

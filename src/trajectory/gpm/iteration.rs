@@ -40,7 +40,7 @@ impl Weights {
             row_penalty: vec![s.virtual_control_weight; n_vc],
             duals: None,
             floor: s.min_virtual_control_weight.min(s.virtual_control_weight),
-            cap: s.virtual_control_weight,
+            cap: s.virtual_control_cap.max(s.virtual_control_weight),
             escalations: 0,
         }
     }
@@ -392,9 +392,13 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         run.watched.push(watched);
         run.merits.push(x.merit);
         let n_acc = run.watched.len();
-        let flat = n_acc > s.stall_window
-            && (run.watched[n_acc - 1 - s.stall_window] - watched).abs()
-                <= s.cost_tolerance * (1.0 + watched.abs());
+        let flat = n_acc > s.stall_window && {
+            let before = run.watched[n_acc - 1 - s.stall_window];
+            let norm = |j: f64| (2.0 * j.max(0.0)).sqrt();
+            (before - watched).abs() <= s.cost_tolerance * (1.0 + watched.abs())
+                || (s.residual_tolerance > 0.0
+                    && (norm(before) - norm(watched)).abs() <= s.residual_tolerance)
+        };
         if feasible && flat {
             return Some(End::new(Status::Converged, String::new()));
         }

@@ -15,6 +15,14 @@ pub struct ScpSettings {
     /// Smallest per-row penalty: each collocation row's penalty follows twice its multiplier
     /// between this and `virtual_control_weight`.
     pub min_virtual_control_weight: f64,
+    /// Largest weight a collocation row's penalty may follow its multiplier up to (at least
+    /// `virtual_control_weight`, the weight every row starts at). The ℓ1 penalty is exact
+    /// only above the optimal multipliers, and a target out of reach has large ones: the
+    /// miss's gradient times the sensitivity of the end point to a defect. Under a cap of
+    /// 1e2 the re-entry replans whose target is out of reach settle 40–60 m from it with
+    /// defects of 1e-4–1e-2 (the cap buys about 0.5 m of miss per unit of weight), wherever
+    /// the nearest reachable plan lies (docs/trajectory.md).
+    pub virtual_control_cap: f64,
     /// Weight of the ℓ1 path-constraint slack penalty.
     pub slack_weight: f64,
     /// Weight of the ℓ1 penalty on path-constraint violations within the recovery window
@@ -35,6 +43,13 @@ pub struct ScpSettings {
     /// 1 + |J|) over the last `stall_window` accepted iterations: sequential convex methods
     /// approach the optimum linearly, and the last digits of J are not worth their iterations.
     pub cost_tolerance: f64,
+    /// Also converged, when feasible, once √(2·watched merit) moved by less than this over
+    /// the last `stall_window` accepted iterations (0: off). For a least-squares cost that is
+    /// the residual norm, in the residuals' own units: the relative test asks a residual of
+    /// norm ρ to move by less than `cost_tolerance`·(1 + ρ²/2)/ρ, a few centimetres of miss
+    /// for a plan whose aim lies a kilometre out of reach, which it approaches by about that
+    /// much an iteration.
+    pub residual_tolerance: f64,
     /// Accepted iterations over which `cost_tolerance` is measured.
     pub stall_window: usize,
     /// Treat the Lagrange residuals as a regularization that selects among optimal solutions:
@@ -174,6 +189,7 @@ impl ScpSettings {
         }
         for (name, v) in [
             ("cost_tolerance", self.cost_tolerance),
+            ("residual_tolerance", self.residual_tolerance),
             ("stall_improvement", self.stall_improvement),
             ("negligible_prediction", self.negligible_prediction),
             ("stationary_prediction", self.stationary_prediction),
@@ -251,6 +267,14 @@ impl ScpSettings {
                 "must not exceed virtual_control_weight",
             ));
         }
+        if self.virtual_control_cap.is_nan()
+            || self.virtual_control_cap < self.virtual_control_weight
+        {
+            return Err(Invalid::new(
+                "virtual_control_cap",
+                "must be at least virtual_control_weight",
+            ));
+        }
         Ok(())
     }
 }
@@ -262,12 +286,14 @@ impl Default for ScpSettings {
             trust_weight: 1.0,
             virtual_control_weight: 1e2,
             min_virtual_control_weight: 1e-2,
+            virtual_control_cap: 1e2,
             slack_weight: 1e2,
             recovery_weight: 1e-3,
             step_tolerance: 1e-6,
             defect_tolerance: 1e-6,
             path_tolerance: 1e-6,
             cost_tolerance: 1e-6,
+            residual_tolerance: 0.0,
             stall_window: 5,
             regularization_residuals: false,
             qp_max_iterations: 200,
