@@ -428,15 +428,20 @@ fn a_terminal_window_keeps_a_sized_mesh_on_the_terminal_speed() {
 /// finds its target out of reach at 1220 s and flies a plan aimed 2 km below it; its release
 /// replan at 1304 s aims there again and converges (before, it stalled on the target and fell
 /// back a second time), and the flight completes over the target that far below it. The
-/// case is the campaign's as it was measured then, its subproblems solved to 1e-8 (the
-/// planner's default; the campaign now asks 1e-4, and run 53's kept-aim replan then stalls).
+/// case is the campaign's as it was measured then, with the planner's defaults: subproblems
+/// solved to 1e-8 (the campaign now asks 1e-4, and run 53's kept-aim replan then stalls) and
+/// the penalty weights capped at 1e2 (under the campaign's 1e4 its replans converge onto the
+/// nearest reachable plan instead, and the flight never falls back).
 #[test]
 fn a_later_replan_aims_where_the_flights_fallback_goes() {
     use reentry::simulation::{ReplanPath, ReplanStatus};
     let (c, plan) = dispersion();
     let mut cfg = c.inputs(53, c.strata().as_ref()).flight;
     cfg.history_hz = 0.0;
-    cfg.replan.planner.qp_tolerance = PlannerSettings::online().qp_tolerance;
+    let online = PlannerSettings::online();
+    cfg.replan.planner.qp_tolerance = online.qp_tolerance;
+    cfg.replan.planner.virtual_control_cap = online.virtual_control_cap;
+    cfg.replan.planner.miss_tolerance_m = online.miss_tolerance_m;
     let o = fly(&cfg, &plan.reference, &c.mission.eta).expect("valid");
     assert_eq!(o.status, FlightStatus::Completed, "{:?}", o.status);
     let fell = o
