@@ -40,7 +40,7 @@ impl Weights {
             row_penalty: vec![s.virtual_control_weight; n_vc],
             duals: None,
             floor: s.min_virtual_control_weight.min(s.virtual_control_weight),
-            cap: s.virtual_control_cap.max(s.virtual_control_weight),
+            cap: s.virtual_control_cap,
             escalations: 0,
         }
     }

@@ -13,13 +13,13 @@ pub struct ScpSettings {
     /// Weight of the ℓ1 virtual-control penalty w_vc.
     pub virtual_control_weight: f64,
     /// Smallest per-row penalty: each collocation row's penalty follows twice its multiplier
-    /// between this and `virtual_control_weight`.
+    /// between this and `virtual_control_cap`.
     pub min_virtual_control_weight: f64,
     /// Largest weight a collocation row's penalty may follow its multiplier up to (at least
     /// `virtual_control_weight`, the weight every row starts at). The ℓ1 penalty is exact
     /// only above the optimal multipliers, and a target out of reach has large ones: the
     /// miss's gradient times the sensitivity of the end point to a defect. Under a cap of
-    /// 1e2 the re-entry replans whose target is out of reach settle 40–60 m from it with
+    /// 1e2 the re-entry replans whose target is out of reach settle 36–70 m from it with
     /// defects of 1e-4–1e-2 (the cap buys about 0.5 m of miss per unit of weight), wherever
     /// the nearest reachable plan lies (docs/trajectory.md).
     pub virtual_control_cap: f64,
