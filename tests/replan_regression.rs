@@ -272,7 +272,9 @@ fn out_of_reach_problems() -> Vec<(String, ReplanProblem, f64)> {
 /// dynamics rows' penalty weights (1e2) each of these stalls 50–60 m from the target with
 /// defects the cap makes cheaper than the miss; with the cap at 1e4 and the convergence test
 /// on the miss itself (1 m an iteration) each converges onto the plan the independent solve
-/// found, within 1 % (the meshes differ).
+/// found, within 1 %. The peer's misses are mesh-converged (15 × 6, 15 × 8, 20 × 6 and 30 × 6
+/// points agree within 0.1 m), so what is left (0.2–1 %) is where the planner stops: the miss
+/// still moving by under a metre an iteration, the defects at their 1e-5 tolerance.
 #[test]
 fn a_target_out_of_reach_converges_onto_the_nearest_reachable_plan() {
     let margins = PlannerSettings {

@@ -134,7 +134,8 @@ pub struct PlannerSettings {
     /// Factor of each escalation ([`ScpSettings::penalty_escalation_factor`]).
     pub penalty_escalation_factor: f64,
     /// Cap of the dynamics rows' exact-penalty weights
-    /// ([`ScpSettings::virtual_control_cap`]; each row starts at 1e2).
+    /// ([`ScpSettings::virtual_control_cap`]), at least the weight each row starts at
+    /// ([`ScpSettings::virtual_control_weight`], 1e2): the default leaves them there.
     pub virtual_control_cap: f64,
     /// A plan whose miss moved by less than this over the last accepted iteration is
     /// converged once feasible, m (0: off; [`ScpSettings::residual_tolerance`]).
@@ -179,7 +180,7 @@ impl PlannerSettings {
             stall_after: 0,
             penalty_escalations: 0,
             penalty_escalation_factor: 1e2,
-            virtual_control_cap: 1e2,
+            virtual_control_cap: ScpSettings::default().virtual_control_weight,
             miss_tolerance_m: 0.0,
         }
     }
@@ -364,7 +365,12 @@ impl PlannerSettings {
                 1.0,
                 1e6,
             ),
-            ("virtual_control_cap", self.virtual_control_cap, 1e2, 1e8),
+            (
+                "virtual_control_cap",
+                self.virtual_control_cap,
+                ScpSettings::default().virtual_control_weight,
+                1e8,
+            ),
             ("miss_tolerance_m", self.miss_tolerance_m, 0.0, 1e4),
             ("qp_tolerance", self.qp_tolerance, 1e-12, 1e-3),
             (
