@@ -177,7 +177,8 @@ pub struct ReplanStats {
     pub asked: usize,
     /// Of those, converged.
     pub converged: usize,
-    /// Not asked: the start lay outside the planner's domain.
+    /// Not asked: the start lay outside the planner's domain, or further beyond a path limit
+    /// than `replan.max_start_excess_pct`.
     pub skipped: usize,
     /// Asked replans whose target was out of reach and whose flight took the fallback's
     /// nearest reachable plan instead (`replan_path` = `fallback`; their status stays

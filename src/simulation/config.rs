@@ -380,6 +380,15 @@ pub struct ReplanSettings {
     pub energy_reserve: Option<EnergyReserve>,
     /// Where a replan whose target is out of reach aims instead, if anywhere.
     pub fallback: Option<ReplanFallback>,
+    /// Largest path-limit excess a replan may start from, % of the planning limit (its
+    /// record's `start_path_excess_pct`); a start beyond it is not planned from (skipped).
+    /// A vehicle that far beyond a limit has left its corridor: it has failed under hard
+    /// limits, and no plan brings heating or dynamic pressure down by half within the
+    /// recovery window (that takes a climb of about 10 km, or most of the speed). In the
+    /// 1000-run dispersion campaign no flight that succeeds starts a replan more than 7 %
+    /// over; the ones that start 170–1500 % over are vehicles diving out of the envelope, whose
+    /// replans each spent 7–60 s to stall (docs/simulation.md, session 22). ∞: never skipped.
+    pub max_start_excess_pct: f64,
     /// Planner settings of the online problem; keys left out keep their online values
     /// ([`PlannerSettings::online`]), not the offline ones.
     #[serde(deserialize_with = "online_planner")]
@@ -398,6 +407,7 @@ impl Default for ReplanSettings {
             iteration_s: 0.15,
             energy_reserve: None,
             fallback: None,
+            max_start_excess_pct: 100.0,
             planner: PlannerSettings::online(),
         }
     }

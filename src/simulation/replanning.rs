@@ -93,10 +93,10 @@ pub(super) fn replan(
         guess: ReplanGuess::from_reference(active, t_plan, GUESS_SAMPLES),
     };
     let mut rec = ReplanRecord::asked(t);
-    let out = if let Some(outside) = problem.outside_domain() {
+    let out = if let Some(why) = not_plannable(&problem, p, rs.max_start_excess_pct) {
         rec.status = ReplanStatus::Skipped;
         rec.path = ReplanPath::Skipped;
-        rec.note = outside.to_string();
+        rec.note = why;
         None
     } else {
         let start = Instant::now();
@@ -125,6 +125,26 @@ pub(super) fn replan(
     }
     records.push(rec);
     out
+}
+
+/// Why `problem` is not planned from, if it is not: a start outside the planner's state
+/// bounds (infeasible by construction), or further beyond a path limit than
+/// `max_start_excess_pct` of it (the planning limit, with the margins of `p`).
+fn not_plannable(
+    problem: &ReplanProblem,
+    p: &PlannerSettings,
+    max_start_excess_pct: f64,
+) -> Option<String> {
+    if let Some(outside) = problem.outside_domain() {
+        return Some(outside.to_string());
+    }
+    let excess_pct = 100.0 * problem.path_excess(p, &problem.x0, problem.t0_s);
+    (excess_pct > max_start_excess_pct).then(|| {
+        format!(
+            "the start is {excess_pct:.0} % over a path limit, beyond the {max_start_excess_pct} % \
+             a replan may start from: the vehicle has left its corridor"
+        )
+    })
 }
 
 /// The vehicle the replan plans for: `v` with its α and σ limits tightened by `margin_deg`
@@ -475,6 +495,62 @@ mod tests {
                 g[i]
             );
         }
+    }
+
+    /// The first problem of the regression set, with the campaign's planning margins.
+    fn regression_problem() -> (ReplanProblem, PlannerSettings) {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/replan_problems.jsonl"
+        );
+        let text = std::fs::read_to_string(path).expect("the regression set");
+        let line: serde_json::Value =
+            serde_json::from_str(text.lines().next().expect("a line")).expect("JSON");
+        let problem = serde_json::from_value(line["problem"].clone()).expect("a replan problem");
+        let p = PlannerSettings {
+            heat_rate_margin: 0.12,
+            dynamic_pressure_margin: 0.12,
+            ..PlannerSettings::online()
+        };
+        (problem, p)
+    }
+
+    #[test]
+    fn a_start_far_beyond_a_path_limit_is_not_planned_from() {
+        let (mut problem, p) = regression_problem();
+        // The excess the replan sees is eq. 5's against the planning limits.
+        let planning = p.with_path_margins(&problem.vehicle);
+        let eq5_pct = |x: &[f64; 12]| {
+            planning
+                .path_quantities(x[idx::R], x[idx::V], x[idx::ALPHA], &problem.eta)
+                .excess_pct(&planning.limits)
+                .into_iter()
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let at_start = 100.0 * problem.path_excess(&p, &problem.x0, problem.t0_s);
+        assert!((at_start - eq5_pct(&problem.x0)).abs() < 1e-9, "{at_start}");
+        // A first replan: 18 % over the planning limit, well inside what is planned from.
+        assert!(at_start < 100.0, "{at_start} %");
+        assert_eq!(not_plannable(&problem, &p, 100.0), None);
+        // Lower the start (bisection on the radius) until it is 150 % over a limit.
+        let (mut lo, mut hi) = (problem.x0[idx::R] - 30_000.0, problem.x0[idx::R]);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            let mut x = problem.x0;
+            x[idx::R] = mid;
+            if eq5_pct(&x) > 150.0 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        problem.x0[idx::R] = hi;
+        let over = 100.0 * problem.path_excess(&p, &problem.x0, problem.t0_s);
+        assert!((over - 150.0).abs() < 1e-6, "{over}");
+        let why = not_plannable(&problem, &p, 100.0).expect("skipped");
+        assert!(why.contains("150 % over a path limit"), "{why}");
+        assert_eq!(not_plannable(&problem, &p, 150.5), None);
+        assert_eq!(not_plannable(&problem, &p, f64::INFINITY), None);
     }
 
     #[test]

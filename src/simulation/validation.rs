@@ -83,6 +83,7 @@ impl FlightConfig {
             ("guidance.limit_margin_deg", g.limit_margin_deg),
             ("replan.limit_margin_deg", rs.limit_margin_deg),
             ("replan.iteration_s", rs.iteration_s),
+            ("replan.max_start_excess_pct", rs.max_start_excess_pct),
             ("replan.target.altitude_m", rs.target.altitude_m),
             ("replan.target.longitude_deg", rs.target.longitude_deg),
             ("replan.target.latitude_deg", rs.target.latitude_deg),
@@ -416,6 +417,12 @@ pub const FLIGHT_BOUNDS: &[Bound] = &[
         0.0,
         10.0,
         "a flight computer's time per SCP iteration (0: instantaneous)",
+    ),
+    Bound::closed(
+        "replan.max_start_excess_pct",
+        0.0,
+        f64::INFINITY,
+        "a path-limit excess, % of the planning limit (∞: never skipped)",
     ),
     Bound::closed(
         "replan.target.altitude_m",

@@ -209,8 +209,10 @@ impl ReplanProblem {
         }
     }
 
-    /// The path-limit excesses at the start and along `reference`.
-    fn recovery(&self, settings: &PlannerSettings, reference: &Solution<12, 3>) -> Recovery {
+    /// The largest excess of `x` at `t` over the three path limits the replan plans with
+    /// (the vehicle's, shrunk by the margins of `settings`), as a fraction of the limit;
+    /// negative: the room left.
+    pub fn path_excess(&self, settings: &PlannerSettings, x: &[f64; 12], t: f64) -> f64 {
         let problem = ReentryProblem {
             vehicle: settings.with_path_margins(&self.vehicle),
             eta: self.eta,
@@ -218,11 +220,14 @@ impl ReplanProblem {
             moment_weight: 0.0,
         };
         // The constraints are ln(g/g_max) ≤ 0.
-        let excess = |x: &[f64; 12], t: f64| {
-            let mut g = [0.0; 3];
-            problem.path(x, &[0.0; 3], t, &mut g);
-            g.iter().fold(f64::NEG_INFINITY, |a, v| a.max(v.exp_m1()))
-        };
+        let mut g = [0.0; 3];
+        problem.path(x, &[0.0; 3], t, &mut g);
+        g.iter().fold(f64::NEG_INFINITY, |a, v| a.max(v.exp_m1()))
+    }
+
+    /// The path-limit excesses at the start and along `reference`.
+    fn recovery(&self, settings: &PlannerSettings, reference: &Solution<12, 3>) -> Recovery {
+        let excess = |x: &[f64; 12], t: f64| self.path_excess(settings, x, t);
         let start_excess = excess(&self.x0, self.t0_s);
         let mut planned_max_excess = f64::NEG_INFINITY;
         let mut recovered_after_s: f64 = 0.0;
