@@ -1,5 +1,5 @@
 """Open a campaign's results directory with Python polars and pyarrow and check the schema
-documented in docs/results.md (schema version 6), and run the docs' polars, pyarrow and DuckDB
+documented in docs/results.md (schema version 7), and run the docs' polars, pyarrow and DuckDB
 one-liners on it, the per-replan list columns' among them. Exit status 1 on any mismatch.
 
 Usage: python3 analysis/check_results.py RESULTS_DIR [--runs N]
@@ -27,7 +27,7 @@ REQUIRED = {
     "final_east_error_m": pl.Float64,
     "final_north_error_m": pl.Float64,
     "final_speed_error_mps": pl.Float64,
-    "final_gamma_error_deg": pl.Float64,
+    "final_flight_path_error_deg": pl.Float64,
     "final_heading_error_deg": pl.Float64,
     "target_miss_m": pl.Float64,
     "max_heat_rate_w_m2": pl.Float64,
@@ -53,8 +53,8 @@ REQUIRED = {
     "replan_each_wall_s": pl.List(pl.Float64),
     "replan_max_wall_s": pl.Float64,
     "replan_start_excess_max_pct": pl.Float64,
-    "ukf_cl_error_pct_100s": pl.Float64,
-    "ukf_cd_error_pct_100s": pl.Float64,
+    "cl_error_snapshot_pct": pl.Float64,
+    "cd_error_snapshot_pct": pl.Float64,
     "run_wall_s": pl.Float64,
 }
 
@@ -151,7 +151,7 @@ def main():
         for key in keys:
             if not meta or key not in meta:
                 fail(f"metadata key {key.decode()} missing from the {where}")
-        if meta[b"schema_version"] != b"6":
+        if meta[b"schema_version"] != b"7":
             fail(f"schema version {meta[b'schema_version']!r} in the {where}")
     manifests = glob.glob(os.path.join(root, "manifest-*.json"))
     if not manifests:

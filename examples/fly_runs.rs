@@ -93,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                  replans {} ({} s) [{}]",
                 row.status().to_string(),
                 row.success(),
-                o.end_time_s,
+                o.final_time_s,
                 o.target_miss_m,
                 o.terminal.altitude_m,
                 o.terminal.speed_mps,

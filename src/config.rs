@@ -71,6 +71,22 @@ impl Invalid {
     }
 }
 
+/// An input block that checks itself before any work: every number against its range, then
+/// the relations between them. Every settings struct a user can write (vehicle, mission,
+/// planner, flight and its blocks, campaign) implements it, so they are all checked one way:
+/// the error's dotted path is relative to the block, [`Validate::validate_at`] puts the key of
+/// the block in front of it (`replan.planner.nodes`), and [`ConfigError::from_invalid`] finds
+/// that key's line in the file.
+pub trait Validate {
+    /// Check the block; the error names the field by its dotted path within the block.
+    fn validate(&self) -> Result<(), Invalid>;
+
+    /// Check the block found at dotted `key`; the error's path starts with `key`.
+    fn validate_at(&self, key: &str) -> Result<(), Invalid> {
+        self.validate().map_err(|e| e.within(key))
+    }
+}
+
 /// `v` must be finite and > 0.
 pub fn require_positive(path: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() && v > 0.0 {
@@ -192,7 +208,7 @@ impl Bound {
 /// Declare a settings struct's bounds once, field by field: `bounded_settings!(Type {
 /// field: closed(lo, hi, "why"), other: above(lo, hi, "why") })` gives `Type::BOUNDS` (the
 /// table docs/campaigns.md prints), `Type::bounded` (each field with its value, keyed by its
-/// name) and `Type::validate` (every field against its bound), so a key is written once.
+/// name) and its [`Validate`] (every field against its bound), so a key is written once.
 macro_rules! bounded_settings {
     ($ty:ty { $($field:ident : $kind:ident($lo:expr, $hi:expr, $why:expr)),* $(,)? }) => {
         impl $ty {
@@ -205,9 +221,11 @@ macro_rules! bounded_settings {
             pub fn bounded(&self) -> Vec<(&'static str, f64)> {
                 vec![$((stringify!($field), self.$field)),*]
             }
+        }
 
+        impl $crate::config::Validate for $ty {
             /// Check every setting against its bound; the error names the field.
-            pub fn validate(&self) -> Result<(), $crate::config::Invalid> {
+            fn validate(&self) -> Result<(), $crate::config::Invalid> {
                 $crate::config::check_bounds(Self::BOUNDS, &self.bounded())
             }
         }

@@ -50,7 +50,7 @@ fn run(s: PaperScenario) -> FlightOutcome {
          {} replans; wall {:.2} s",
         s.name(),
         o.status,
-        o.end_time_s,
+        o.final_time_s,
         te.altitude_m,
         te.position_m,
         te.speed_mps,
@@ -60,8 +60,8 @@ fn run(s: PaperScenario) -> FlightOutcome {
         o.path.alpha_min_rad.to_degrees(),
         o.path.alpha_max_rad.to_degrees(),
         o.path.bank_max_abs_rad.to_degrees(),
-        o.cl_error_100s_pct,
-        o.cd_error_100s_pct,
+        o.cl_error_snapshot_pct,
+        o.cd_error_snapshot_pct,
         o.replans.len(),
         o.wall_s
     );
@@ -81,7 +81,7 @@ fn normal() -> &'static FlightOutcome {
 fn normal_conditions_meet_the_paper_bounds() {
     let o = normal();
     assert_eq!(o.status, FlightStatus::Completed);
-    assert!((o.end_time_s - offline().reference.tf_s).abs() < 1e-6);
+    assert!((o.final_time_s - offline().reference.tf_s).abs() < 1e-6);
     let te = &o.terminal;
     assert!(te.altitude_m.abs() <= 120.0, "{te:?}");
     assert!(te.position_m <= 120.0, "{te:?}");
@@ -165,7 +165,7 @@ fn online_replan_under_coefficient_errors_meets_the_paper_bounds() {
     let p = &o.path;
     assert!(p.alpha_min_rad.to_degrees() >= -5.0 && p.alpha_max_rad.to_degrees() <= 35.0);
     assert!(p.bank_max_abs_rad.to_degrees() <= 89.0);
-    assert_eq!(p.alpha_over_s + p.bank_over_s, 0.0);
+    assert_eq!(p.alpha_violation_s + p.bank_violation_s, 0.0);
     // Inside every path limit for the whole flight (the paper's Figure 7).
     let excess = p.excess_pct(&PaperScenario::OnlineReplan.config().vehicle.limits);
     assert!(excess.iter().all(|e| *e <= 0.0), "{excess:?}");
@@ -191,7 +191,7 @@ fn online_replan_under_coefficient_errors_meets_the_paper_bounds() {
     );
     assert!(o.target_miss_m < 500.0, "{}", o.target_miss_m);
     // The UKF's C_L and C_D errors at 100 s: the paper reports 0.86 % and 0.75 %.
-    assert!(o.cl_error_100s_pct.abs() <= 0.86 && o.cd_error_100s_pct.abs() <= 0.75);
+    assert!(o.cl_error_snapshot_pct.abs() <= 0.86 && o.cd_error_snapshot_pct.abs() <= 0.75);
 }
 
 /// The same scenario planned from the state predicted at the switch (`plan_from_switch`): the
@@ -267,7 +267,7 @@ fn roll_effectiveness_losses_partial_absorbed_total_fails_the_run() {
         total.status
     );
     assert!(!total.status.reason().is_empty());
-    assert!(total.end_time_s > 300.0 && total.end_time_s < offline().reference.tf_s);
+    assert!(total.final_time_s > 300.0 && total.final_time_s < offline().reference.tf_s);
     let healthy = normal().attitude_error_std_deg[2];
     assert!(total.attitude_error_std_deg[2] > 20.0 * healthy);
     // The bank could not follow: the command model was re-seeded at its leash.

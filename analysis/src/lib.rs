@@ -320,7 +320,7 @@ const TERMINAL_ERRORS: [&str; 5] = [
     cols::FINAL_ALTITUDE_ERROR_M.name,
     cols::FINAL_POSITION_ERROR_M.name,
     cols::FINAL_SPEED_ERROR_MPS.name,
-    cols::FINAL_GAMMA_ERROR_DEG.name,
+    cols::FINAL_FLIGHT_PATH_ERROR_DEG.name,
     cols::FINAL_HEADING_ERROR_DEG.name,
 ];
 

@@ -174,7 +174,7 @@ const TERMINAL: [(&str, &str, &str); 6] = [
         "truth − reference (m/s)",
     ),
     (
-        cols::FINAL_GAMMA_ERROR_DEG.name,
+        cols::FINAL_FLIGHT_PATH_ERROR_DEG.name,
         "flight-path-angle error",
         "truth − reference (deg)",
     ),

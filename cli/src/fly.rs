@@ -2,6 +2,7 @@
 
 use crate::outln;
 use crate::output::{Outcome, Stop, create_dir, metadata, read, write_history, write_table};
+use reentry::config::Validate;
 use reentry::simulation::{FlightConfig, FlightOutcome, FlightStatus, PaperScenario, fly};
 use reentry::trajectory::mission::{Mission, reference_table};
 use reentry::trajectory::planner::Plan;
@@ -168,7 +169,7 @@ fn report(inp: &Inputs, o: &FlightOutcome) -> Outcome {
         "{}: {} at {:.1} s (reference ends at {:.1} s){why}",
         inp.label,
         o.status.as_str(),
-        o.end_time_s,
+        o.final_time_s,
         o.reference_final_time_s,
     );
     let te = &o.terminal;
@@ -183,9 +184,9 @@ fn report(inp: &Inputs, o: &FlightOutcome) -> Outcome {
     let p = &o.path;
     outln!(
         "max heating {:.1} kW/m², dynamic pressure {:.1} kPa, load factor {:.3}; AOA {:.2}…{:.2} deg, |bank| ≤ {:.2} deg",
-        p.heat_rate_max_w_m2 / 1e3,
-        p.dynamic_pressure_max_pa / 1e3,
-        p.load_factor_max,
+        p.max_heat_rate_w_m2 / 1e3,
+        p.max_dynamic_pressure_pa / 1e3,
+        p.max_load_factor,
         p.alpha_min_rad.to_degrees(),
         p.alpha_max_rad.to_degrees(),
         p.bank_max_abs_rad.to_degrees()
@@ -196,8 +197,8 @@ fn report(inp: &Inputs, o: &FlightOutcome) -> Outcome {
         sd[0],
         sd[1],
         sd[2],
-        o.cl_error_100s_pct,
-        o.cd_error_100s_pct
+        o.cl_error_snapshot_pct,
+        o.cd_error_snapshot_pct
     );
     for r in &o.replans {
         outln!(

@@ -64,7 +64,7 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
     );
     for c in [
         "final_speed_error_mps",
-        "final_gamma_error_deg",
+        "final_flight_path_error_deg",
         "final_heading_error_deg",
         "target_miss_m",
         "max_heat_rate_w_m2",
@@ -79,8 +79,8 @@ fn table(ids: &[u64], rows: &[Row]) -> Table {
         "attitude_error_std_deg",
         "replan_count",
         "replan_iterations",
-        "ukf_cl_error_pct_100s",
-        "ukf_cd_error_pct_100s",
+        "cl_error_snapshot_pct",
+        "cd_error_snapshot_pct",
         "run_wall_s",
     ] {
         t.f64(c, f(&|r| r.position_m / 1000.0));

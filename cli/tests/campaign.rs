@@ -298,7 +298,7 @@ fn a_panicking_or_non_finite_run_is_an_error_row_and_the_others_complete() {
         "final_altitude_error_m",
         "final_position_error_m",
         "final_speed_error_mps",
-        "final_gamma_error_deg",
+        "final_flight_path_error_deg",
         "final_heading_error_deg",
     ] {
         assert_eq!(get(4, c), nan, "run 4's {c}");

@@ -70,9 +70,9 @@ fn fly_writes_summary_history_and_figures() {
             .unwrap()
             .value(0)
     };
-    assert!(get("terminal_altitude_error_m").abs() < 120.0);
-    assert!(get("terminal_position_error_m") < 120.0);
-    assert!(get("terminal_speed_error_mps").abs() < 0.4);
+    assert!(get("final_altitude_error_m").abs() < 120.0);
+    assert!(get("final_position_error_m") < 120.0);
+    assert!(get("final_speed_error_mps").abs() < 0.4);
     assert!(no_tmp_files(&out_dir));
 }
 

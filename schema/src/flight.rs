@@ -4,31 +4,33 @@
 //! has one name in all of them: a state is `altitude_m`, `longitude_deg`, `flight_path_deg`
 //! wherever it appears.
 
-/// `summary.parquet`: one row per flight.
+/// `summary.parquet`: one row per flight. A quantity the campaign's run table also holds has
+/// the run table's name (`final_position_error_m`, `max_heat_rate_w_m2`,
+/// `heat_rate_violation_s`, `cl_error_snapshot_pct`, …).
 pub mod summary {
     use crate::run::{Column, Kind};
 
     columns! {
         COLUMNS;
-        END_TIME_S: F64 = "end_time_s", "end of the flight, s";
+        FINAL_TIME_S: F64 = "final_time_s", "end of the flight, s";
         REFERENCE_FINAL_TIME_S: F64 = "reference_final_time_s", "final time of the active reference, s";
         STATUS: Str = "status", "`ok` or `failed` (RunStatus)";
         REASON: Str = "reason", "why the flight ended where it did";
-        TERMINAL_ALTITUDE_ERROR_M: F64 = "terminal_altitude_error_m", "truth − reference's final point at its final time, m";
-        TERMINAL_POSITION_ERROR_M: F64 = "terminal_position_error_m", "great-circle distance at the reference's final radius, m";
-        TERMINAL_SPEED_ERROR_MPS: F64 = "terminal_speed_error_mps", "speed error at the final time, m/s";
-        TERMINAL_FLIGHT_PATH_ERROR_DEG: F64 = "terminal_flight_path_error_deg", "flight-path-angle error at the final time, deg";
-        TERMINAL_HEADING_ERROR_DEG: F64 = "terminal_heading_error_deg", "heading error at the final time, deg";
+        FINAL_ALTITUDE_ERROR_M: F64 = "final_altitude_error_m", "truth − reference's final point at its final time, m";
+        FINAL_POSITION_ERROR_M: F64 = "final_position_error_m", "great-circle distance at the reference's final radius, m";
+        FINAL_SPEED_ERROR_MPS: F64 = "final_speed_error_mps", "speed error at the final time, m/s";
+        FINAL_FLIGHT_PATH_ERROR_DEG: F64 = "final_flight_path_error_deg", "flight-path-angle error at the final time, deg";
+        FINAL_HEADING_ERROR_DEG: F64 = "final_heading_error_deg", "heading error at the final time, deg";
         TARGET_MISS_M: F64 = "target_miss_m", "distance of the final point from the replan target, m (NaN without replanning)";
-        HEAT_RATE_MAX_W_M2: F64 = "heat_rate_max_w_m2", "largest stagnation heat rate, W/m²";
-        DYNAMIC_PRESSURE_MAX_PA: F64 = "dynamic_pressure_max_pa", "largest dynamic pressure, Pa";
-        LOAD_FACTOR_MAX: F64 = "load_factor_max", "largest load factor";
-        HEAT_RATE_OVER_S: F64 = "heat_rate_over_s", "time above the heating limit, s";
-        DYNAMIC_PRESSURE_OVER_S: F64 = "dynamic_pressure_over_s", "time above the dynamic-pressure limit, s";
-        LOAD_FACTOR_OVER_S: F64 = "load_factor_over_s", "time above the load-factor limit, s";
-        ALPHA_OVER_S: F64 = "alpha_over_s", "time with α outside its limits, s";
-        BETA_OVER_S: F64 = "beta_over_s", "time with β outside its limits, s";
-        BANK_OVER_S: F64 = "bank_over_s", "time with σ outside its limits, s";
+        MAX_HEAT_RATE_W_M2: F64 = "max_heat_rate_w_m2", "largest stagnation heat rate, W/m²";
+        MAX_DYNAMIC_PRESSURE_PA: F64 = "max_dynamic_pressure_pa", "largest dynamic pressure, Pa";
+        MAX_LOAD_FACTOR: F64 = "max_load_factor", "largest load factor";
+        HEAT_RATE_VIOLATION_S: F64 = "heat_rate_violation_s", "time above the heating limit, s";
+        DYNAMIC_PRESSURE_VIOLATION_S: F64 = "dynamic_pressure_violation_s", "time above the dynamic-pressure limit, s";
+        LOAD_FACTOR_VIOLATION_S: F64 = "load_factor_violation_s", "time above the load-factor limit, s";
+        ALPHA_VIOLATION_S: F64 = "alpha_violation_s", "time with α outside its limits, s";
+        BETA_VIOLATION_S: F64 = "beta_violation_s", "time with β outside its limits, s";
+        BANK_VIOLATION_S: F64 = "bank_violation_s", "time with σ outside its limits, s";
         ALPHA_MIN_DEG: F64 = "alpha_min_deg", "smallest angle of attack, deg";
         ALPHA_MAX_DEG: F64 = "alpha_max_deg", "largest angle of attack, deg";
         BETA_MAX_ABS_DEG: F64 = "beta_max_abs_deg", "largest |sideslip|, deg";
@@ -39,8 +41,8 @@ pub mod summary {
         BETA_ERROR_MAX_DEG: F64 = "beta_error_max_deg", "largest |β tracking error|, deg";
         BANK_ERROR_STD_DEG: F64 = "bank_error_std_deg", "standard deviation of the σ tracking error, deg";
         BANK_ERROR_MAX_DEG: F64 = "bank_error_max_deg", "largest |σ tracking error|, deg";
-        CL_ERROR_100S_PCT: F64 = "cl_error_100s_pct", "estimated C_L error at the estimate snapshot time, %";
-        CD_ERROR_100S_PCT: F64 = "cd_error_100s_pct", "estimated C_D error at the estimate snapshot time, %";
+        CL_ERROR_SNAPSHOT_PCT: F64 = "cl_error_snapshot_pct", "estimated C_L error at the estimate snapshot time, %";
+        CD_ERROR_SNAPSHOT_PCT: F64 = "cd_error_snapshot_pct", "estimated C_D error at the estimate snapshot time, %";
         CL_ERROR_END_PCT: F64 = "cl_error_end_pct", "estimated C_L error at the end, %";
         CD_ERROR_END_PCT: F64 = "cd_error_end_pct", "estimated C_D error at the end, %";
         ETA_D0_ESTIMATE: F64 = "eta_d0_estimate", "final estimate of η_D0";
@@ -64,7 +66,7 @@ pub mod summary {
         COMMAND_RESEEDS: F64 = "command_reseeds", "times the command model was reseeded";
         COMMAND_LIMITED_S: F64 = "command_limited_s", "time the command was rate- or box-limited, s";
         PATH_GUARD_S: F64 = "path_guard_s", "time the path guard held the flow-angle commands on its bounds, s";
-        WALL_S: F64 = "wall_s", "wall time of the flight, s";
+        RUN_WALL_S: F64 = "run_wall_s", "wall time of the flight, s";
     }
 
     /// The tracking-error columns of α, β, σ: (standard deviation, largest).

@@ -33,7 +33,7 @@ pub use status::{ReplanPath, ReplanStatus, RunStatus};
 /// Version of the run table: bumped whenever a column is added, removed, renamed or changes
 /// meaning. Readers refuse any other ([`check_version`]); a writer refuses to add rows of one
 /// version to a directory of another.
-pub const SCHEMA_VERSION: u32 = 6;
+pub const SCHEMA_VERSION: u32 = 7;
 
 /// Most runs a campaign may have (and so the largest shard count N): `runs` is validated
 /// against it before any work, and readers walk at most this many shards.
@@ -92,11 +92,11 @@ mod tests {
 
     #[test]
     fn only_this_version_is_read() {
-        assert!(check_version("a", "6").is_ok());
-        // Version 5 held the per-replan lists as comma-separated strings.
-        let e = check_version("a", "5").unwrap_err().to_string();
+        assert!(check_version("a", "7").is_ok());
+        // Version 6 named a quantity differently in the run table and a flight's summary.
+        let e = check_version("a", "6").unwrap_err().to_string();
         assert!(
-            e.contains("version 5") && e.contains("version 6 only"),
+            e.contains("version 6") && e.contains("version 7 only"),
             "{e}"
         );
         let e = check_version("dir/part-0-of-1-00000.parquet", "3").unwrap_err();

@@ -49,7 +49,7 @@ columns! {
     FINAL_EAST_ERROR_M: F64 = "final_east_error_m", "east component of that distance, m";
     FINAL_NORTH_ERROR_M: F64 = "final_north_error_m", "north component of that distance, m";
     FINAL_SPEED_ERROR_MPS: F64 = "final_speed_error_mps", "speed error at the final time, m/s";
-    FINAL_GAMMA_ERROR_DEG: F64 = "final_gamma_error_deg", "flight-path-angle error at the final time, deg";
+    FINAL_FLIGHT_PATH_ERROR_DEG: F64 = "final_flight_path_error_deg", "flight-path-angle error at the final time, deg";
     FINAL_HEADING_ERROR_DEG: F64 = "final_heading_error_deg", "heading error at the final time, deg";
     TARGET_MISS_M: F64 = "target_miss_m", "distance of the final point from the replan target, m (NaN without replanning)";
     MAX_HEAT_RATE_W_M2: F64 = "max_heat_rate_w_m2", "largest stagnation heat rate, W/m²";
@@ -76,8 +76,8 @@ columns! {
     REPLAN_MAX_WALL_S: F64 = "replan_max_wall_s", "the longest replan of the run, s (0 without replans)";
     REPLAN_START_EXCESS_MAX_PCT: F64 = "replan_start_excess_max_pct", "largest path-limit excess a replan started from, % of the planning limit (NaN without a solved replan)";
     REPLAN_PLANNED_EXCESS_MAX_PCT: F64 = "replan_planned_excess_max_pct", "largest path-limit excess of an accepted replan's planned path, % of the planning limit (NaN without one)";
-    UKF_CL_ERROR_PCT_100S: F64 = "ukf_cl_error_pct_100s", "UKF C_L error at 100 s, %";
-    UKF_CD_ERROR_PCT_100S: F64 = "ukf_cd_error_pct_100s", "UKF C_D error at 100 s, %";
+    CL_ERROR_SNAPSHOT_PCT: F64 = "cl_error_snapshot_pct", "estimated C_L error at the estimate snapshot time (`estimate_snapshot_s`), %";
+    CD_ERROR_SNAPSHOT_PCT: F64 = "cd_error_snapshot_pct", "estimated C_D error at the estimate snapshot time (`estimate_snapshot_s`), %";
     RUN_WALL_S: F64 = "run_wall_s", "wall time of the run, s";
 }
 

@@ -5,7 +5,7 @@ use super::dispersion::{
     CorrelatedGroup, Distribution, FailureDraw, apply, finish_failure, is_quantity,
     lhs_permutation, uniform,
 };
-use crate::config::{ConfigError, Invalid, parse_toml, require_positive, require_within};
+use crate::config::{ConfigError, Invalid, Validate, parse_toml, require_positive, require_within};
 use crate::simulation::FlightConfig;
 use crate::trajectory::mission::Mission;
 use crate::vehicle::Vehicle;
@@ -193,104 +193,6 @@ impl Campaign {
         Ok(c)
     }
 
-    /// Check everything; the error names the offending key by its dotted path.
-    pub fn validate(&self) -> Result<(), Invalid> {
-        if self.name.is_empty()
-            || self.name.len() > MAX_NAME_CHARS
-            || !self
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err(Invalid::new(
-                "name",
-                format!(
-                    "must be 1…{MAX_NAME_CHARS} letters, digits, '_' or '-' (it names the output directory)"
-                ),
-            ));
-        }
-        if self.runs == 0 || self.runs > MAX_RUNS {
-            return Err(Invalid::new(
-                "runs",
-                format!(
-                    "must lie within 1…{MAX_RUNS} (shard a larger study into campaigns of other seeds)"
-                ),
-            ));
-        }
-        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
-        self.mission.validate().map_err(|e| e.within("mission"))?;
-        self.flight.validate().map_err(|e| e.within("flight"))?;
-        self.flight
-            .validate_against(&self.mission)
-            .map_err(|e| e.within("flight"))?;
-        let s = &self.success;
-        for (k, v) in [
-            ("max_altitude_error_m", s.max_altitude_error_m),
-            ("max_position_error_m", s.max_position_error_m),
-            ("max_speed_error_mps", s.max_speed_error_mps),
-            ("max_target_miss_m", s.target_miss_tolerance_m()),
-        ] {
-            require_positive(k, v).map_err(|e| e.within("success"))?;
-        }
-        let a = &s.accepted_excess;
-        for (k, v) in [
-            ("heat_rate_pct", a.heat_rate_pct),
-            ("dynamic_pressure_pct", a.dynamic_pressure_pct),
-            ("load_factor_pct", a.load_factor_pct),
-        ] {
-            require_within(k, v, 0.0, MAX_ACCEPTED_EXCESS_PCT)
-                .map_err(|e| e.within("success.accepted_excess"))?;
-        }
-        if self.output.part_runs == 0 || self.output.part_runs > MAX_PART_RUNS {
-            return Err(Invalid::new(
-                "output.part_runs",
-                format!(
-                    "must lie within 1…{MAX_PART_RUNS} (a part's rows are held in memory until written)"
-                ),
-            ));
-        }
-        for (name, d) in &self.dispersions {
-            let path = format!("dispersions.{name}");
-            if !is_quantity(name) {
-                return Err(Invalid::new(
-                    path,
-                    "is not a dispersible quantity (docs/campaigns.md lists them)",
-                ));
-            }
-            d.validate(&path)?;
-            check_range(name, d, &path)?;
-        }
-        let mut seen: Vec<&str> = Vec::new();
-        for (k, g) in self.correlated.iter().enumerate() {
-            let path = format!("correlated.{k}");
-            g.factor(&path)?;
-            for (i, q) in g.quantities.iter().enumerate() {
-                if is_quantity(q) {
-                    check_group_range(
-                        q,
-                        g.mean[i],
-                        g.covariance[i][i].sqrt(),
-                        &format!("{path}.mean"),
-                    )?;
-                }
-                if !is_quantity(q) {
-                    return Err(Invalid::new(
-                        format!("{path}.quantities"),
-                        format!("`{q}` is not a dispersible quantity"),
-                    ));
-                }
-                if self.dispersions.contains_key(q) || seen.contains(&q.as_str()) {
-                    return Err(Invalid::new(
-                        format!("{path}.quantities"),
-                        format!("`{q}` is dispersed twice"),
-                    ));
-                }
-                seen.push(q);
-            }
-        }
-        Ok(())
-    }
-
     /// The dispersed quantity names in column order (sorted).
     pub fn quantities(&self) -> Vec<String> {
         let mut q: Vec<String> = self.dispersions.keys().cloned().collect();
@@ -376,6 +278,106 @@ impl Campaign {
     /// A stable 64-bit hash of the campaign text (FNV-1a), recorded with the results.
     pub fn text_hash(text: &str) -> String {
         format!("{:016x}", super::dispersion::fnv1a(text))
+    }
+}
+
+impl Validate for Campaign {
+    /// Check everything; the error names the offending key by its dotted path.
+    fn validate(&self) -> Result<(), Invalid> {
+        if self.name.is_empty()
+            || self.name.len() > MAX_NAME_CHARS
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(Invalid::new(
+                "name",
+                format!(
+                    "must be 1…{MAX_NAME_CHARS} letters, digits, '_' or '-' (it names the output directory)"
+                ),
+            ));
+        }
+        if self.runs == 0 || self.runs > MAX_RUNS {
+            return Err(Invalid::new(
+                "runs",
+                format!(
+                    "must lie within 1…{MAX_RUNS} (shard a larger study into campaigns of other seeds)"
+                ),
+            ));
+        }
+        self.vehicle.validate_at("vehicle")?;
+        self.mission.validate_at("mission")?;
+        self.flight.validate_at("flight")?;
+        self.flight
+            .validate_against(&self.mission)
+            .map_err(|e| e.within("flight"))?;
+        let s = &self.success;
+        for (k, v) in [
+            ("max_altitude_error_m", s.max_altitude_error_m),
+            ("max_position_error_m", s.max_position_error_m),
+            ("max_speed_error_mps", s.max_speed_error_mps),
+            ("max_target_miss_m", s.target_miss_tolerance_m()),
+        ] {
+            require_positive(k, v).map_err(|e| e.within("success"))?;
+        }
+        let a = &s.accepted_excess;
+        for (k, v) in [
+            ("heat_rate_pct", a.heat_rate_pct),
+            ("dynamic_pressure_pct", a.dynamic_pressure_pct),
+            ("load_factor_pct", a.load_factor_pct),
+        ] {
+            require_within(k, v, 0.0, MAX_ACCEPTED_EXCESS_PCT)
+                .map_err(|e| e.within("success.accepted_excess"))?;
+        }
+        if self.output.part_runs == 0 || self.output.part_runs > MAX_PART_RUNS {
+            return Err(Invalid::new(
+                "output.part_runs",
+                format!(
+                    "must lie within 1…{MAX_PART_RUNS} (a part's rows are held in memory until written)"
+                ),
+            ));
+        }
+        for (name, d) in &self.dispersions {
+            let path = format!("dispersions.{name}");
+            if !is_quantity(name) {
+                return Err(Invalid::new(
+                    path,
+                    "is not a dispersible quantity (docs/campaigns.md lists them)",
+                ));
+            }
+            d.validate(&path)?;
+            check_range(name, d, &path)?;
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for (k, g) in self.correlated.iter().enumerate() {
+            let path = format!("correlated.{k}");
+            g.factor(&path)?;
+            for (i, q) in g.quantities.iter().enumerate() {
+                if is_quantity(q) {
+                    check_group_range(
+                        q,
+                        g.mean[i],
+                        g.covariance[i][i].sqrt(),
+                        &format!("{path}.mean"),
+                    )?;
+                }
+                if !is_quantity(q) {
+                    return Err(Invalid::new(
+                        format!("{path}.quantities"),
+                        format!("`{q}` is not a dispersible quantity"),
+                    ));
+                }
+                if self.dispersions.contains_key(q) || seen.contains(&q.as_str()) {
+                    return Err(Invalid::new(
+                        format!("{path}.quantities"),
+                        format!("`{q}` is dispersed twice"),
+                    ));
+                }
+                seen.push(q);
+            }
+        }
+        Ok(())
     }
 }
 

@@ -16,8 +16,14 @@ pub fn rows_table(campaign: &Campaign, rows: &[RunRow]) -> Table {
     path_columns(&mut t, campaign, rows);
     replan_columns(&mut t, rows);
     let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
-    t.f64(col::UKF_CL_ERROR_PCT_100S.name, f(&|o| o.cl_error_100s_pct));
-    t.f64(col::UKF_CD_ERROR_PCT_100S.name, f(&|o| o.cd_error_100s_pct));
+    t.f64(
+        col::CL_ERROR_SNAPSHOT_PCT.name,
+        f(&|o| o.cl_error_snapshot_pct),
+    );
+    t.f64(
+        col::CD_ERROR_SNAPSHOT_PCT.name,
+        f(&|o| o.cd_error_snapshot_pct),
+    );
     t.f64(col::RUN_WALL_S.name, f(&|o| o.wall_s));
     t
 }
@@ -61,7 +67,7 @@ fn identity_columns(t: &mut Table, campaign: &Campaign, rows: &[RunRow]) {
 /// The terminal errors against the active reference's final point and the target miss.
 fn terminal_columns(t: &mut Table, rows: &[RunRow]) {
     let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
-    t.f64(col::FINAL_TIME_S.name, f(&|o| o.end_time_s));
+    t.f64(col::FINAL_TIME_S.name, f(&|o| o.final_time_s));
     t.f64(
         col::FINAL_ALTITUDE_ERROR_M.name,
         f(&|o| o.terminal.altitude_m),
@@ -77,7 +83,7 @@ fn terminal_columns(t: &mut Table, rows: &[RunRow]) {
         f(&|o| o.terminal.speed_mps),
     );
     t.f64(
-        col::FINAL_GAMMA_ERROR_DEG.name,
+        col::FINAL_FLIGHT_PATH_ERROR_DEG.name,
         f(&|o| o.terminal.flight_path_deg),
     );
     t.f64(
@@ -94,24 +100,24 @@ fn path_columns(t: &mut Table, campaign: &Campaign, rows: &[RunRow]) {
     let f = |g: &dyn Fn(&FlightOutcome) -> f64| per_run(rows, g);
     t.f64(
         col::MAX_HEAT_RATE_W_M2.name,
-        f(&|o| o.path.heat_rate_max_w_m2),
+        f(&|o| o.path.max_heat_rate_w_m2),
     );
     t.f64(
         col::MAX_DYNAMIC_PRESSURE_PA.name,
-        f(&|o| o.path.dynamic_pressure_max_pa),
+        f(&|o| o.path.max_dynamic_pressure_pa),
     );
-    t.f64(col::MAX_LOAD_FACTOR.name, f(&|o| o.path.load_factor_max));
+    t.f64(col::MAX_LOAD_FACTOR.name, f(&|o| o.path.max_load_factor));
     t.f64(
         col::HEAT_RATE_VIOLATION_S.name,
-        f(&|o| o.path.heat_rate_over_s),
+        f(&|o| o.path.heat_rate_violation_s),
     );
     t.f64(
         col::DYNAMIC_PRESSURE_VIOLATION_S.name,
-        f(&|o| o.path.dynamic_pressure_over_s),
+        f(&|o| o.path.dynamic_pressure_violation_s),
     );
     t.f64(
         col::LOAD_FACTOR_VIOLATION_S.name,
-        f(&|o| o.path.load_factor_over_s),
+        f(&|o| o.path.load_factor_violation_s),
     );
     for (i, c) in [
         col::HEAT_RATE_EXCESS_PCT,
@@ -126,7 +132,7 @@ fn path_columns(t: &mut Table, campaign: &Campaign, rows: &[RunRow]) {
     t.f64(col::PATH_GUARD_S.name, f(&|o| o.path_guard_s));
     t.f64(
         col::FLOW_ANGLE_VIOLATION_S.name,
-        f(&|o| o.path.alpha_over_s + o.path.beta_over_s + o.path.bank_over_s),
+        f(&|o| o.path.alpha_violation_s + o.path.beta_violation_s + o.path.bank_violation_s),
     );
     t.f64(
         col::ALPHA_MIN_DEG.name,
@@ -208,4 +214,42 @@ fn replan_columns(t: &mut Table, rows: &[RunRow]) {
                 .fold(f64::NAN, f64::max)
         }),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use reentry_schema::RunStatus;
+    use reentry_schema::run::{HEAD, TAIL};
+
+    /// Every column the run table is written with is a schema constant, in the schema's
+    /// order: [`HEAD`], the campaign's dispersed quantities sorted by name, [`TAIL`]; a run
+    /// without an outcome (an error) has the same columns as one with.
+    #[test]
+    fn the_run_table_has_the_schemas_columns_in_its_order() {
+        let text = "name = \"c\"\nruns = 2\nseed = 3\n[dispersions]\n\
+                    initial_speed_mps = { dist = \"normal\", mean = 0.0, sigma = 5.0 }\n\
+                    eta_l0 = { dist = \"log_normal\", median = 1.0, sigma_log = 0.05 }\n";
+        let c = Campaign::from_toml("c.toml", text).expect("a valid campaign");
+        let rows: Vec<RunRow> = (0..2)
+            .map(|id| RunRow {
+                inputs: c.inputs(id, None),
+                status: RunStatus::Error,
+                success: false,
+                reason: Some("not flown".into()),
+                outcome: (id == 1).then(|| FlightOutcome::new(&c.flight)),
+            })
+            .collect();
+        let t = rows_table(&c, &rows);
+        let written: Vec<&str> = t.columns().iter().map(|(n, _)| n.as_str()).collect();
+        let quantities = ["eta_l0", "initial_speed_mps"];
+        let expected: Vec<&str> = HEAD
+            .iter()
+            .map(|c| c.name)
+            .chain(quantities)
+            .chain(TAIL.iter().map(|c| c.name))
+            .collect();
+        assert_eq!(written, expected);
+        assert_eq!(t.rows(), 2);
+    }
 }

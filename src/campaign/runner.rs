@@ -4,6 +4,7 @@
 use super::definition::{Campaign, RunInputs};
 pub use super::rows::rows_table;
 use super::verdict::judge;
+use crate::config::Validate;
 use crate::results::dataset::{Dataset, DatasetError, Manifest};
 use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;

@@ -17,39 +17,39 @@ fn one(t: &mut Table, c: Column, x: f64) {
 /// The one-row summary of `o` ([`reentry_schema::flight::summary::COLUMNS`]).
 pub fn summary_table(o: &FlightOutcome) -> Table {
     let mut t = Table::default();
-    one(&mut t, sm::END_TIME_S, o.end_time_s);
+    one(&mut t, sm::FINAL_TIME_S, o.final_time_s);
     one(&mut t, sm::REFERENCE_FINAL_TIME_S, o.reference_final_time_s);
     t.str(sm::STATUS.name, vec![o.status.as_str().to_string()]);
     t.str(sm::REASON.name, vec![o.status.reason()]);
     let e = &o.terminal;
-    one(&mut t, sm::TERMINAL_ALTITUDE_ERROR_M, e.altitude_m);
-    one(&mut t, sm::TERMINAL_POSITION_ERROR_M, e.position_m);
-    one(&mut t, sm::TERMINAL_SPEED_ERROR_MPS, e.speed_mps);
-    one(
-        &mut t,
-        sm::TERMINAL_FLIGHT_PATH_ERROR_DEG,
-        e.flight_path_deg,
-    );
-    one(&mut t, sm::TERMINAL_HEADING_ERROR_DEG, e.heading_deg);
+    one(&mut t, sm::FINAL_ALTITUDE_ERROR_M, e.altitude_m);
+    one(&mut t, sm::FINAL_POSITION_ERROR_M, e.position_m);
+    one(&mut t, sm::FINAL_SPEED_ERROR_MPS, e.speed_mps);
+    one(&mut t, sm::FINAL_FLIGHT_PATH_ERROR_DEG, e.flight_path_deg);
+    one(&mut t, sm::FINAL_HEADING_ERROR_DEG, e.heading_deg);
     one(&mut t, sm::TARGET_MISS_M, o.target_miss_m);
     let p = &o.path;
-    one(&mut t, sm::HEAT_RATE_MAX_W_M2, p.heat_rate_max_w_m2);
+    one(&mut t, sm::MAX_HEAT_RATE_W_M2, p.max_heat_rate_w_m2);
     one(
         &mut t,
-        sm::DYNAMIC_PRESSURE_MAX_PA,
-        p.dynamic_pressure_max_pa,
+        sm::MAX_DYNAMIC_PRESSURE_PA,
+        p.max_dynamic_pressure_pa,
     );
-    one(&mut t, sm::LOAD_FACTOR_MAX, p.load_factor_max);
-    one(&mut t, sm::HEAT_RATE_OVER_S, p.heat_rate_over_s);
+    one(&mut t, sm::MAX_LOAD_FACTOR, p.max_load_factor);
+    one(&mut t, sm::HEAT_RATE_VIOLATION_S, p.heat_rate_violation_s);
     one(
         &mut t,
-        sm::DYNAMIC_PRESSURE_OVER_S,
-        p.dynamic_pressure_over_s,
+        sm::DYNAMIC_PRESSURE_VIOLATION_S,
+        p.dynamic_pressure_violation_s,
     );
-    one(&mut t, sm::LOAD_FACTOR_OVER_S, p.load_factor_over_s);
-    one(&mut t, sm::ALPHA_OVER_S, p.alpha_over_s);
-    one(&mut t, sm::BETA_OVER_S, p.beta_over_s);
-    one(&mut t, sm::BANK_OVER_S, p.bank_over_s);
+    one(
+        &mut t,
+        sm::LOAD_FACTOR_VIOLATION_S,
+        p.load_factor_violation_s,
+    );
+    one(&mut t, sm::ALPHA_VIOLATION_S, p.alpha_violation_s);
+    one(&mut t, sm::BETA_VIOLATION_S, p.beta_violation_s);
+    one(&mut t, sm::BANK_VIOLATION_S, p.bank_violation_s);
     one(&mut t, sm::ALPHA_MIN_DEG, p.alpha_min_rad.to_degrees());
     one(&mut t, sm::ALPHA_MAX_DEG, p.alpha_max_rad.to_degrees());
     one(
@@ -66,8 +66,8 @@ pub fn summary_table(o: &FlightOutcome) -> Table {
         one(&mut t, std, o.attitude_error_std_deg[i]);
         one(&mut t, max, o.attitude_error_max_deg[i]);
     }
-    one(&mut t, sm::CL_ERROR_100S_PCT, o.cl_error_100s_pct);
-    one(&mut t, sm::CD_ERROR_100S_PCT, o.cd_error_100s_pct);
+    one(&mut t, sm::CL_ERROR_SNAPSHOT_PCT, o.cl_error_snapshot_pct);
+    one(&mut t, sm::CD_ERROR_SNAPSHOT_PCT, o.cd_error_snapshot_pct);
     one(&mut t, sm::CL_ERROR_END_PCT, o.cl_error_end_pct);
     one(&mut t, sm::CD_ERROR_END_PCT, o.cd_error_end_pct);
     let truth = o.truth_eta.to_array();
@@ -99,7 +99,7 @@ pub fn summary_table(o: &FlightOutcome) -> Table {
     one(&mut t, sm::COMMAND_RESEEDS, o.command_reseeds as f64);
     one(&mut t, sm::COMMAND_LIMITED_S, o.command_limited_s);
     one(&mut t, sm::PATH_GUARD_S, o.path_guard_s);
-    one(&mut t, sm::WALL_S, o.wall_s);
+    one(&mut t, sm::RUN_WALL_S, o.wall_s);
     t
 }
 

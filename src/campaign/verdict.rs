@@ -30,9 +30,9 @@ pub(super) fn judge(c: &Campaign, o: &FlightOutcome) -> Option<String> {
         let a = &s.accepted_excess;
         let excess = p.excess_pct(&c.vehicle.limits);
         for ((name, over_s), (excess, accepted)) in [
-            ("heating", p.heat_rate_over_s),
-            ("dynamic pressure", p.dynamic_pressure_over_s),
-            ("load factor", p.load_factor_over_s),
+            ("heating", p.heat_rate_violation_s),
+            ("dynamic pressure", p.dynamic_pressure_violation_s),
+            ("load factor", p.load_factor_violation_s),
         ]
         .into_iter()
         .zip(excess.into_iter().zip([
@@ -49,9 +49,9 @@ pub(super) fn judge(c: &Campaign, o: &FlightOutcome) -> Option<String> {
     }
     if s.flow_angle_limits == LimitMode::Hard {
         for (name, v) in [
-            ("AOA", p.alpha_over_s),
-            ("sideslip", p.beta_over_s),
-            ("bank", p.bank_over_s),
+            ("AOA", p.alpha_violation_s),
+            ("sideslip", p.beta_violation_s),
+            ("bank", p.bank_violation_s),
         ] {
             if v > 0.0 {
                 why.push(format!("{name} outside its limits for {v:.2} s"));
@@ -71,9 +71,9 @@ mod tests {
         let mut o = FlightOutcome::new(&c.flight);
         o.status = FlightStatus::Completed;
         o.terminal = crate::simulation::TerminalErrors::between(&[0.0; 12], &[0.0; 12]);
-        o.path.heat_rate_max_w_m2 = heat_w_m2;
-        o.path.dynamic_pressure_max_pa = pressure_pa;
-        o.path.load_factor_max = load;
+        o.path.max_heat_rate_w_m2 = heat_w_m2;
+        o.path.max_dynamic_pressure_pa = pressure_pa;
+        o.path.max_load_factor = load;
         o
     }
 

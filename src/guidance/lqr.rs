@@ -158,9 +158,11 @@ impl LqrWeights {
         }
         v
     }
+}
 
+impl crate::config::Validate for LqrWeights {
     /// Check the weights; the error names the field.
-    pub fn validate(&self) -> Result<(), crate::config::Invalid> {
+    fn validate(&self) -> Result<(), crate::config::Invalid> {
         crate::config::check_bounds(Self::BOUNDS, &self.bounded())
     }
 }

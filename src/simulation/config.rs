@@ -2,6 +2,7 @@
 //! optional actuator failure and the replanning policy. Every field has a default; the
 //! defaults are the paper's normal case.
 
+use crate::config::Validate;
 use crate::control::SmcGains;
 use crate::dynamics::idx;
 use crate::estimation::EstimatorSettings;
@@ -40,7 +41,7 @@ pub struct FlightConfig {
     /// Where a flight is over: the truth below or above these altitudes or slower than this.
     pub envelope: Envelope,
     /// Time of the estimator snapshot, s: the outcome's C_L and C_D errors then (the run
-    /// table's `ukf_cl_error_pct_100s` and `ukf_cd_error_pct_100s`, after the paper's
+    /// table's `cl_error_snapshot_pct` and `cd_error_snapshot_pct`, after the paper's
     /// section 4.3, at 100 s by default).
     pub estimate_snapshot_s: f64,
     /// Time-history sampling rate, Hz (0: no history).

@@ -146,23 +146,23 @@ impl RunningStats {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PathStats {
     /// Largest heating rate, W/m².
-    pub heat_rate_max_w_m2: f64,
+    pub max_heat_rate_w_m2: f64,
     /// Largest dynamic pressure, Pa.
-    pub dynamic_pressure_max_pa: f64,
+    pub max_dynamic_pressure_pa: f64,
     /// Largest load factor, g0.
-    pub load_factor_max: f64,
+    pub max_load_factor: f64,
     /// Time above the heating limit, s.
-    pub heat_rate_over_s: f64,
+    pub heat_rate_violation_s: f64,
     /// Time above the dynamic-pressure limit, s.
-    pub dynamic_pressure_over_s: f64,
+    pub dynamic_pressure_violation_s: f64,
     /// Time above the load-factor limit, s.
-    pub load_factor_over_s: f64,
+    pub load_factor_violation_s: f64,
     /// Time with α outside its limits, s.
-    pub alpha_over_s: f64,
+    pub alpha_violation_s: f64,
     /// Time with |β| above its limit, s.
-    pub beta_over_s: f64,
+    pub beta_violation_s: f64,
     /// Time with |σ| above its limit, s.
-    pub bank_over_s: f64,
+    pub bank_violation_s: f64,
     /// Smallest α, rad.
     pub alpha_min_rad: f64,
     /// Largest α, rad.
@@ -193,25 +193,26 @@ impl PathStats {
         bank_out: bool,
         h_s: f64,
     ) {
-        self.heat_rate_max_w_m2 = self.heat_rate_max_w_m2.max(pq.heat_rate_w_m2);
-        self.dynamic_pressure_max_pa = self.dynamic_pressure_max_pa.max(pq.dynamic_pressure_pa);
-        self.load_factor_max = self.load_factor_max.max(pq.load_factor);
+        self.max_heat_rate_w_m2 = self.max_heat_rate_w_m2.max(pq.heat_rate_w_m2);
+        self.max_dynamic_pressure_pa = self.max_dynamic_pressure_pa.max(pq.dynamic_pressure_pa);
+        self.max_load_factor = self.max_load_factor.max(pq.load_factor);
         let over = |c: bool| if c { h_s } else { 0.0 };
-        self.heat_rate_over_s += over(pq.heat_rate_w_m2 > lim.heat_rate_max_w_m2);
-        self.dynamic_pressure_over_s += over(pq.dynamic_pressure_pa > lim.dynamic_pressure_max_pa);
-        self.load_factor_over_s += over(pq.load_factor > lim.load_factor_max);
-        self.alpha_over_s += over(alpha_out);
-        self.beta_over_s += over(beta_out);
-        self.bank_over_s += over(bank_out);
+        self.heat_rate_violation_s += over(pq.heat_rate_w_m2 > lim.heat_rate_max_w_m2);
+        self.dynamic_pressure_violation_s +=
+            over(pq.dynamic_pressure_pa > lim.dynamic_pressure_max_pa);
+        self.load_factor_violation_s += over(pq.load_factor > lim.load_factor_max);
+        self.alpha_violation_s += over(alpha_out);
+        self.beta_violation_s += over(beta_out);
+        self.bank_violation_s += over(bank_out);
     }
 
     /// The largest excess over each path limit (heating, dynamic pressure, load factor), % of
     /// the limit; negative: the margin left at the closest approach.
     pub fn excess_pct(&self, lim: &Limits) -> [f64; 3] {
         PathQuantities {
-            heat_rate_w_m2: self.heat_rate_max_w_m2,
-            dynamic_pressure_pa: self.dynamic_pressure_max_pa,
-            load_factor: self.load_factor_max,
+            heat_rate_w_m2: self.max_heat_rate_w_m2,
+            dynamic_pressure_pa: self.max_dynamic_pressure_pa,
+            load_factor: self.max_load_factor,
         }
         .excess_pct(lim)
     }
@@ -296,7 +297,7 @@ pub struct FlightOutcome {
     /// How it ended.
     pub status: FlightStatus,
     /// Time it ended, s.
-    pub end_time_s: f64,
+    pub final_time_s: f64,
     /// Final time of the reference active at the end, s.
     pub reference_final_time_s: f64,
     /// Final truth state.
@@ -313,9 +314,9 @@ pub struct FlightOutcome {
     /// Largest attitude tracking error (α, β, σ), deg.
     pub attitude_error_max_deg: [f64; 3],
     /// Estimator's C_L and C_D errors at 100 s, %.
-    pub cl_error_100s_pct: f64,
+    pub cl_error_snapshot_pct: f64,
     /// C_D error at 100 s, %.
-    pub cd_error_100s_pct: f64,
+    pub cd_error_snapshot_pct: f64,
     /// C_L error at the end, %.
     pub cl_error_end_pct: f64,
     /// C_D error at the end, %.
@@ -348,7 +349,7 @@ impl FlightOutcome {
     pub(crate) fn new(cfg: &FlightConfig) -> Self {
         Self {
             status: FlightStatus::Completed,
-            end_time_s: f64::NAN,
+            final_time_s: f64::NAN,
             reference_final_time_s: f64::NAN,
             final_state: [f64::NAN; 12],
             terminal: TerminalErrors::default(),
@@ -356,8 +357,8 @@ impl FlightOutcome {
             path: PathStats::new(),
             attitude_error_std_deg: [f64::NAN; 3],
             attitude_error_max_deg: [f64::NAN; 3],
-            cl_error_100s_pct: f64::NAN,
-            cd_error_100s_pct: f64::NAN,
+            cl_error_snapshot_pct: f64::NAN,
+            cd_error_snapshot_pct: f64::NAN,
             cl_error_end_pct: f64::NAN,
             cd_error_end_pct: f64::NAN,
             eta_estimate: [f64::NAN; 6],

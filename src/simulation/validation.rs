@@ -3,7 +3,7 @@
 //! starts.
 
 use super::config::FlightConfig;
-use crate::config::{Bound, Invalid};
+use crate::config::{Bound, Invalid, Validate};
 
 impl FlightConfig {
     /// The checks between the flight and the mission it flies: the entry must lie inside the
@@ -139,31 +139,6 @@ impl FlightConfig {
         v
     }
 
-    /// Check everything before a run; the error names the field by its dotted path. Every
-    /// number is checked against its bound in [`FLIGHT_BOUNDS`] (or its block's own table),
-    /// then the settings that bound each other.
-    pub fn validate(&self) -> Result<(), Invalid> {
-        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
-        self.truth_eta
-            .validate()
-            .map_err(|e| e.within("truth_eta"))?;
-        crate::config::check_bounds(FLIGHT_BOUNDS, &self.bounded())?;
-        for (block, result) in [
-            ("estimator", self.estimator.validate()),
-            ("guidance.weights", self.guidance.weights.validate()),
-            (
-                "guidance.terminal_weights",
-                self.guidance.terminal_weights.validate(),
-            ),
-            ("guidance.path_guard", self.guidance.path_guard.validate()),
-            ("control", self.control.validate()),
-            ("replan.planner", self.replan.planner.validate()),
-        ] {
-            result.map_err(|e| e.within(block))?;
-        }
-        self.validate_relations()
-    }
-
     /// The checks between settings: orderings, divisibility, boxes that margins must leave
     /// non-empty, and the replanning's cost budget.
     fn validate_relations(&self) -> Result<(), Invalid> {
@@ -274,6 +249,29 @@ impl FlightConfig {
             }
         }
         Ok(())
+    }
+}
+
+impl Validate for FlightConfig {
+    /// Check everything before a run; the error names the field by its dotted path. Every
+    /// number is checked against its bound in [`FLIGHT_BOUNDS`] (or its block's own table),
+    /// then the settings that bound each other.
+    fn validate(&self) -> Result<(), Invalid> {
+        self.vehicle.validate_at("vehicle")?;
+        self.truth_eta.validate_at("truth_eta")?;
+        crate::config::check_bounds(FLIGHT_BOUNDS, &self.bounded())?;
+        let blocks: [(&str, &dyn Validate); 6] = [
+            ("estimator", &self.estimator),
+            ("guidance.weights", &self.guidance.weights),
+            ("guidance.terminal_weights", &self.guidance.terminal_weights),
+            ("guidance.path_guard", &self.guidance.path_guard),
+            ("control", &self.control),
+            ("replan.planner", &self.replan.planner),
+        ];
+        for (key, block) in blocks {
+            block.validate_at(key)?;
+        }
+        self.validate_relations()
     }
 }
 

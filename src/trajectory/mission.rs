@@ -7,7 +7,7 @@ use super::planner::{Plan, PlannerSettings, plan};
 use super::reentry::{
     ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
 };
-use crate::config::{ConfigError, Invalid, parse_toml, require_finite};
+use crate::config::{ConfigError, Invalid, Validate, parse_toml, require_finite};
 use crate::dynamics::EntryState;
 use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Vehicle};
@@ -77,10 +77,47 @@ impl Mission {
         Ok(m)
     }
 
+    /// Plan the mission's reference from its open-loop guess.
+    pub fn plan(&self) -> Result<Plan, GpmError> {
+        let p = &self.planner;
+        let spec = offline_spec(
+            &self.vehicle,
+            &self.initial,
+            &self.terminal,
+            (p.final_time_min_s, p.final_time_max_s),
+        );
+        let final_alt = match self.cost {
+            ReentryCost::TargetMiss { altitude_m, .. } => altitude_m,
+            ReentryCost::MaxLatitude => self.terminal.altitude_m,
+        };
+        let mut spec = spec;
+        if let ReentryCost::TargetMiss { .. } = self.cost {
+            // The target's altitude is in the cost, not a terminal condition.
+            spec.terminal[0] = super::problem::Boundary::Free;
+        }
+        let guess = open_loop_guess(
+            &self.vehicle,
+            &self.initial,
+            &self.eta,
+            self.guess.alpha_deg.to_radians(),
+            self.guess.bank_deg.to_radians(),
+            final_alt,
+        );
+        let problem = ReentryProblem {
+            vehicle: self.vehicle,
+            eta: self.eta,
+            cost: self.cost,
+            moment_weight: p.moment_weight,
+        };
+        plan(&problem, &spec, &guess, p)
+    }
+}
+
+impl Validate for Mission {
     /// Check every field.
-    pub fn validate(&self) -> Result<(), Invalid> {
-        self.vehicle.validate().map_err(|e| e.within("vehicle"))?;
-        self.eta.validate().map_err(|e| e.within("eta"))?;
+    fn validate(&self) -> Result<(), Invalid> {
+        self.vehicle.validate_at("vehicle")?;
+        self.eta.validate_at("eta")?;
         let i = &self.initial;
         for (k, v) in [
             ("altitude_m", i.altitude_m),
@@ -117,7 +154,7 @@ impl Mission {
                 "must lie within ±45°",
             ));
         }
-        self.planner.validate().map_err(|e| e.within("planner"))?;
+        self.planner.validate_at("planner")?;
         if let ReentryCost::TargetMiss {
             altitude_m,
             longitude_deg,
@@ -142,41 +179,6 @@ impl Mission {
             l.bank_max_deg,
         )?;
         Ok(())
-    }
-
-    /// Plan the mission's reference from its open-loop guess.
-    pub fn plan(&self) -> Result<Plan, GpmError> {
-        let p = &self.planner;
-        let spec = offline_spec(
-            &self.vehicle,
-            &self.initial,
-            &self.terminal,
-            (p.final_time_min_s, p.final_time_max_s),
-        );
-        let final_alt = match self.cost {
-            ReentryCost::TargetMiss { altitude_m, .. } => altitude_m,
-            ReentryCost::MaxLatitude => self.terminal.altitude_m,
-        };
-        let mut spec = spec;
-        if let ReentryCost::TargetMiss { .. } = self.cost {
-            // The target's altitude is in the cost, not a terminal condition.
-            spec.terminal[0] = super::problem::Boundary::Free;
-        }
-        let guess = open_loop_guess(
-            &self.vehicle,
-            &self.initial,
-            &self.eta,
-            self.guess.alpha_deg.to_radians(),
-            self.guess.bank_deg.to_radians(),
-            final_alt,
-        );
-        let problem = ReentryProblem {
-            vehicle: self.vehicle,
-            eta: self.eta,
-            cost: self.cost,
-            moment_weight: p.moment_weight,
-        };
-        plan(&problem, &spec, &guess, p)
     }
 }
 

@@ -11,7 +11,7 @@ use super::problem::{InitialGuess, ProblemSpec};
 use super::reentry::{
     ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
 };
-use crate::config::Invalid;
+use crate::config::{Invalid, Validate};
 use crate::dynamics::EntryState;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -297,9 +297,11 @@ impl PlannerSettings {
         l.load_factor_max *= 1.0 - self.load_factor_margin;
         v
     }
+}
 
+impl Validate for PlannerSettings {
     /// Check every field: finite, in range, bounded sizes.
-    pub fn validate(&self) -> Result<(), Invalid> {
+    fn validate(&self) -> Result<(), Invalid> {
         let bad = |k: &str, why: &str| Err(Invalid::new(k, why));
         if self.segments == 0 || self.segments > MAX_SEGMENTS {
             return bad("segments", &format!("must lie within 1…{MAX_SEGMENTS}"));

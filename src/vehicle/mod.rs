@@ -5,7 +5,7 @@
 //! whose names end in `_deg`, `_deg_s` or `_deg_s2`, because users write them in campaign
 //! files. Sources of every default are listed in `docs/vehicle.md`.
 
-use crate::config::{ConfigError, Invalid, parse_toml, require_finite, require_positive};
+use crate::config::{ConfigError, Invalid, Validate, parse_toml, require_finite, require_positive};
 use crate::scalar::Real;
 use serde::{Deserialize, Serialize};
 
@@ -80,9 +80,11 @@ impl CoeffFactors {
     pub fn to_array(self) -> [f64; 6] {
         [self.d0, self.d1, self.d2, self.l0, self.l1, self.l2]
     }
+}
 
+impl Validate for CoeffFactors {
     /// Every factor finite and positive; `path` names the section for the error.
-    pub fn validate(&self) -> Result<(), Invalid> {
+    fn validate(&self) -> Result<(), Invalid> {
         let names = ["d0", "d1", "d2", "l0", "l1", "l2"];
         for (name, v) in names.iter().zip(self.to_array()) {
             require_positive(name, v)?;
@@ -465,9 +467,11 @@ impl Vehicle {
     pub fn inertia_kg_m2(&self) -> [f64; 3] {
         [self.ixx_kg_m2, self.iyy_kg_m2, self.izz_kg_m2]
     }
+}
 
+impl Validate for Vehicle {
     /// Check every field; the error names the offending field by its dotted path.
-    pub fn validate(&self) -> Result<(), Invalid> {
+    fn validate(&self) -> Result<(), Invalid> {
         let positive = require_positive;
         let finite = require_finite;
         positive("mass_kg", self.mass_kg)?;

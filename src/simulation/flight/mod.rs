@@ -17,6 +17,7 @@ use super::outcome::{
 };
 use super::replan_policy::{Pending, ReplanPolicy};
 use super::replanning::target_miss_m;
+use crate::config::Validate;
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
@@ -332,7 +333,7 @@ impl<'a> Loop<'a> {
     fn snapshot(&self, f: &mut FlightState) {
         if !f.snapshot_taken && f.t >= self.cfg.estimate_snapshot_s - TICK_S {
             f.snapshot_taken = true;
-            (f.out.cl_error_100s_pct, f.out.cd_error_100s_pct) =
+            (f.out.cl_error_snapshot_pct, f.out.cd_error_snapshot_pct) =
                 coefficient_errors_pct(&self.v, &f.ukf, &self.cfg.truth_eta, &f.x, f.att_meas[0]);
         }
     }
@@ -463,7 +464,7 @@ impl<'a> Loop<'a> {
         let mut out = f.out;
         let xs: [f64; 12] = std::array::from_fn(|i| f.x[i]);
         out.status = status;
-        out.end_time_s = f.t;
+        out.final_time_s = f.t;
         out.final_state = xs;
         out.terminal = TerminalErrors::between(&xs, &f.active.reference.final_state());
         out.target_miss_m = if cfg.replan.enabled() {

@@ -28,6 +28,7 @@
 use super::mesh::{Mesh, MeshError, Segment, build_segments};
 use super::problem::{Boundary, FinalTime, InitialGuess, OptimalControlProblem, ProblemSpec};
 use super::sparse::{Pattern, Values};
+use crate::config::Validate;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use num_dual::Dual64;

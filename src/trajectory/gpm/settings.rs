@@ -1,7 +1,7 @@
 //! The SCP method's settings: tolerances, weights and every heuristic of the iteration, each
 //! named, documented and range-checked.
 
-use crate::config::{Invalid, require_nonnegative, require_positive, require_within};
+use crate::config::{Invalid, Validate, require_nonnegative, require_positive, require_within};
 
 /// Settings of the sequential convex solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,15 +139,6 @@ pub struct ScpSettings {
 }
 
 impl ScpSettings {
-    /// Every setting within its range: positive weights and tolerances, 0 < accept_ratio ≤
-    /// shrink_ratio ≤ expand_ratio < 1, trust factors on the right side of 1, bounded
-    /// iteration counts.
-    pub fn validate(&self) -> Result<(), Invalid> {
-        self.counts_in_range()?;
-        self.magnitudes_in_range()?;
-        self.ratios_in_order()
-    }
-
     /// The iteration counts and the stall window.
     fn counts_in_range(&self) -> Result<(), Invalid> {
         if self.max_iterations == 0 || self.max_iterations > 100_000 {
@@ -276,6 +267,17 @@ impl ScpSettings {
             ));
         }
         Ok(())
+    }
+}
+
+impl Validate for ScpSettings {
+    /// Every setting within its range: positive weights and tolerances, 0 < accept_ratio ≤
+    /// shrink_ratio ≤ expand_ratio < 1, trust factors on the right side of 1, bounded
+    /// iteration counts.
+    fn validate(&self) -> Result<(), Invalid> {
+        self.counts_in_range()?;
+        self.magnitudes_in_range()?;
+        self.ratios_in_order()
     }
 }
 
