@@ -213,21 +213,24 @@ impl ReplanProblem {
     /// (the vehicle's, shrunk by the margins of `settings`), as a fraction of the limit;
     /// negative: the room left.
     pub fn path_excess(&self, settings: &PlannerSettings, x: &[f64; 12], t: f64) -> f64 {
-        let problem = ReentryProblem {
+        largest_excess(&self.planning_problem(settings), x, t)
+    }
+
+    /// The problem whose path constraints the replan plans with: the vehicle with the path
+    /// margins of `settings`, the replan's factors.
+    fn planning_problem(&self, settings: &PlannerSettings) -> ReentryProblem {
+        ReentryProblem {
             vehicle: settings.with_path_margins(&self.vehicle),
             eta: self.eta,
             cost: self.cost,
             moment_weight: 0.0,
-        };
-        // The constraints are ln(g/g_max) ≤ 0.
-        let mut g = [0.0; 3];
-        problem.path(x, &[0.0; 3], t, &mut g);
-        g.iter().fold(f64::NEG_INFINITY, |a, v| a.max(v.exp_m1()))
+        }
     }
 
     /// The path-limit excesses at the start and along `reference`.
     fn recovery(&self, settings: &PlannerSettings, reference: &Solution<12, 3>) -> Recovery {
-        let excess = |x: &[f64; 12], t: f64| self.path_excess(settings, x, t);
+        let problem = self.planning_problem(settings);
+        let excess = |x: &[f64; 12], t: f64| largest_excess(&problem, x, t);
         let start_excess = excess(&self.x0, self.t0_s);
         let mut planned_max_excess = f64::NEG_INFINITY;
         let mut recovered_after_s: f64 = 0.0;
@@ -244,4 +247,12 @@ impl ReplanProblem {
             recovered_after_s,
         }
     }
+}
+
+/// The largest of `problem`'s path excesses at `x`, `t`, as a fraction of the limit (its
+/// constraints are ln(g/g_max) ≤ 0).
+fn largest_excess(problem: &ReentryProblem, x: &[f64; 12], t: f64) -> f64 {
+    let mut g = [0.0; 3];
+    problem.path(x, &[0.0; 3], t, &mut g);
+    g.iter().fold(f64::NEG_INFINITY, |a, v| a.max(v.exp_m1()))
 }
