@@ -12,37 +12,37 @@ pub mod summary {
 
     columns! {
         COLUMNS;
-        FINAL_TIME_S: F64 = "final_time_s", "end of the flight, s";
+        FINAL_TIME_S;
         REFERENCE_FINAL_TIME_S: F64 = "reference_final_time_s", "final time of the active reference, s";
         STATUS: Str = "status", "`ok` or `failed` (RunStatus)";
         REASON: Str = "reason", "why the flight ended where it did";
-        FINAL_ALTITUDE_ERROR_M: F64 = "final_altitude_error_m", "truth − reference's final point at its final time, m";
-        FINAL_POSITION_ERROR_M: F64 = "final_position_error_m", "great-circle distance at the reference's final radius, m";
-        FINAL_SPEED_ERROR_MPS: F64 = "final_speed_error_mps", "speed error at the final time, m/s";
-        FINAL_FLIGHT_PATH_ERROR_DEG: F64 = "final_flight_path_error_deg", "flight-path-angle error at the final time, deg";
-        FINAL_HEADING_ERROR_DEG: F64 = "final_heading_error_deg", "heading error at the final time, deg";
-        TARGET_MISS_M: F64 = "target_miss_m", "distance of the final point from the replan target, m (NaN without replanning)";
-        MAX_HEAT_RATE_W_M2: F64 = "max_heat_rate_w_m2", "largest stagnation heat rate, W/m²";
-        MAX_DYNAMIC_PRESSURE_PA: F64 = "max_dynamic_pressure_pa", "largest dynamic pressure, Pa";
-        MAX_LOAD_FACTOR: F64 = "max_load_factor", "largest load factor";
-        HEAT_RATE_VIOLATION_S: F64 = "heat_rate_violation_s", "time above the heating limit, s";
-        DYNAMIC_PRESSURE_VIOLATION_S: F64 = "dynamic_pressure_violation_s", "time above the dynamic-pressure limit, s";
-        LOAD_FACTOR_VIOLATION_S: F64 = "load_factor_violation_s", "time above the load-factor limit, s";
+        FINAL_ALTITUDE_ERROR_M;
+        FINAL_POSITION_ERROR_M;
+        FINAL_SPEED_ERROR_MPS;
+        FINAL_FLIGHT_PATH_ERROR_DEG;
+        FINAL_HEADING_ERROR_DEG;
+        TARGET_MISS_M;
+        MAX_HEAT_RATE_W_M2;
+        MAX_DYNAMIC_PRESSURE_PA;
+        MAX_LOAD_FACTOR;
+        HEAT_RATE_VIOLATION_S;
+        DYNAMIC_PRESSURE_VIOLATION_S;
+        LOAD_FACTOR_VIOLATION_S;
         ALPHA_VIOLATION_S: F64 = "alpha_violation_s", "time with α outside its limits, s";
         BETA_VIOLATION_S: F64 = "beta_violation_s", "time with β outside its limits, s";
         BANK_VIOLATION_S: F64 = "bank_violation_s", "time with σ outside its limits, s";
-        ALPHA_MIN_DEG: F64 = "alpha_min_deg", "smallest angle of attack, deg";
-        ALPHA_MAX_DEG: F64 = "alpha_max_deg", "largest angle of attack, deg";
+        ALPHA_MIN_DEG;
+        ALPHA_MAX_DEG;
         BETA_MAX_ABS_DEG: F64 = "beta_max_abs_deg", "largest |sideslip|, deg";
-        BANK_MAX_ABS_DEG: F64 = "bank_max_abs_deg", "largest |bank angle|, deg";
+        BANK_MAX_ABS_DEG;
         ALPHA_ERROR_STD_DEG: F64 = "alpha_error_std_deg", "standard deviation of the α tracking error, deg";
         ALPHA_ERROR_MAX_DEG: F64 = "alpha_error_max_deg", "largest |α tracking error|, deg";
         BETA_ERROR_STD_DEG: F64 = "beta_error_std_deg", "standard deviation of the β tracking error, deg";
         BETA_ERROR_MAX_DEG: F64 = "beta_error_max_deg", "largest |β tracking error|, deg";
         BANK_ERROR_STD_DEG: F64 = "bank_error_std_deg", "standard deviation of the σ tracking error, deg";
         BANK_ERROR_MAX_DEG: F64 = "bank_error_max_deg", "largest |σ tracking error|, deg";
-        CL_ERROR_SNAPSHOT_PCT: F64 = "cl_error_snapshot_pct", "estimated C_L error at the estimate snapshot time, %";
-        CD_ERROR_SNAPSHOT_PCT: F64 = "cd_error_snapshot_pct", "estimated C_D error at the estimate snapshot time, %";
+        CL_ERROR_SNAPSHOT_PCT;
+        CD_ERROR_SNAPSHOT_PCT;
         CL_ERROR_END_PCT: F64 = "cl_error_end_pct", "estimated C_L error at the end, %";
         CD_ERROR_END_PCT: F64 = "cd_error_end_pct", "estimated C_D error at the end, %";
         ETA_D0_ESTIMATE: F64 = "eta_d0_estimate", "final estimate of η_D0";
@@ -65,8 +65,8 @@ pub mod summary {
         FILTER_REJECTED: F64 = "filter_rejected", "measurements the filter rejected";
         COMMAND_RESEEDS: F64 = "command_reseeds", "times the command model was reseeded";
         COMMAND_LIMITED_S: F64 = "command_limited_s", "time the command was rate- or box-limited, s";
-        PATH_GUARD_S: F64 = "path_guard_s", "time the path guard held the flow-angle commands on its bounds, s";
-        RUN_WALL_S: F64 = "run_wall_s", "wall time of the flight, s";
+        PATH_GUARD_S;
+        RUN_WALL_S;
     }
 
     /// The tracking-error columns of α, β, σ: (standard deviation, largest).

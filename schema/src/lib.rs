@@ -8,15 +8,29 @@
 //! tables of one flight and of a planned reference); the writer and the reader refer to it by the same
 //! constant, so renaming one breaks the build of both instead of a dataset at run time.
 
-/// Column constants and their list in file order (each module of a table uses it).
+/// Column constants and their list in file order (each module of a table uses it). An entry
+/// with only a name (`FINAL_POSITION_ERROR_M;`) is the run table's column of that name, taken
+/// as it is: a quantity both tables hold is declared once.
 macro_rules! columns {
-    ($list:ident; $($id:ident : $kind:ident = $name:literal, $doc:literal;)+) => {
-        $(
-            #[doc = $doc]
-            pub const $id: Column = Column { name: $name, kind: Kind::$kind, doc: $doc };
-        )+
+    ($list:ident; $($id:ident $(: $kind:ident = $name:literal, $doc:literal)?;)+) => {
+        $( column_item!($id $(: $kind = $name, $doc)?); )+
         /// These columns, in the order declared.
         pub const $list: &[Column] = &[$($id),+];
+    };
+}
+
+/// One entry of [`columns!`]: a new column, or the run table's of that name.
+macro_rules! column_item {
+    ($id:ident : $kind:ident = $name:literal, $doc:literal) => {
+        #[doc = $doc]
+        pub const $id: Column = Column {
+            name: $name,
+            kind: Kind::$kind,
+            doc: $doc,
+        };
+    };
+    ($id:ident) => {
+        pub use crate::run::$id;
     };
 }
 
