@@ -62,7 +62,14 @@ fn bryson_denham_with_active_state_constraint() {
     // Junctions of the optimal arcs at 1/3 and 2/3 lie on segment breaks of a uniform 6-segment
     // mesh; within each arc the optimal state is a cubic, which the collocation represents.
     let mesh = Mesh::uniform(6, 5);
-    let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
+    let mut gpm = Gpm::new(
+        &BrysonDenham { l },
+        &spec,
+        &mesh,
+        ScpSettings::default(),
+        &guess,
+    )
+    .unwrap();
     let sol = gpm.solve(&BrysonDenham { l }, &spec, &guess).unwrap();
     for h in &sol.history {
         eprintln!("{h:?}");
@@ -155,7 +162,14 @@ fn brachistochrone_with_free_final_time() {
         upper: [10.0, 10.0, 10.0],
     };
     let mesh = Mesh::uniform(4, 8);
-    let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
+    let mut gpm = Gpm::new(
+        &Brachistochrone { g },
+        &spec,
+        &mesh,
+        ScpSettings::default(),
+        &guess,
+    )
+    .unwrap();
     let sol = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
     for h in &sol.history {
         eprintln!("{h:?}");
@@ -194,7 +208,7 @@ fn a_start_beyond_a_path_limit_converges_with_a_recovery_window() {
         max_iterations: 60,
         ..ScpSettings::default()
     };
-    let hard = Gpm::new(&spec, &mesh, settings)
+    let hard = Gpm::new(&BrysonDenham { l }, &spec, &mesh, settings, &guess)
         .unwrap()
         .solve(&BrysonDenham { l }, &spec, &guess)
         .unwrap();
@@ -206,7 +220,7 @@ fn a_start_beyond_a_path_limit_converges_with_a_recovery_window() {
     );
 
     spec.path_recovery_s = 0.4;
-    let sol = Gpm::new(&spec, &mesh, settings)
+    let sol = Gpm::new(&BrysonDenham { l }, &spec, &mesh, settings, &guess)
         .unwrap()
         .solve(&BrysonDenham { l }, &spec, &guess)
         .unwrap();
@@ -238,10 +252,16 @@ fn unbounded_states_are_scaled_by_the_guess() {
     let (mut spec, guess) = brachistochrone_spec(xf, yf, 6000.0);
     let mesh = Mesh::uniform(4, 8);
     let solve = |spec: &ProblemSpec<3, 1>| {
-        Gpm::new(spec, &mesh, ScpSettings::default())
-            .unwrap()
-            .solve(&Brachistochrone { g }, spec, &guess)
-            .unwrap()
+        Gpm::new(
+            &Brachistochrone { g },
+            spec,
+            &mesh,
+            ScpSettings::default(),
+            &guess,
+        )
+        .unwrap()
+        .solve(&Brachistochrone { g }, spec, &guess)
+        .unwrap()
     };
     let sol = solve(&spec);
     assert_eq!(sol.status, Status::Converged, "{}", sol.message);
@@ -270,13 +290,26 @@ fn the_observer_sees_every_trial_and_changes_nothing() {
         upper: [10.0, 10.0, 10.0],
     };
     let mesh = Mesh::uniform(4, 8);
-    let plain = Gpm::new(&spec, &mesh, ScpSettings::default())
-        .unwrap()
-        .solve(&Brachistochrone { g }, &spec, &guess)
-        .unwrap();
+    let plain = Gpm::new(
+        &Brachistochrone { g },
+        &spec,
+        &mesh,
+        ScpSettings::default(),
+        &guess,
+    )
+    .unwrap()
+    .solve(&Brachistochrone { g }, &spec, &guess)
+    .unwrap();
     let events = Arc::new(Mutex::new(Vec::new()));
     let seen = events.clone();
-    let mut gpm = Gpm::new(&spec, &mesh, ScpSettings::default()).unwrap();
+    let mut gpm = Gpm::new(
+        &Brachistochrone { g },
+        &spec,
+        &mesh,
+        ScpSettings::default(),
+        &guess,
+    )
+    .unwrap();
     gpm.set_observer(move |e: &ScpEvent| seen.lock().unwrap().push(*e));
     let observed = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
     assert_eq!(observed.status, Status::Converged);
@@ -331,7 +364,7 @@ fn the_observer_sees_every_trial_and_changes_nothing() {
 #[test]
 fn scp_settings_out_of_range_are_refused_naming_the_setting() {
     assert!(ScpSettings::default().validate().is_ok());
-    let (spec, _) = brachistochrone_spec(2.0, 2.0, 6.0);
+    let (spec, guess) = brachistochrone_spec(2.0, 2.0, 6.0);
     let mesh = Mesh::uniform(4, 8);
     let cases: [(&str, ScpSettings); 10] = [
         (
@@ -408,7 +441,7 @@ fn scp_settings_out_of_range_are_refused_naming_the_setting() {
     for (name, s) in cases {
         let e = s.validate().unwrap_err();
         assert!(e.to_string().contains(name), "{name}: {e}");
-        let err = match Gpm::new(&spec, &mesh, s) {
+        let err = match Gpm::new(&Brachistochrone { g: 9.81 }, &spec, &mesh, s, &guess) {
             Ok(_) => panic!("{name}: accepted"),
             Err(e) => e.to_string(),
         };

@@ -346,7 +346,7 @@ impl Validate for Campaign {
                     "is not a dispersible quantity (docs/campaigns.md lists them)",
                 ));
             }
-            d.validate(&path)?;
+            d.validate_at(&path)?;
             check_range(name, d, &path)?;
         }
         let mut seen: Vec<&str> = Vec::new();

@@ -6,7 +6,7 @@
 //! Latin hypercube sampling replaces u by (π(run) + u)/runs with π a permutation of the strata
 //! drawn from (master seed, quantity name).
 
-use crate::config::Invalid;
+use crate::config::{Invalid, Validate};
 use crate::simulation::{ActuatorFailure, FlightConfig};
 use crate::vehicle::CoeffFactors;
 use rand::{RngExt, SeedableRng};
@@ -77,11 +77,12 @@ fn std_normal() -> Normal {
 /// Beyond any standard normal quantile of a u in (0, 1) at double precision (±8.3).
 const DRAW_SIGMAS: f64 = 9.0;
 
-impl Distribution {
-    /// Check the parameters; the error names the field under `path`.
-    pub fn validate(&self, path: &str) -> Result<(), Invalid> {
-        let bad = |field: &str, msg: &str| refuse(path, field, msg);
-        let finite = |field: &str, v: f64| require_finite_at(path, field, v);
+/// The parameters of one distribution, checked where it is written: the campaign puts the
+/// quantity's key in front (`dispersions.eta_l0.sigma`) with [`Validate::validate_at`].
+impl Validate for Distribution {
+    fn validate(&self) -> Result<(), Invalid> {
+        let bad = refuse;
+        let finite = require_finite_field;
         match self {
             Distribution::Fixed { value } => finite("value", *value),
             Distribution::Normal { mean, sigma } => {
@@ -101,7 +102,7 @@ impl Distribution {
                 sigma,
                 low,
                 high,
-            } => check_truncated_normal(path, *mean, *sigma, *low, *high),
+            } => check_truncated_normal(*mean, *sigma, *low, *high),
             Distribution::Uniform { low, high } => {
                 finite("low", *low)?;
                 finite("high", *high)?;
@@ -133,12 +134,12 @@ impl Distribution {
                 }
                 Ok(())
             }
-            Distribution::Choice { values, weights } => {
-                check_choice(path, values, weights.as_deref())
-            }
+            Distribution::Choice { values, weights } => check_choice(values, weights.as_deref()),
         }
     }
+}
 
+impl Distribution {
     /// The value at cumulative probability `u` ∈ (0, 1) (the inverse CDF).
     pub fn quantile(&self, u: f64) -> f64 {
         let n = std_normal();
@@ -408,69 +409,63 @@ pub fn lhs_permutation(master: u64, runs: u64, name: &str) -> Vec<u64> {
     perm
 }
 
-/// The error of `path.field`: `msg`.
-fn refuse(path: &str, field: &str, msg: &str) -> Result<(), Invalid> {
-    Err(Invalid::new(format!("{path}.{field}"), msg))
+/// The error of `field`: `msg`.
+fn refuse(field: &str, msg: &str) -> Result<(), Invalid> {
+    Err(Invalid::new(field, msg))
 }
 
-/// `v` finite, else the error of `path.field`.
-fn require_finite_at(path: &str, field: &str, v: f64) -> Result<(), Invalid> {
+/// `v` finite, else the error of `field`.
+fn require_finite_field(field: &str, v: f64) -> Result<(), Invalid> {
     if v.is_finite() {
         Ok(())
     } else {
-        refuse(path, field, "must be a finite number")
+        refuse(field, "must be a finite number")
     }
 }
 
 /// A truncated normal: finite parameters, σ > 0, low < high, and an interval that holds a
 /// probability the draws can see.
-fn check_truncated_normal(
-    path: &str,
-    mean: f64,
-    sigma: f64,
-    low: f64,
-    high: f64,
-) -> Result<(), Invalid> {
+fn check_truncated_normal(mean: f64, sigma: f64, low: f64, high: f64) -> Result<(), Invalid> {
     for (f, v) in [
         ("mean", mean),
         ("sigma", sigma),
         ("low", low),
         ("high", high),
     ] {
-        require_finite_at(path, f, v)?;
+        require_finite_field(f, v)?;
     }
     if sigma <= 0.0 {
-        return refuse(path, "sigma", "must be > 0");
+        return refuse("sigma", "must be > 0");
     }
     if low >= high {
-        return refuse(path, "low", "must be below high");
+        return refuse("low", "must be below high");
     }
     // The kept mass must not vanish numerically.
     let n = std_normal();
     let mass = n.cdf((high - mean) / sigma) - n.cdf((low - mean) / sigma);
     if mass < 1e-9 {
-        return refuse(path, "low", "the interval [low, high] holds no probability");
+        return refuse("low", "the interval [low, high] holds no probability");
     }
     Ok(())
 }
 
 /// A choice: some finite values, and weights (if any) one per value, finite, ≥ 0, not all 0.
-fn check_choice(path: &str, values: &[f64], weights: Option<&[f64]>) -> Result<(), Invalid> {
+fn check_choice(values: &[f64], weights: Option<&[f64]>) -> Result<(), Invalid> {
     if values.is_empty() {
-        return refuse(path, "values", "must not be empty");
+        return refuse("values", "must not be empty");
     }
     for v in values {
-        require_finite_at(path, "values", *v)?;
+        require_finite_field("values", *v)?;
     }
     if let Some(w) = weights {
         if w.len() != values.len() {
-            return refuse(path, "weights", "must have as many entries as values");
+            return refuse("weights", "must have as many entries as values");
         }
         if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-            return refuse(path, "weights", "must be finite and ≥ 0");
+            return refuse("weights", "must be finite and ≥ 0");
         }
         if w.iter().sum::<f64>() <= 0.0 {
-            return refuse(path, "weights", "must not all be 0");
+            return refuse("weights", "must not all be 0");
         }
     }
     Ok(())
@@ -481,7 +476,7 @@ mod tests {
     use super::*;
 
     fn refused(d: Distribution) -> (String, String) {
-        let e = d.validate("dispersions.x").unwrap_err();
+        let e = d.validate_at("dispersions.x").unwrap_err();
         (e.path, e.message)
     }
 
@@ -493,7 +488,7 @@ mod tests {
             low,
             high,
         };
-        assert!(tn(1.0, 0.05, 0.7, 1.3).validate("d").is_ok());
+        assert!(tn(1.0, 0.05, 0.7, 1.3).validate_at("d").is_ok());
         assert_eq!(
             refused(tn(1.0, f64::NAN, 0.7, 1.3)).0,
             "dispersions.x.sigma"
@@ -508,7 +503,7 @@ mod tests {
             |values: Vec<f64>, weights: Option<Vec<f64>>| Distribution::Choice { values, weights };
         assert!(
             choice(vec![1.0, 2.0], Some(vec![1.0, 3.0]))
-                .validate("d")
+                .validate_at("d")
                 .is_ok()
         );
         assert_eq!(refused(choice(vec![], None)).0, "dispersions.x.values");

@@ -492,8 +492,9 @@ pub fn plan_stages(
                 cost: problem.cost,
             };
             let spec3 = point_mass_spec(&spec);
+            let guess3 = point_mass_guess(guess);
             let point_mass =
-                Gpm::new(&spec3, &mesh3, scp)?.solve(&pm, &spec3, &point_mass_guess(guess))?;
+                Gpm::new(&pm, &spec3, &mesh3, scp, &guess3)?.solve(&pm, &spec3, &guess3)?;
             let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
             (Some(point_mass), guess12)
         }
@@ -509,7 +510,7 @@ pub fn plan_stages(
     // too, a few seconds later (28 of 28 captured stalled replans, docs/trajectory.md).
     if let Some(pm) = point_mass.as_ref().filter(|p| p.status == Status::Stalled) {
         let message = format!("the 3-DOF stage stalled: {}", pm.message);
-        let reference = Gpm::new(&spec, &mesh, scp)?.unsolved(
+        let reference = Gpm::new(&problem, &spec, &mesh, scp, &guess12)?.unsolved(
             &problem,
             &spec,
             &guess12,
@@ -526,6 +527,7 @@ pub fn plan_stages(
     // reports its own status rather than none).
     let left_s = (settings.time_limit_s - start.elapsed().as_secs_f64()).max(1e-3);
     let reference = Gpm::new(
+        &problem,
         &spec,
         &mesh,
         ScpSettings {
@@ -536,6 +538,7 @@ pub fn plan_stages(
             max_iterations,
             ..scp
         },
+        &guess12,
     )?
     .solve(&problem, &spec, &guess12)?;
     Ok(Plan {

@@ -38,7 +38,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         sink: &mut S,
         b: &mut Vec<f64>,
     ) {
-        let m = self.masks.as_ref().expect("masks detected");
+        let m = &self.masks;
         let span = self.tf_of(z) - self.spec.t0_s;
         let vt = self.vt();
         let zt = z[vt];
@@ -213,7 +213,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         b: &mut Vec<f64>,
         path_rows: &mut Vec<(Option<usize>, Option<usize>)>,
     ) {
-        let m = self.masks.as_ref().expect("masks detected");
+        let m = &self.masks;
         let vt = self.vt();
         let zt = z[vt];
         let mut row = b.len();
@@ -351,9 +351,7 @@ mod tests {
             max_iterations: 1,
             ..ScpSettings::default()
         };
-        let mut gpm = Gpm::new(&spec, &mesh, settings).unwrap();
-        // One iteration sets up what the assembly needs (scales, masks, sizes).
-        gpm.solve(&Toy, &spec, &guess).unwrap();
+        let gpm = Gpm::new(&Toy, &spec, &mesh, settings, &guess).unwrap();
         // A generic point near the guess, every variable moved.
         let mut z = gpm.initial_point(&guess);
         for (i, v) in z.iter_mut().take(gpm.n_core).enumerate() {

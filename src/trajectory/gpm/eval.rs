@@ -59,16 +59,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         guess: &InitialGuess<NX, NU>,
     ) -> Masks<NX, NU> {
         let mut m = Masks {
-            fx: [[false; NX]; NX],
-            fu: [[false; NU]; NX],
-            ft: [false; NX],
-            gx: vec![[false; NX]; self.np],
-            gu: vec![[false; NU]; self.np],
-            gt: vec![false; self.np],
-            rx: [false; NX],
-            ru: [false; NU],
             rt: self.has_lagrange || self.nlr > 0,
-            mx: [false; NX],
+            ..Masks::none(self.np)
         };
         // Sample points: the guess at a few times, perturbed by a fraction of each scale so
         // that no entry vanishes by accident.

@@ -304,6 +304,24 @@ struct Masks<const NX: usize, const NU: usize> {
     mx: [bool; NX],
 }
 
+impl<const NX: usize, const NU: usize> Masks<NX, NU> {
+    /// No entry structurally nonzero, for `np` path functions.
+    fn none(np: usize) -> Self {
+        Self {
+            fx: [[false; NX]; NX],
+            fu: [[false; NU]; NX],
+            ft: [false; NX],
+            gx: vec![[false; NX]; np],
+            gu: vec![[false; NU]; np],
+            gt: vec![false; np],
+            rx: [false; NX],
+            ru: [false; NU],
+            rt: false,
+            mx: [false; NX],
+        }
+    }
+}
+
 /// Where the assembly writes: pattern registration or value filling, in one traversal so the
 /// two always agree.
 trait Sink {
@@ -357,7 +375,7 @@ pub struct Gpm<const NX: usize, const NU: usize> {
     cu: [f64; NU],
     st: f64,
     ct: f64,
-    masks: Option<Masks<NX, NU>>,
+    masks: Masks<NX, NU>,
     n_core: usize,
     n_dyn: usize,
     /// Rows with virtual control: the collocation rows.
@@ -433,15 +451,28 @@ pub enum ScpEvent {
 }
 
 impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
-    /// A transcription of `spec` on `mesh`.
-    pub fn new(
+    /// A transcription of `problem` under `spec` on `mesh`, with its structure probed once,
+    /// at `guess`: the problem's function counts and terms, the scales of components without
+    /// bounds or a given scale, and the sparsity of its derivatives. Later solves may change
+    /// values, not that structure ([`Gpm::solve`]).
+    pub fn new<P: OptimalControlProblem<NX, NU>>(
+        problem: &P,
         spec: &ProblemSpec<NX, NU>,
         mesh: &Mesh,
         settings: ScpSettings,
+        guess: &InitialGuess<NX, NU>,
     ) -> Result<Self, GpmError> {
         mesh.validate()?;
         settings.validate().map_err(GpmError::Settings)?;
         check_spec(spec)?;
+        let mut gpm = Self::layout(spec, mesh, settings);
+        gpm.probe(problem, guess);
+        Ok(gpm)
+    }
+
+    /// The transcription's sizes and the scales its bounds give, before the problem is
+    /// probed.
+    fn layout(spec: &ProblemSpec<NX, NU>, mesh: &Mesh, settings: ScpSettings) -> Self {
         let segs = build_segments(mesh);
         let n_nodes = mesh.total_nodes();
         let n_seg = mesh.segments();
@@ -461,7 +492,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         };
         let n_core = NX * (n_seg + 1 + n_nodes) + NU * n_nodes + 1;
         let n_dyn = NX * (n_nodes + n_seg);
-        Ok(Self {
+        Self {
             mesh: mesh.clone(),
             segs,
             n_nodes,
@@ -477,11 +508,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             cu,
             st,
             ct,
-            masks: None,
+            masks: Masks::none(0),
             n_core,
             n_dyn,
             n_vc: NX * n_nodes,
-            n_var: 0,
+            n_var: n_core,
             n_eq: 0,
             n_ineq: 0,
             spec: spec.clone(),
@@ -490,7 +521,50 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             hess_vars: Vec::new(),
             path_rows: Vec::new(),
             observer: None,
-        })
+        }
+    }
+
+    /// Probe the problem's structure at `guess` (once, from [`Gpm::new`]).
+    fn probe<P: OptimalControlProblem<NX, NU>>(
+        &mut self,
+        problem: &P,
+        guess: &InitialGuess<NX, NU>,
+    ) {
+        self.np = problem.path_count();
+        self.nlr = problem.lagrange_residual_count();
+        self.nmr = problem.mayer_residual_count();
+        // A problem has a term or has not; asked once, at the guess's first point.
+        let (x0g, u0g, t0g) = (
+            guess.states.first().copied().unwrap_or([0.0; NX]),
+            guess.controls.first().copied().unwrap_or([0.0; NU]),
+            guess.times_s.first().copied().unwrap_or(self.spec.t0_s),
+        );
+        let xfg = guess.states.last().copied().unwrap_or(x0g);
+        let tfg = guess.times_s.last().copied().unwrap_or(t0g);
+        self.has_lagrange = problem.lagrange(&x0g, &u0g, t0g).is_some();
+        self.has_mayer = problem.mayer(&x0g, &xfg, tfg).is_some();
+        // A component without finite bounds or a given scale is scaled by the guess: a
+        // problem posed in feet or in millimetres must not meet the QP solver at scale 1.
+        let spec = &self.spec;
+        let bx = &spec.state_bounds;
+        for i in 0..NX {
+            if spec.state_scale.is_none() && !bounded(bx.lower[i], bx.upper[i]) {
+                (self.sx[i], self.cx[i]) = guess_scale(guess.states.iter().map(|x| x[i]));
+            }
+        }
+        let bu = &spec.control_bounds;
+        for l in 0..NU {
+            if spec.control_scale.is_none() && !bounded(bu.lower[l], bu.upper[l]) {
+                (self.su[l], self.cu[l]) = guess_scale(guess.controls.iter().map(|u| u[l]));
+            }
+        }
+        self.masks = self.detect(problem, guess);
+        self.hess_vars = if self.settings.exact_hessian {
+            self.detect_hessian(problem, guess)
+        } else {
+            Vec::new()
+        };
+        self.n_var = self.n_core + 2 * self.n_vc + self.np * self.n_nodes;
     }
 
     /// Tell `observer` of every [`ScpEvent`] of the following solves (diagnostics; the

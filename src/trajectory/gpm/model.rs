@@ -59,7 +59,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     /// Mayer: linear part and Gauss–Newton on residuals.
     fn mayer_terms<S: Sink>(&self, x: &Iterate<NX, NU>, sink: &mut S, q: &mut [f64]) {
         let (z, bnd) = (&x.z[..], &x.bnd);
-        let m = self.masks.as_ref().expect("masks detected");
+        let m = &self.masks;
         let wc = 1.0 / self.spec.cost_scale;
         let vt = self.vt();
         if self.has_mayer {
@@ -121,7 +121,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         if self.nlr == 0 {
             return;
         }
-        let m = self.masks.as_ref().expect("masks detected");
+        let m = &self.masks;
         let (g, wc, span, vt) = (
             seg.first + j,
             1.0 / self.spec.cost_scale,

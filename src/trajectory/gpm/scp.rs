@@ -20,7 +20,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         guess: &InitialGuess<NX, NU>,
     ) -> Result<Solution<NX, NU>, GpmError> {
         let start = Instant::now();
-        self.prepare(problem, spec, guess)?;
+        self.prepare(problem, spec)?;
         let mut w = Weights::new(&self.settings, self.n_vc);
         let mut run = Progress::default();
         let mut x = self.evaluate(problem, self.initial_point(guess), &w);
@@ -90,7 +90,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         message: String,
     ) -> Result<Solution<NX, NU>, GpmError> {
         let start = Instant::now();
-        self.prepare(problem, spec, guess)?;
+        self.prepare(problem, spec)?;
         let z = self.initial_point(guess);
         let nodes = self.eval_nodes(problem, &z);
         let bnd = self.eval_boundary(problem, &z);
@@ -110,14 +110,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         ))
     }
 
-    /// Check `spec` against this transcription and, on the first solve, probe the problem's
-    /// structure (its function counts, which terms it has, the scales of unbounded
-    /// components, the sparsity masks) at the guess.
+    /// Check `spec` and `problem` against the structure this transcription was built for.
     fn prepare<P: OptimalControlProblem<NX, NU>>(
         &mut self,
         problem: &P,
         spec: &ProblemSpec<NX, NU>,
-        guess: &InitialGuess<NX, NU>,
     ) -> Result<(), GpmError> {
         check_spec(spec)?;
         if !same_structure(&self.spec, spec) {
@@ -126,42 +123,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                     .into(),
             ));
         }
-        self.spec = spec.clone();
-        if self.masks.is_none() {
-            self.np = problem.path_count();
-            self.nlr = problem.lagrange_residual_count();
-            self.nmr = problem.mayer_residual_count();
-            // A problem has a term or has not; asked once, at the guess's first point.
-            let (x0g, u0g, t0g) = (
-                guess.states.first().copied().unwrap_or([0.0; NX]),
-                guess.controls.first().copied().unwrap_or([0.0; NU]),
-                guess.times_s.first().copied().unwrap_or(spec.t0_s),
-            );
-            let xfg = guess.states.last().copied().unwrap_or(x0g);
-            let tfg = guess.times_s.last().copied().unwrap_or(t0g);
-            self.has_lagrange = problem.lagrange(&x0g, &u0g, t0g).is_some();
-            self.has_mayer = problem.mayer(&x0g, &xfg, tfg).is_some();
-            // A component without finite bounds or a given scale is scaled by the guess: a
-            // problem posed in feet or in millimetres must not meet the QP solver at scale 1.
-            let bx = &spec.state_bounds;
-            for i in 0..NX {
-                if spec.state_scale.is_none() && !bounded(bx.lower[i], bx.upper[i]) {
-                    (self.sx[i], self.cx[i]) = guess_scale(guess.states.iter().map(|x| x[i]));
-                }
-            }
-            let bu = &spec.control_bounds;
-            for l in 0..NU {
-                if spec.control_scale.is_none() && !bounded(bu.lower[l], bu.upper[l]) {
-                    (self.su[l], self.cu[l]) = guess_scale(guess.controls.iter().map(|u| u[l]));
-                }
-            }
-            self.masks = Some(self.detect(problem, guess));
-            self.hess_vars = if self.settings.exact_hessian {
-                self.detect_hessian(problem, guess)
-            } else {
-                Vec::new()
-            };
-        } else if self.np != problem.path_count()
+        if self.np != problem.path_count()
             || self.nlr != problem.lagrange_residual_count()
             || self.nmr != problem.mayer_residual_count()
         {
@@ -169,7 +131,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 "the problem's function counts changed".into(),
             ));
         }
-        self.n_var = self.n_core + 2 * self.n_vc + self.np * self.n_nodes;
+        self.spec = spec.clone();
         Ok(())
     }
 
