@@ -3,10 +3,10 @@
 //! 120 s with η_D = 1.1, η_L0 = 0.8.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use reentry::trajectory::planner::{PlannerSettings, paper_offline, plan};
-use reentry::trajectory::reentry::{
+use reentry::trajectory::glide::{
     ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference, online_spec,
 };
+use reentry::trajectory::planner::{PlannerSettings, paper_offline, plan};
 use reentry::vehicle::CoeffFactors;
 use std::time::Duration;
 

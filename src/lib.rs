@@ -12,13 +12,14 @@
 //! 9(2), 172, doi:10.3390/math9020172; `docs/` lists parameters and conventions.
 
 pub mod campaign;
-pub mod config;
 pub mod control;
 pub mod dynamics;
 pub mod estimation;
 pub mod guidance;
+pub mod input;
 pub mod results;
 pub mod scalar;
+pub mod sensors;
 pub mod simulation;
 pub mod trajectory;
 pub mod vehicle;

@@ -10,10 +10,11 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// The closed loop's blocks in data-flow order: each may use those before it.
-const FLOW: [&str; 8] = [
+const FLOW: [&str; 9] = [
     "vehicle",
     "dynamics",
     "trajectory",
+    "sensors",
     "estimation",
     "guidance",
     "control",
@@ -21,7 +22,7 @@ const FLOW: [&str; 8] = [
     "campaign",
 ];
 /// Shared by every block and importing none: numbers, input files, tables.
-const LEAVES: [&str; 3] = ["scalar", "config", "results"];
+const LEAVES: [&str; 3] = ["scalar", "input", "results"];
 
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
@@ -88,7 +89,7 @@ fn flow_violations(src: &Path) -> Vec<String> {
                 .copied()
                 .filter(|u| !(m == "simulation" && *u == "results"))
                 .collect(),
-            None if LEAVES.contains(&m.as_str()) => ["scalar", "config"].into_iter().collect(),
+            None if LEAVES.contains(&m.as_str()) => ["scalar", "input"].into_iter().collect(),
             None => {
                 violations.push(format!(
                     "{}: module {m} is in neither FLOW nor LEAVES",
@@ -276,13 +277,13 @@ fn a_planted_backward_import_is_caught() {
                 "simulation/outcome.rs",
                 "use crate::results::Table;\n".into(),
             ),
-            ("sensors.rs", "use crate::vehicle::Vehicle;\n".into()),
+            ("radar.rs", "use crate::vehicle::Vehicle;\n".into()),
         ],
     );
     let v = flow_violations(&tree.0);
     assert_eq!(v.len(), 3, "{v:#?}");
     assert!(
-        v[0].ends_with("sensors.rs: module sensors is in neither FLOW nor LEAVES"),
+        v[0].ends_with("radar.rs: module radar is in neither FLOW nor LEAVES"),
         "{v:#?}"
     );
     assert!(

@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use reentry::campaign::Campaign;
-use reentry::config::Bound;
+use reentry::input::Bound;
 use reentry::simulation::{FLIGHT_BOUNDS, FlightConfig};
 
 const BASE: &str = "name = \"b\"\nruns = 3\nseed = 1\n";
@@ -62,7 +62,7 @@ fn documented() -> Vec<(String, String, String)> {
         .collect()
 }
 
-fn refused(snippet: &str) -> reentry::config::ConfigError {
+fn refused(snippet: &str) -> reentry::input::ConfigError {
     let text = format!("{BASE}{snippet}");
     match Campaign::from_toml("c.toml", &text) {
         Ok(_) => panic!("accepted:\n{snippet}"),

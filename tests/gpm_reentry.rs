@@ -5,11 +5,11 @@
 
 use nalgebra::SVector;
 use reentry::dynamics::{rk4_step, six_dof_rhs};
-use reentry::trajectory::planner::{Plan, PlannerSettings, paper_offline, plan};
-use reentry::trajectory::reentry::{
+use reentry::trajectory::glide::{
     ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference, online_spec,
     reentry_bounds,
 };
+use reentry::trajectory::planner::{Plan, PlannerSettings, paper_offline, plan};
 use reentry::trajectory::{OptimalControlProblem, Solution, Status};
 use reentry::vehicle::{CoeffFactors, Vehicle};
 use std::sync::OnceLock;

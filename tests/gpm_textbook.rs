@@ -1,6 +1,6 @@
 //! The optimal-control layer on textbook problems with known optima, through the public API.
 
-use reentry::config::Validate;
+use reentry::input::Validate;
 use reentry::scalar::Real;
 use reentry::trajectory::{
     Boundary, Bounds, FinalTime, Gpm, InitialGuess, Mesh, OptimalControlProblem, ProblemSpec,

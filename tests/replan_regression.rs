@@ -130,7 +130,7 @@ fn stalled_problems() -> Vec<(String, ReplanProblem)> {
 /// `p` aimed `drop_m` below its target's altitude.
 fn aimed_below(p: &ReplanProblem, drop_m: f64) -> ReplanProblem {
     let mut q = p.clone();
-    if let reentry::trajectory::reentry::ReentryCost::TargetMiss { altitude_m, .. } = &mut q.cost {
+    if let reentry::trajectory::glide::ReentryCost::TargetMiss { altitude_m, .. } = &mut q.cost {
         *altitude_m -= drop_m;
     }
     q

@@ -2,7 +2,7 @@
 
 use reentry::vehicle::Vehicle;
 
-fn err(text: &str) -> reentry::config::ConfigError {
+fn err(text: &str) -> reentry::input::ConfigError {
     Vehicle::from_toml("bad.toml", text).expect_err("must be rejected")
 }
 

@@ -2,8 +2,8 @@
 
 use crate::outln;
 use crate::output::{Outcome, Stop, create_dir, metadata, write_table};
-use reentry::config::Validate;
 use reentry::estimation::experiment::{Experiment, history_table, summarize};
+use reentry::input::Validate;
 use reentry::vehicle::CoeffFactors;
 use std::path::PathBuf;
 

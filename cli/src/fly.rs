@@ -2,7 +2,7 @@
 
 use crate::outln;
 use crate::output::{Outcome, Stop, create_dir, metadata, read, write_history, write_table};
-use reentry::config::Validate;
+use reentry::input::Validate;
 use reentry::simulation::{FlightConfig, FlightOutcome, FlightStatus, PaperScenario, fly};
 use reentry::trajectory::mission::{Mission, reference_table};
 use reentry::trajectory::planner::Plan;
@@ -93,7 +93,7 @@ fn inputs(a: &Args) -> Result<Inputs, String> {
             c.check_vehicle(&mission)
                 .map_err(|e| format!("{name}: {e}"))?;
             c.validate_against(&mission).map_err(|e| {
-                reentry::config::ConfigError::from_invalid(&name, &text, e).to_string()
+                reentry::input::ConfigError::from_invalid(&name, &text, e).to_string()
             })?;
             (c, text, name)
         }

@@ -55,11 +55,11 @@ macro_rules! errln {
 }
 
 /// An input file's display name and text, refused beyond the library's input bound
-/// ([`reentry::config::MAX_INPUT_BYTES`]).
+/// ([`reentry::input::MAX_INPUT_BYTES`]).
 pub fn read(path: &Path) -> Result<(String, String), String> {
     use std::io::Read as _;
     let name = path.display().to_string();
-    let max = reentry::config::MAX_INPUT_BYTES;
+    let max = reentry::input::MAX_INPUT_BYTES;
     let f = std::fs::File::open(path).map_err(|e| format!("cannot read {name}: {e}"))?;
     // Read one byte past the bound rather than trust the size of a pipe or a device.
     let mut text = String::new();

@@ -5,7 +5,7 @@ use super::dispersion::{
     CorrelatedGroup, Distribution, FailureDraw, apply, finish_failure, is_quantity,
     lhs_permutation, uniform,
 };
-use crate::config::{ConfigError, Invalid, Validate, parse_toml, require_positive, require_within};
+use crate::input::{ConfigError, Invalid, Validate, parse_toml, require_positive, require_within};
 use crate::simulation::FlightConfig;
 use crate::trajectory::mission::Mission;
 use crate::vehicle::Vehicle;
@@ -175,7 +175,7 @@ impl Campaign {
     pub fn from_toml(file: &str, text: &str) -> Result<Self, ConfigError> {
         let mut c: Campaign = parse_toml(file, text)?;
         for key in ["mission.vehicle", "flight.vehicle"] {
-            if crate::config::locate_key(text, key).is_some() {
+            if crate::input::locate_key(text, key).is_some() {
                 return Err(ConfigError::from_invalid(
                     file,
                     text,

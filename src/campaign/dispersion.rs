@@ -6,7 +6,7 @@
 //! Latin hypercube sampling replaces u by (π(run) + u)/runs with π a permutation of the strata
 //! drawn from (master seed, quantity name).
 
-use crate::config::{Invalid, Validate};
+use crate::input::{Invalid, Validate};
 use crate::simulation::{ActuatorFailure, FlightConfig};
 use crate::vehicle::CoeffFactors;
 use rand::{RngExt, SeedableRng};

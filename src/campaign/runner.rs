@@ -4,7 +4,7 @@
 use super::definition::{Campaign, RunInputs};
 pub use super::rows::rows_table;
 use super::verdict::judge;
-use crate::config::Validate;
+use crate::input::Validate;
 use crate::results::dataset::{Dataset, DatasetError, Manifest};
 use crate::simulation::{FlightOutcome, FlightStatus, SharedGains, fly_shared};
 use crate::trajectory::Solution;
@@ -72,7 +72,7 @@ pub enum CampaignError {
         /// The run.
         run: u64,
         /// The bound it breaks, with the flight key.
-        source: crate::config::Invalid,
+        source: crate::input::Invalid,
     },
     /// Writing a part failed: the campaign stopped there.
     #[error(

@@ -57,7 +57,7 @@ impl Default for SmcGains {
     }
 }
 
-crate::config::bounded_settings!(SmcGains {
+crate::input::bounded_settings!(SmcGains {
     k01_per_s: above(0.0, 1000.0, "eq. 29's reaching gain"),
     k02_rad_s: above(0.0, 1000.0, "eq. 29's switching gain"),
     k11_per_s: above(0.0, 1000.0, "eq. 32's reaching gain"),

@@ -4,6 +4,7 @@
 
 use super::ukf::{NIS_GATE_4DOF, SigmaParams, Ukf, UkfError};
 use crate::dynamics::point_mass::{PointMassTerms, point_mass_rhs_with_forces};
+use crate::sensors::Measurement;
 use crate::vehicle::{AeroTerms, CoeffFactors, Vehicle};
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -67,7 +68,7 @@ impl EstimatorSettings {
     }
 }
 
-crate::config::bounded_settings!(EstimatorSettings {
+crate::input::bounded_settings!(EstimatorSettings {
     rate_hz: above(0.0, 1000.0, "it must also divide the control rate"),
     position_sigma_m: above(0.0, 1000.0, "a navigation fix, not a guess"),
     speed_sigma_mps: above(0.0, 100.0, "a navigation fix, not a guess"),
@@ -77,28 +78,6 @@ crate::config::bounded_settings!(EstimatorSettings {
     sigma_alpha: above(0.0, 1.0, "the Merwe points' spread"),
     nis_gate: above(0.0, 1000.0, "a χ² gate of 4 d.o.f."),
 });
-
-/// The navigation measurement of eq. 16: (r, θ, φ, V).
-pub type Measurement = [f64; 4];
-
-/// A simulated navigation measurement of the point-mass state `x` (r, θ, φ, V, …): independent
-/// Gaussian errors of `position_sigma_m` on each position axis (radius, east, north) and
-/// `speed_sigma_mps` on the speed.
-pub fn navigation_measurement<R: rand::Rng + ?Sized>(
-    x: &[f64],
-    position_sigma_m: f64,
-    speed_sigma_mps: f64,
-    rng: &mut R,
-) -> Measurement {
-    use rand_distr::{Distribution, StandardNormal};
-    let n: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(rng));
-    [
-        x[0] + position_sigma_m * n[0],
-        x[1] + position_sigma_m * n[1] / (x[0] * x[2].cos()),
-        x[2] + position_sigma_m * n[2] / x[0],
-        x[3] + speed_sigma_mps * n[3],
-    ]
-}
 
 /// The filter's inputs at one instant: AOA α and bank σ, rad, with sin σ and cos σ taken once
 /// for all sigma points.

@@ -1,10 +1,9 @@
 //! The estimator on its own: a truth flight open loop along a given α/σ schedule with noisy
 //! navigation measurements, and the filter's estimate history.
 
-use super::coefficients::{
-    CoefficientEstimator, EstimatorSettings, Measurement, StepOutcome, navigation_measurement,
-};
+use super::coefficients::{CoefficientEstimator, EstimatorSettings, StepOutcome};
 use crate::dynamics::{EntryState, point_mass_rhs, rk4_step};
+use crate::sensors::{Measurement, navigation_measurement};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::SVector;
 use rand::SeedableRng;

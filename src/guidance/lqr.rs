@@ -124,18 +124,18 @@ impl LqrWeights {
     /// The range of every weight (docs/campaigns.md prints them under
     /// `[flight.guidance.weights]` and `[flight.guidance.terminal_weights]`): Bryson's rule
     /// divides by each, and a weight beyond its range asks for an error no flight has.
-    pub const BOUNDS: &'static [crate::config::Bound] = &[
-        crate::config::Bound::above("radius_m", 0.0, 1e7, "an altitude error, m"),
-        crate::config::Bound::above("position_m", 0.0, 1e7, "a position error, m"),
-        crate::config::Bound::above("speed_mps", 0.0, 1e4, "a speed error, m/s"),
-        crate::config::Bound::above("path_angle_deg", 0.0, 180.0, "an angle error, deg"),
-        crate::config::Bound::above("flight_path_deg", 0.0, 180.0, "an angle error, deg"),
-        crate::config::Bound::above("flow_angle_deg", 0.0, 90.0, "a flow-angle error, deg"),
-        crate::config::Bound::above("sideslip_deg", 0.0, 90.0, "a flow-angle error, deg"),
-        crate::config::Bound::above("body_rate_deg_s", 0.0, 1000.0, "a body-rate error, deg/s"),
-        crate::config::Bound::above("moment_n_m.0", 0.0, 1e6, "a moment, N·m"),
-        crate::config::Bound::above("moment_n_m.1", 0.0, 1e6, "a moment, N·m"),
-        crate::config::Bound::above("moment_n_m.2", 0.0, 1e6, "a moment, N·m"),
+    pub const BOUNDS: &'static [crate::input::Bound] = &[
+        crate::input::Bound::above("radius_m", 0.0, 1e7, "an altitude error, m"),
+        crate::input::Bound::above("position_m", 0.0, 1e7, "a position error, m"),
+        crate::input::Bound::above("speed_mps", 0.0, 1e4, "a speed error, m/s"),
+        crate::input::Bound::above("path_angle_deg", 0.0, 180.0, "an angle error, deg"),
+        crate::input::Bound::above("flight_path_deg", 0.0, 180.0, "an angle error, deg"),
+        crate::input::Bound::above("flow_angle_deg", 0.0, 90.0, "a flow-angle error, deg"),
+        crate::input::Bound::above("sideslip_deg", 0.0, 90.0, "a flow-angle error, deg"),
+        crate::input::Bound::above("body_rate_deg_s", 0.0, 1000.0, "a body-rate error, deg/s"),
+        crate::input::Bound::above("moment_n_m.0", 0.0, 1e6, "a moment, N·m"),
+        crate::input::Bound::above("moment_n_m.1", 0.0, 1e6, "a moment, N·m"),
+        crate::input::Bound::above("moment_n_m.2", 0.0, 1e6, "a moment, N·m"),
     ];
 
     /// Each bounded weight with its value, keyed as in [`Self::BOUNDS`] (the flight-path
@@ -160,10 +160,10 @@ impl LqrWeights {
     }
 }
 
-impl crate::config::Validate for LqrWeights {
+impl crate::input::Validate for LqrWeights {
     /// Check the weights; the error names the field.
-    fn validate(&self) -> Result<(), crate::config::Invalid> {
-        crate::config::check_bounds(Self::BOUNDS, &self.bounded())
+    fn validate(&self) -> Result<(), crate::input::Invalid> {
+        crate::input::check_bounds(Self::BOUNDS, &self.bounded())
     }
 }
 

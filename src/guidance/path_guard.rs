@@ -96,7 +96,7 @@ impl Default for PathGuardSettings {
     }
 }
 
-crate::config::bounded_settings!(PathGuardSettings {
+crate::input::bounded_settings!(PathGuardSettings {
     heat_rate_margin: closed(0.0, 0.5, "a share of the limit"),
     dynamic_pressure_margin: closed(0.0, 0.5, "a share of the limit"),
     load_factor_margin: closed(0.0, 0.5, "a share of the limit"),

@@ -2,13 +2,14 @@
 //! optional actuator failure and the replanning policy. Every field has a default; the
 //! defaults are the paper's normal case.
 
-use crate::config::Validate;
 use crate::control::SmcGains;
 use crate::dynamics::idx;
 use crate::estimation::EstimatorSettings;
 use crate::guidance::{LqrWeights, PathGuardSettings};
+use crate::input::Validate;
+pub use crate::sensors::AttitudeSensor;
+use crate::trajectory::glide::TerminalConditions;
 use crate::trajectory::planner::PlannerSettings;
-use crate::trajectory::reentry::TerminalConditions;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
 
@@ -136,25 +137,6 @@ impl Default for LoopRates {
         Self {
             control_hz: 50.0,
             guidance_hz: 10.0,
-        }
-    }
-}
-
-/// Noise of the attitude the inertial unit reports (flow angles and body rates), 1σ.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct AttitudeSensor {
-    /// Flow angles (α, β, σ), deg.
-    pub angle_sigma_deg: f64,
-    /// Body rates, deg/s.
-    pub rate_sigma_deg_s: f64,
-}
-
-impl Default for AttitudeSensor {
-    fn default() -> Self {
-        Self {
-            angle_sigma_deg: 0.005,
-            rate_sigma_deg_s: 0.002,
         }
     }
 }
@@ -456,10 +438,10 @@ impl Default for Target {
 impl FlightConfig {
     /// Read and validate a flight configuration (TOML; every field not given keeps the
     /// default of the paper's normal case). Errors name file, line and key.
-    pub fn from_toml(file: &str, text: &str) -> Result<Self, crate::config::ConfigError> {
-        let c: FlightConfig = crate::config::parse_toml(file, text)?;
+    pub fn from_toml(file: &str, text: &str) -> Result<Self, crate::input::ConfigError> {
+        let c: FlightConfig = crate::input::parse_toml(file, text)?;
         c.validate()
-            .map_err(|e| crate::config::ConfigError::from_invalid(file, text, e))?;
+            .map_err(|e| crate::input::ConfigError::from_invalid(file, text, e))?;
         Ok(c)
     }
 

@@ -7,8 +7,7 @@ pub mod flight;
 mod gains;
 mod limits;
 pub mod outcome;
-pub mod replan_policy;
-mod replanning;
+pub mod replanning;
 pub mod validation;
 
 /// Tolerance of the loop's tick comparisons, s: times computed from step counts land within

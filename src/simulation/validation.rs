@@ -3,7 +3,7 @@
 //! starts.
 
 use super::config::FlightConfig;
-use crate::config::{Bound, Invalid, Validate};
+use crate::input::{Bound, Invalid, Validate};
 
 impl FlightConfig {
     /// The checks between the flight and the mission it flies: the entry must lie inside the
@@ -259,7 +259,7 @@ impl Validate for FlightConfig {
     fn validate(&self) -> Result<(), Invalid> {
         self.vehicle.validate_at("vehicle")?;
         self.truth_eta.validate_at("truth_eta")?;
-        crate::config::check_bounds(FLIGHT_BOUNDS, &self.bounded())?;
+        crate::input::check_bounds(FLIGHT_BOUNDS, &self.bounded())?;
         let blocks: [(&str, &dyn Validate); 6] = [
             ("estimator", &self.estimator),
             ("guidance.weights", &self.guidance.weights),

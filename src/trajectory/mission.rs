@@ -2,13 +2,13 @@
 //! the problem (J_GPM1 or J_GPM2) and the planner settings. Campaign files will embed the same
 //! tables.
 
-use super::gpm::GpmError;
-use super::planner::{Plan, PlannerSettings, plan};
-use super::reentry::{
+use super::glide::{
     ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
 };
-use crate::config::{ConfigError, Invalid, Validate, parse_toml, require_finite};
+use super::gpm::GpmError;
+use super::planner::{Plan, PlannerSettings, plan};
 use crate::dynamics::EntryState;
+use crate::input::{ConfigError, Invalid, Validate, parse_toml, require_finite};
 use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use reentry_schema::flight::reference as rf;
@@ -161,18 +161,18 @@ impl Validate for Mission {
             latitude_deg,
         } = self.cost
         {
-            crate::config::validate_target(altitude_m, longitude_deg, latitude_deg)
+            crate::input::validate_target(altitude_m, longitude_deg, latitude_deg)
                 .map_err(|e| e.within("cost"))?;
         }
         // The open-loop guess flies these; outside the vehicle's box it is no guess.
         let l = &self.vehicle.limits;
-        crate::config::require_within(
+        crate::input::require_within(
             "guess.alpha_deg",
             self.guess.alpha_deg,
             l.alpha_min_deg,
             l.alpha_max_deg,
         )?;
-        crate::config::require_within(
+        crate::input::require_within(
             "guess.bank_deg",
             self.guess.bank_deg,
             -l.bank_max_deg,

@@ -4,6 +4,7 @@
 //! point-mass first stage ([`point_mass_stage`]), the two-stage [`planner`], the offline
 //! [`mission`] and the online [`replan`].
 
+pub mod glide;
 pub mod gpm;
 pub mod legendre;
 pub mod mesh;
@@ -11,7 +12,6 @@ pub mod mission;
 pub mod planner;
 pub mod point_mass_stage;
 pub mod problem;
-pub mod reentry;
 pub mod replan;
 pub mod sparse;
 

@@ -2,17 +2,17 @@
 //! two-stage solve (point-mass optimum, then the 12-state problem from it) and the plan it
 //! returns.
 
+use super::glide::{
+    ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
+};
 use super::gpm::{Gpm, GpmError, ScpSettings, Solution, Status};
 use super::mesh::Mesh;
 use super::point_mass_stage::{
     PointMassProblem, guess_from_point_mass, point_mass_guess, point_mass_spec,
 };
 use super::problem::{InitialGuess, ProblemSpec};
-use super::reentry::{
-    ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
-};
-use crate::config::{Invalid, Validate};
 use crate::dynamics::EntryState;
+use crate::input::{Invalid, Validate};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
 
@@ -476,7 +476,7 @@ pub fn plan_stages(
         penalty_escalations: settings.penalty_escalations,
         penalty_escalation_factor: settings.penalty_escalation_factor,
         virtual_control_cap: settings.virtual_control_cap,
-        residual_tolerance: settings.miss_tolerance_m * super::reentry::RESIDUAL_PER_MISS_M,
+        residual_tolerance: settings.miss_tolerance_m * super::glide::RESIDUAL_PER_MISS_M,
         time_limit_s: settings.time_limit_s,
         recovery_weight: settings.recovery_weight,
         qp_tolerance: settings.qp_tolerance,

@@ -2,9 +2,9 @@
 //! controls (the usual 3-DOF formulation), its problem specification, and the conversions of
 //! guesses between it and the 12-state problem.
 
+use super::glide::{ReentryCost, ReentryProblem, body_rates_for, reentry_bounds};
 use super::gpm::Solution;
 use super::problem::{Bounds, InitialGuess, OptimalControlProblem, ProblemSpec};
-use super::reentry::{ReentryCost, ReentryProblem, body_rates_for, reentry_bounds};
 use crate::scalar::Real;
 use crate::vehicle::{CoeffFactors, Vehicle};
 

@@ -11,12 +11,12 @@
 //! [`Recovery`]), and a measured flow angle or body rate outside the planning box (which is
 //! the vehicle's box less a margin: that bound is widened to take the start in).
 
+use super::glide::{
+    ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference, online_spec,
+};
 use super::gpm::{GpmError, Solution};
 use super::planner::{Plan, PlannerSettings, Stages, plan_stages};
 use super::problem::{InitialGuess, OptimalControlProblem};
-use super::reentry::{
-    ReentryCost, ReentryProblem, TerminalConditions, guess_from_reference, online_spec,
-};
 use crate::vehicle::{CoeffFactors, Vehicle};
 use serde::{Deserialize, Serialize};
 
@@ -126,7 +126,7 @@ impl ReplanProblem {
     /// The first point-mass state of the start outside the planner's bounds, if any. The
     /// flow angles and body rates are not checked: their bounds widen to the start.
     pub fn outside_domain(&self) -> Option<OutsideDomain> {
-        let (b, _) = super::reentry::reentry_bounds(&self.vehicle);
+        let (b, _) = super::glide::reentry_bounds(&self.vehicle);
         let r0 = self.vehicle.earth.radius_m;
         let names = [
             ("altitude", "m"),

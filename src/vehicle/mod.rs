@@ -5,7 +5,7 @@
 //! whose names end in `_deg`, `_deg_s` or `_deg_s2`, because users write them in campaign
 //! files. Sources of every default are listed in `docs/vehicle.md`.
 
-use crate::config::{ConfigError, Invalid, Validate, parse_toml, require_finite, require_positive};
+use crate::input::{ConfigError, Invalid, Validate, parse_toml, require_finite, require_positive};
 use crate::scalar::Real;
 use serde::{Deserialize, Serialize};
 

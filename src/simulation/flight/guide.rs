@@ -9,7 +9,7 @@ use crate::simulation::TICK_S;
 use crate::simulation::gains::gains_for;
 use crate::simulation::limits::CommandLimits;
 use crate::simulation::outcome::{FlightStatus, ReplanPath};
-use crate::simulation::replan_policy::{Pending, TrackingError, coefficient_drift};
+use crate::simulation::replanning::policy::{Pending, TrackingError, coefficient_drift};
 use crate::simulation::replanning::{Asked, replan};
 use crate::vehicle::CoeffFactors;
 use nalgebra::SVector;

@@ -15,21 +15,20 @@ use super::limits::CommandLimits;
 use super::outcome::{
     FlightOutcome, FlightStatus, History, ReplanRecord, RunningStats, TerminalErrors, error_pct,
 };
-use super::replan_policy::{Pending, ReplanPolicy};
+use super::replanning::policy::{Pending, ReplanPolicy};
 use super::replanning::target_miss_m;
-use crate::config::Validate;
 use crate::control::{SlidingModeController, deflection_commands};
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::FlowInput;
-use crate::estimation::coefficients::navigation_measurement;
 use crate::guidance::{CommandModel, PathGuard, wrap_pi};
+use crate::input::Validate;
+use crate::sensors::navigation_measurement;
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle, altitude_m, dynamic_pressure_pa};
 use nalgebra::SVector;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use std::time::Instant;
 
 mod guide;
@@ -78,7 +77,7 @@ pub fn fly(
     config: &FlightConfig,
     reference: &Solution<12, 3>,
     reference_eta: &CoeffFactors,
-) -> Result<FlightOutcome, crate::config::Invalid> {
+) -> Result<FlightOutcome, crate::input::Invalid> {
     fly_shared(config, reference, reference_eta, None)
 }
 
@@ -89,7 +88,7 @@ pub fn fly_shared(
     reference: &Solution<12, 3>,
     reference_eta: &CoeffFactors,
     shared: Option<&SharedGains>,
-) -> Result<FlightOutcome, crate::config::Invalid> {
+) -> Result<FlightOutcome, crate::input::Invalid> {
     config.validate()?;
     Ok(Loop::new(config).run(reference, reference_eta, shared))
 }
@@ -136,15 +135,9 @@ impl<'a> Loop<'a> {
     }
 
     fn measure_attitude(&mut self, x: &Truth) -> [f64; 6] {
-        let s = &self.cfg.attitude_sensor;
-        let (sa, sw) = (
-            s.angle_sigma_deg.to_radians(),
-            s.rate_sigma_deg_s.to_radians(),
-        );
-        std::array::from_fn(|i| {
-            let n: f64 = StandardNormal.sample(&mut self.att_rng);
-            x[idx::ALPHA + i] + n * if i < 3 { sa } else { sw }
-        })
+        self.cfg
+            .attitude_sensor
+            .measure(x.as_slice(), &mut self.att_rng)
     }
 
     /// One control period of the truth with deflection commands held.

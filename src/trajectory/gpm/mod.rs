@@ -28,7 +28,7 @@
 use super::mesh::{Mesh, MeshError, Segment, build_segments};
 use super::problem::{Boundary, FinalTime, InitialGuess, OptimalControlProblem, ProblemSpec};
 use super::sparse::{Pattern, Values};
-use crate::config::Validate;
+use crate::input::Validate;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use num_dual::Dual64;
@@ -247,7 +247,7 @@ pub enum GpmError {
     Spec(String),
     /// A solver setting is out of its range.
     #[error("SCP setting {0}")]
-    Settings(crate::config::Invalid),
+    Settings(crate::input::Invalid),
     /// Clarabel refused the problem.
     #[error("Clarabel: {0}")]
     Solver(String),

@@ -1,7 +1,7 @@
 //! The SCP method's settings: tolerances, weights and every heuristic of the iteration, each
 //! named, documented and range-checked.
 
-use crate::config::{Invalid, Validate, require_nonnegative, require_positive, require_within};
+use crate::input::{Invalid, Validate, require_nonnegative, require_positive, require_within};
 
 /// Settings of the sequential convex solver.
 #[derive(Debug, Clone, Copy, PartialEq)]

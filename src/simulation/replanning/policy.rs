@@ -5,29 +5,29 @@
 //! switch time and for the solve's own wall time). No solving here: the flight asks the
 //! policy and poses the problem itself.
 
-use super::TICK_S;
-use super::config::{EnergyReserve, EventReplan, ScheduledReplan};
+use crate::simulation::TICK_S;
+use crate::simulation::config::{EnergyReserve, EventReplan, ScheduledReplan};
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle};
 
 /// A solved replan waiting for its switch.
-pub(super) struct Pending {
+pub(in crate::simulation) struct Pending {
     /// The new reference.
-    pub(super) reference: Solution<12, 3>,
+    pub(in crate::simulation) reference: Solution<12, 3>,
     /// The factors it was planned with.
-    pub(super) eta: CoeffFactors,
+    pub(in crate::simulation) eta: CoeffFactors,
     /// When the flight computer has the solution: the solve's start plus its iterations'
-    /// time ([`ReplanSettings::iteration_s`](super::ReplanSettings::iteration_s)), s.
-    pub(super) available_s: f64,
+    /// time ([`ReplanSettings::iteration_s`](crate::simulation::ReplanSettings::iteration_s)), s.
+    pub(in crate::simulation) available_s: f64,
     /// The switch time asked for, s.
-    pub(super) switch_s: f64,
+    pub(in crate::simulation) switch_s: f64,
     /// Index of the replan's record.
-    pub(super) record: usize,
+    pub(in crate::simulation) record: usize,
 }
 
 impl Pending {
     /// Whether the flight may switch at `t`: the switch time has come and the solve is done.
-    pub(super) fn ready(&self, t: f64) -> bool {
+    pub(in crate::simulation) fn ready(&self, t: f64) -> bool {
         switch_ready(t, self.switch_s, self.available_s)
     }
 }
@@ -149,7 +149,7 @@ const DRIFT_SAMPLES: usize = 24;
 
 /// (α, V), rad and m/s, of `reference` at `DRIFT_SAMPLES + 1` evenly spaced times from `t` to
 /// its end: the flow conditions the rest of the flight will see.
-pub(super) fn remaining_flow(
+pub(in crate::simulation) fn remaining_flow(
     reference: &Solution<12, 3>,
     t: f64,
 ) -> [(f64, f64); DRIFT_SAMPLES + 1] {
@@ -163,7 +163,7 @@ pub(super) fn remaining_flow(
 /// Largest relative change of C_L or C_D along the rest of `reference` (from `t`) between the
 /// factors it was planned with and the estimates, counting only factors that moved by more
 /// than `significance` standard deviations.
-pub(super) fn coefficient_drift(
+pub(in crate::simulation) fn coefficient_drift(
     v: &Vehicle,
     reference: &Solution<12, 3>,
     t: f64,

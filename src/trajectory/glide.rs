@@ -1,6 +1,7 @@
-//! The paper's re-entry trajectory problems (eqs. 7–10) on the 12-state model with the three
-//! moments as controls: the offline maximum-cross-range problem J_GPM1 = −φ(t_f) and the online
-//! terminal-miss problem J_GPM2 from an in-flight state with estimated coefficient factors.
+//! The glide problems: the paper's re-entry trajectory problems (eqs. 7–10) on the 12-state
+//! model with the three moments as controls: the offline maximum-cross-range problem
+//! J_GPM1 = −φ(t_f) and the online terminal-miss problem J_GPM2 from an in-flight state with
+//! estimated coefficient factors.
 //!
 //! Path constraints (eq. 5) are posed in logarithmic form, ln(Q/Q_max) ≤ 0 and so on: the
 //! values are O(1), and ln Q and ln q are concave in (h, ln V), so their linearizations are

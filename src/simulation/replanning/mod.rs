@@ -2,17 +2,19 @@
 //! navigation estimate and measured attitude, with the estimated factors, seeded by the
 //! active reference), and recording what became of it.
 
+pub mod policy;
+
 use super::config::{EnergyReserve, FlightConfig, ReplanFallback, ReplanSettings};
 use super::outcome::{ReplanPath, ReplanRecord, ReplanStatus};
-use super::replan_policy::{Pending, remaining_flow};
 use crate::dynamics::idx;
 use crate::trajectory::Solution;
 use crate::trajectory::Status;
+use crate::trajectory::glide::{ReentryCost, TerminalConditions};
 use crate::trajectory::gpm::GpmError;
 use crate::trajectory::planner::{PlannerSettings, Stages};
-use crate::trajectory::reentry::{ReentryCost, TerminalConditions};
 use crate::trajectory::replan::{ReplanGuess, ReplanProblem, Replanned};
 use crate::vehicle::{CoeffFactors, Vehicle};
+use policy::{Pending, remaining_flow};
 use std::time::Instant;
 
 /// Samples of the active reference that seed a replan: the guess is interpolated linearly

@@ -1,4 +1,4 @@
-//! Reading TOML input files with errors that name the file, line and key at fault.
+//! Input files: reading TOML with errors that name the file, line and key at fault.
 //!
 //! Every user-facing file (vehicle overrides, missions, campaigns) goes through [`parse_toml`]
 //! and, after deserialization, through a validation step that reports a dotted key path; this
@@ -213,8 +213,8 @@ macro_rules! bounded_settings {
     ($ty:ty { $($field:ident : $kind:ident($lo:expr, $hi:expr, $why:expr)),* $(,)? }) => {
         impl $ty {
             /// The range of every setting (docs/campaigns.md prints them).
-            pub const BOUNDS: &'static [$crate::config::Bound] = &[
-                $($crate::config::Bound::$kind(stringify!($field), $lo, $hi, $why)),*
+            pub const BOUNDS: &'static [$crate::input::Bound] = &[
+                $($crate::input::Bound::$kind(stringify!($field), $lo, $hi, $why)),*
             ];
 
             /// Each bounded setting with its value, keyed as in [`Self::BOUNDS`].
@@ -223,10 +223,10 @@ macro_rules! bounded_settings {
             }
         }
 
-        impl $crate::config::Validate for $ty {
+        impl $crate::input::Validate for $ty {
             /// Check every setting against its bound; the error names the field.
-            fn validate(&self) -> Result<(), $crate::config::Invalid> {
-                $crate::config::check_bounds(Self::BOUNDS, &self.bounded())
+            fn validate(&self) -> Result<(), $crate::input::Invalid> {
+                $crate::input::check_bounds(Self::BOUNDS, &self.bounded())
             }
         }
     };
