@@ -23,10 +23,10 @@ pub fn navigation_measurement<R: rand::Rng + ?Sized>(
 ) -> Measurement {
     let n: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(rng));
     [
-        x[0] + position_sigma_m * n[0],
-        x[1] + position_sigma_m * n[1] / (x[0] * x[2].cos()),
-        x[2] + position_sigma_m * n[2] / x[0],
-        x[3] + speed_sigma_mps * n[3],
+        x[idx::R] + position_sigma_m * n[0],
+        x[idx::THETA] + position_sigma_m * n[1] / (x[idx::R] * x[idx::PHI].cos()),
+        x[idx::PHI] + position_sigma_m * n[2] / x[idx::R],
+        x[idx::V] + speed_sigma_mps * n[3],
     ]
 }
 

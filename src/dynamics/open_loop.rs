@@ -1,6 +1,7 @@
 //! Open-loop flight of the point-mass model at constant AOA and bank: the first look at a
 //! vehicle, and an initial guess for trajectory optimization.
 
+use super::idx;
 use super::integrate::propagate;
 use super::point_mass::point_mass_rhs;
 use super::state::EntryState;
@@ -74,10 +75,10 @@ pub fn fly_constant_attitude(
         x0,
         dt_s,
         max_time_s,
-        |_t, x| x[0] - r_end,
+        |_t, x| x[idx::R] - r_end,
         1e-4,
         |t, x| {
-            let p = vehicle.path_quantities(x[0], x[3], alpha_rad, eta);
+            let p = vehicle.path_quantities(x[idx::R], x[idx::V], alpha_rad, eta);
             maxima[0] = maxima[0].max(p.heat_rate_w_m2);
             maxima[1] = maxima[1].max(p.dynamic_pressure_pa);
             maxima[2] = maxima[2].max(p.load_factor);

@@ -4,6 +4,7 @@
 //! the missing Coriolis term 2ω_e V cos φ sin ψ in dγ/dt, and a sign in dφ/dt inconsistent with
 //! a heading measured clockwise from north.
 
+use super::idx;
 use crate::scalar::Real;
 use crate::vehicle::{CoeffFactors, Vehicle};
 
@@ -17,7 +18,7 @@ pub fn point_mass_rhs<T: Real>(
     sigma_rad: T,
     eta: &CoeffFactors,
 ) -> [T; 6] {
-    let (l, d) = vehicle.lift_drag(x[0], x[3], alpha_rad, eta);
+    let (l, d) = vehicle.lift_drag(x[idx::R], x[idx::V], alpha_rad, eta);
     point_mass_rhs_with_forces(vehicle, x, l, d, sigma_rad.sin_cos())
 }
 

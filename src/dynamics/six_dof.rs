@@ -2,6 +2,7 @@
 //! eqs. 21–22, shared by the truth simulation, the GPM transcription and the LQR linearization.
 
 use super::attitude::{FlowAngleTrig, attitude_rhs_with_trig};
+use super::idx;
 use super::point_mass::PointMassTerms;
 use crate::scalar::Real;
 use crate::vehicle::{AeroTerms, CoeffFactors, Vehicle};
@@ -36,9 +37,19 @@ impl<T: Real> SixDofTerms<T> {
     #[inline]
     pub fn new(vehicle: &Vehicle, x: &[T; 12]) -> Self {
         Self {
-            point_mass: PointMassTerms::new(vehicle, &[x[0], x[1], x[2], x[3], x[4], x[5]]),
-            aero: AeroTerms::new(vehicle, x[0], x[3]),
-            flow: FlowAngleTrig::new(x[6], x[7], x[8]),
+            point_mass: PointMassTerms::new(
+                vehicle,
+                &[
+                    x[idx::R],
+                    x[idx::THETA],
+                    x[idx::PHI],
+                    x[idx::V],
+                    x[idx::GAMMA],
+                    x[idx::PSI],
+                ],
+            ),
+            aero: AeroTerms::new(vehicle, x[idx::R], x[idx::V]),
+            flow: FlowAngleTrig::new(x[idx::ALPHA], x[idx::BETA], x[idx::SIGMA]),
         }
     }
 
@@ -51,8 +62,15 @@ impl<T: Real> SixDofTerms<T> {
     /// F(X, U) at the state `x` these terms belong to.
     #[inline]
     pub fn rhs(&self, vehicle: &Vehicle, x: &[T; 12], u: &[T; 3], eta: &CoeffFactors) -> [T; 12] {
-        let att = [x[6], x[7], x[8], x[9], x[10], x[11]];
-        let (l, d) = self.aero.lift_drag(vehicle, x[6], eta);
+        let att = [
+            x[idx::ALPHA],
+            x[idx::BETA],
+            x[idx::SIGMA],
+            x[idx::WX],
+            x[idx::WY],
+            x[idx::WZ],
+        ];
+        let (l, d) = self.aero.lift_drag(vehicle, x[idx::ALPHA], eta);
         let pm = &self.point_mass;
         let p = pm.rhs(vehicle, l, d, self.flow.sigma);
         let a = attitude_rhs_with_trig(
@@ -60,7 +78,7 @@ impl<T: Real> SixDofTerms<T> {
             &att,
             &self.flow,
             pm.sin_cos_gamma,
-            x[3],
+            x[idx::V],
             pm.gravity_mps2(),
             l,
             u,
@@ -76,7 +94,16 @@ impl SixDofTerms<f64> {
     /// theorems instead of library calls; `None` when the step is too large for the series.
     #[inline]
     pub fn shifted(&self, vehicle: &Vehicle, from: &[f64; 12], to: &[f64; 12]) -> Option<Self> {
-        let pm = |x: &[f64; 12]| [x[0], x[1], x[2], x[3], x[4], x[5]];
+        let pm = |x: &[f64; 12]| {
+            [
+                x[idx::R],
+                x[idx::THETA],
+                x[idx::PHI],
+                x[idx::V],
+                x[idx::GAMMA],
+                x[idx::PSI],
+            ]
+        };
         Some(Self {
             point_mass: self.point_mass.shifted(vehicle, &pm(from), &pm(to))?,
             aero: self.aero.shifted(vehicle, to[0] - from[0], to[3])?,

@@ -1,5 +1,6 @@
 //! Entry states as users write them (altitude, degrees) and as the models use them.
 
+use super::idx;
 use crate::vehicle::Vehicle;
 use serde::{Deserialize, Serialize};
 
@@ -51,12 +52,12 @@ impl EntryState {
     /// Back from (r, θ, φ, V, γ, ψ).
     pub fn from_point_mass(vehicle: &Vehicle, x: &[f64; 6]) -> Self {
         Self {
-            altitude_m: x[0] - vehicle.earth.radius_m,
-            longitude_deg: x[1].to_degrees(),
-            latitude_deg: x[2].to_degrees(),
-            speed_mps: x[3],
-            flight_path_deg: x[4].to_degrees(),
-            heading_deg: x[5].to_degrees(),
+            altitude_m: x[idx::R] - vehicle.earth.radius_m,
+            longitude_deg: x[idx::THETA].to_degrees(),
+            latitude_deg: x[idx::PHI].to_degrees(),
+            speed_mps: x[idx::V],
+            flight_path_deg: x[idx::GAMMA].to_degrees(),
+            heading_deg: x[idx::PSI].to_degrees(),
         }
     }
 }

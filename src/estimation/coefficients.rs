@@ -3,6 +3,7 @@
 //! navigation measurements (r, θ, φ, V) (eqs. 16–18), discretized by RK4 at the filter rate.
 
 use super::ukf::{NIS_GATE_4DOF, SigmaParams, Ukf, UkfError};
+use crate::dynamics::idx;
 use crate::dynamics::point_mass::{PointMassTerms, point_mass_rhs_with_forces};
 use crate::sensors::Measurement;
 use crate::vehicle::{AeroTerms, CoeffFactors, Vehicle};
@@ -287,7 +288,7 @@ impl CoefficientEstimator {
     /// Estimated (C_L, C_D) at `alpha_rad` and the estimated speed.
     pub fn coefficients(&self, alpha_rad: f64) -> (f64, f64) {
         let eta = self.factors();
-        let v = self.ukf.x[3];
+        let v = self.ukf.x[idx::V];
         (
             self.vehicle.aero.cl(alpha_rad, v, &eta),
             self.vehicle.aero.cd(alpha_rad, v, &eta),
@@ -339,7 +340,7 @@ fn transition_held(
     let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[FACTORS.start + i]));
     let s0 = SVector::<f64, 6>::from_fn(|i, _| x[i]);
     let f = |_t: f64, s: &SVector<f64, 6>| {
-        let (l, d) = vehicle.lift_drag(s[0], s[3], alpha, &eta);
+        let (l, d) = vehicle.lift_drag(s[idx::R], s[idx::V], alpha, &eta);
         SVector::from(point_mass_rhs_with_forces(
             vehicle,
             &(*s).into(),
@@ -368,7 +369,7 @@ impl StageTerms {
     fn new(vehicle: &Vehicle, s: &[f64; 6]) -> Self {
         Self {
             kin: PointMassTerms::new(vehicle, s),
-            aero: AeroTerms::new(vehicle, s[0], s[3]),
+            aero: AeroTerms::new(vehicle, s[idx::R], s[idx::V]),
         }
     }
 
@@ -378,7 +379,9 @@ impl StageTerms {
     fn shifted(&self, vehicle: &Vehicle, from: &[f64; 6], s: &[f64; 6]) -> Option<Self> {
         Some(Self {
             kin: self.kin.shifted(vehicle, from, s)?,
-            aero: self.aero.shifted(vehicle, s[0] - from[0], s[3])?,
+            aero: self
+                .aero
+                .shifted(vehicle, s[idx::R] - from[idx::R], s[idx::V])?,
         })
     }
 

@@ -2,6 +2,7 @@
 //! navigation measurements, and the filter's estimate history.
 
 use super::coefficients::{CoefficientEstimator, EstimatorSettings, StepOutcome};
+use crate::dynamics::idx;
 use crate::dynamics::{EntryState, point_mass_rhs, rk4_step};
 use crate::sensors::{Measurement, navigation_measurement};
 use crate::vehicle::{CoeffFactors, Vehicle};
@@ -148,7 +149,14 @@ impl Experiment {
         };
         let mut truth = self.initial.to_point_mass(v);
         let z0 = noise(&truth, &mut rng);
-        let mut est = CoefficientEstimator::new(v, &self.estimator, 0.0, &z0, truth[4], truth[5]);
+        let mut est = CoefficientEstimator::new(
+            v,
+            &self.estimator,
+            0.0,
+            &z0,
+            truth[idx::GAMMA],
+            truth[idx::PSI],
+        );
         let steps = (self.duration_s / dt).round() as usize;
         let sub = 10;
         let mut out = Vec::with_capacity(steps);
@@ -177,9 +185,10 @@ impl Experiment {
             };
             let (cl_est, cd_est) = est.coefficients(alpha);
             let s = est.state();
-            let dpos = ((s[0] - truth[0]).powi(2)
-                + (truth[0] * truth[2].cos() * (s[1] - truth[1])).powi(2)
-                + (truth[0] * (s[2] - truth[2])).powi(2))
+            let dpos = ((s[idx::R] - truth[idx::R]).powi(2)
+                + (truth[idx::R] * truth[idx::PHI].cos() * (s[idx::THETA] - truth[idx::THETA]))
+                    .powi(2)
+                + (truth[idx::R] * (s[idx::PHI] - truth[idx::PHI])).powi(2))
             .sqrt();
             out.push(EstimateRecord {
                 t_s: t1,
@@ -188,10 +197,10 @@ impl Experiment {
                 eta_std: est.factor_std(),
                 cl_est,
                 cd_est,
-                cl_true: v.aero.cl(alpha, truth[3], &self.truth_eta),
-                cd_true: v.aero.cd(alpha, truth[3], &self.truth_eta),
+                cl_true: v.aero.cl(alpha, truth[idx::V], &self.truth_eta),
+                cd_true: v.aero.cd(alpha, truth[idx::V], &self.truth_eta),
                 position_error_m: dpos,
-                speed_error_mps: (s[3] - truth[3]).abs(),
+                speed_error_mps: (s[idx::V] - truth[idx::V]).abs(),
                 nis,
                 rejected,
             });

@@ -318,7 +318,7 @@ pub fn barrier(
     x: &[f64; 6],
     alpha_rad: f64,
 ) -> Option<Barrier> {
-    let (r, v, gamma) = (x[0], x[3], x[4]);
+    let (r, v, gamma) = (x[idx::R], x[idx::V], x[idx::GAMMA]);
     let hs = vehicle.atmosphere.scale_height_m;
     let h = r - vehicle.earth.radius_m;
     let (rho_star, binding, c) = limiting_density(s, vehicle, eta, v, alpha_rad);
@@ -389,7 +389,7 @@ pub fn guard_bounds(
         ..GuardBounds::NONE
     };
     if s.raise_alpha && cos_min > 1.0 && b.binding != BindingLimit::LoadFactor {
-        out.alpha_min_rad = alpha_for_lift(vehicle, eta, nav[3], alpha_rad, cos_min);
+        out.alpha_min_rad = alpha_for_lift(vehicle, eta, nav[idx::V], alpha_rad, cos_min);
     }
     out
 }
@@ -622,8 +622,9 @@ mod tests {
         assert!(bound.acts() && bound.bank_max_rad < 1.5);
         let sigma = bound.bank_max_rad;
         let margin = |x: &[f64; 6]| {
-            let (rho, _, _) = limiting_density(&s, &v, &eta, x[3], alpha);
-            v.atmosphere.scale_height_m * (rho / v.atmosphere.density(x[0] - v.earth.radius_m)).ln()
+            let (rho, _, _) = limiting_density(&s, &v, &eta, x[idx::V], alpha);
+            v.atmosphere.scale_height_m
+                * (rho / v.atmosphere.density(x[idx::R] - v.earth.radius_m)).ln()
         };
         let step = |x: &[f64; 6], dt: f64| {
             // RK4 of eq. 1 at fixed α and σ.

@@ -12,6 +12,7 @@ use super::gpm::Solution;
 use super::problem::{
     Boundary, Bounds, FinalTime, InitialGuess, OptimalControlProblem, ProblemSpec,
 };
+use crate::dynamics::idx;
 use crate::dynamics::open_loop::{OpenLoopSettings, fly_constant_attitude};
 use crate::dynamics::{EntryState, six_dof_rhs};
 use crate::scalar::Real;
@@ -49,11 +50,11 @@ impl ReentryCost {
             return f64::NAN;
         };
         let r_t = vehicle.earth.radius_m + altitude_m;
-        let dh = x[0] - r_t;
+        let dh = x[idx::R] - r_t;
         let d = r_t
             * crate::dynamics::state::central_angle(
-                x[1],
-                x[2],
+                x[idx::THETA],
+                x[idx::PHI],
                 longitude_deg.to_radians(),
                 latitude_deg.to_radians(),
             );
@@ -104,22 +105,22 @@ impl OptimalControlProblem<12, 3> for ReentryProblem {
 
     fn path<T: Real>(&self, x: &[T; 12], _u: &[T; 3], _t: T, out: &mut [T]) {
         let v = &self.vehicle;
-        let h = x[0] - v.earth.radius_m;
+        let h = x[idx::R] - v.earth.radius_m;
         let ln_rho = h * (-1.0 / v.atmosphere.scale_height_m) + v.atmosphere.rho0_kg_m3.ln();
-        let ln_v = x[3].ln();
+        let ln_v = x[idx::V].ln();
         let l = &v.limits;
         out[0] = ln_rho * 0.5 + ln_v * 3.15 + (HEATING_K_Q / l.heat_rate_max_w_m2).ln();
         let ln_q = ln_rho + ln_v * 2.0 + 0.5f64.ln();
         out[1] = ln_q - l.dynamic_pressure_max_pa.ln();
-        let cl = v.aero.cl(x[6], x[3], &self.eta);
-        let cd = v.aero.cd(x[6], x[3], &self.eta);
+        let cl = v.aero.cl(x[idx::ALPHA], x[idx::V], &self.eta);
+        let cd = v.aero.cd(x[idx::ALPHA], x[idx::V], &self.eta);
         let c = (cl * cl + cd * cd).sqrt();
         out[2] = ln_q + c.ln() + (v.s_ref_m2 / (v.mass_kg * v.earth.g0() * l.load_factor_max)).ln();
     }
 
     fn mayer<T: Real>(&self, _x0: &[T; 12], xf: &[T; 12], _tf: T) -> Option<T> {
         match self.cost {
-            ReentryCost::MaxLatitude => Some(-xf[2]),
+            ReentryCost::MaxLatitude => Some(-xf[idx::PHI]),
             // The miss is least squares (the Mayer residuals).
             ReentryCost::TargetMiss { .. } => None,
         }
@@ -142,9 +143,9 @@ impl OptimalControlProblem<12, 3> for ReentryProblem {
             let r0 = self.vehicle.earth.radius_m;
             let phi_t = latitude_deg.to_radians();
             let k = RESIDUAL_PER_MISS_M;
-            out[0] = (xf[0] - (r0 + altitude_m)) * k;
-            out[1] = (xf[1] - longitude_deg.to_radians()) * (k * r0 * phi_t.cos());
-            out[2] = (xf[2] - phi_t) * (k * r0);
+            out[0] = (xf[idx::R] - (r0 + altitude_m)) * k;
+            out[1] = (xf[idx::THETA] - longitude_deg.to_radians()) * (k * r0 * phi_t.cos());
+            out[2] = (xf[idx::PHI] - phi_t) * (k * r0);
         }
     }
 
@@ -230,7 +231,7 @@ pub fn reentry_bounds(vehicle: &Vehicle) -> (Bounds<12>, Bounds<3>) {
 /// would dominate the merit function and throttle every step.
 pub fn reentry_scales(b: &Bounds<12>) -> [f64; 12] {
     let mut s: [f64; 12] = std::array::from_fn(|i| 0.5 * (b.upper[i] - b.lower[i]));
-    s[7] = s[6];
+    s[idx::BETA] = s[idx::ALPHA];
     s
 }
 

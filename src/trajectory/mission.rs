@@ -8,6 +8,7 @@ use super::glide::{
 use super::gpm::GpmError;
 use super::planner::{Plan, PlannerSettings, plan};
 use crate::dynamics::EntryState;
+use crate::dynamics::idx;
 use crate::input::{ConfigError, Invalid, Validate, parse_toml, require_finite};
 use crate::results::Table;
 use crate::vehicle::{CoeffFactors, Vehicle};
@@ -265,8 +266,8 @@ pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
     let mut t = Table::default();
     let r0 = v.earth.radius_m;
     t.f64(rf::T_S.name, col(&|t, _| t));
-    t.f64(rf::R_M.name, col(&|_, x| x[0]));
-    t.f64(rf::ALTITUDE_M.name, col(&|_, x| x[0] - r0));
+    t.f64(rf::R_M.name, col(&|_, x| x[idx::R]));
+    t.f64(rf::ALTITUDE_M.name, col(&|_, x| x[idx::R] - r0));
     // The radius and speed in SI, the angles and body rates in degrees.
     for (i, c) in rf::STATES.iter().enumerate().skip(1) {
         let in_degrees = i != 3;
@@ -280,7 +281,7 @@ pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
     }
     let pq: Vec<_> = pts
         .iter()
-        .map(|(_, x)| v.path_quantities(x[0], x[3], x[6], &mission.eta))
+        .map(|(_, x)| v.path_quantities(x[idx::R], x[idx::V], x[idx::ALPHA], &mission.eta))
         .collect();
     t.f64(
         rf::HEAT_RATE_W_M2.name,
@@ -307,11 +308,11 @@ pub fn reference_table(mission: &Mission, plan: &Plan) -> (Table, PlanSummary) {
         nodes: mission.planner.nodes,
         segments: mission.planner.segments,
         final_time_s: sol.tf_s,
-        final_lat_deg: xf[2].to_degrees(),
-        final_lon_deg: xf[1].to_degrees(),
-        final_altitude_m: xf[0] - r0,
-        final_speed_mps: xf[3],
-        final_gamma_deg: xf[4].to_degrees(),
+        final_lat_deg: xf[idx::PHI].to_degrees(),
+        final_lon_deg: xf[idx::THETA].to_degrees(),
+        final_altitude_m: xf[idx::R] - r0,
+        final_speed_mps: xf[idx::V],
+        final_gamma_deg: xf[idx::GAMMA].to_degrees(),
         max_heat_rate_w_m2: max(&|p| p.heat_rate_w_m2),
         max_dynamic_pressure_pa: max(&|p| p.dynamic_pressure_pa),
         max_load_factor: max(&|p| p.load_factor),

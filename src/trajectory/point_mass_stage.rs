@@ -5,6 +5,7 @@
 use super::glide::{ReentryCost, ReentryProblem, body_rates_for, reentry_bounds};
 use super::gpm::Solution;
 use super::problem::{Bounds, InitialGuess, OptimalControlProblem, ProblemSpec};
+use crate::dynamics::idx;
 use crate::scalar::Real;
 use crate::vehicle::{CoeffFactors, Vehicle};
 
@@ -44,12 +45,25 @@ impl OptimalControlProblem<6, 2> for PointMassProblem {
     }
     fn path<T: Real>(&self, x: &[T; 6], u: &[T; 2], t: T, out: &mut [T]) {
         let z = T::from(0.0);
-        let x12 = [x[0], x[1], x[2], x[3], x[4], x[5], u[0], z, u[1], z, z, z];
+        let x12 = [
+            x[idx::R],
+            x[idx::THETA],
+            x[idx::PHI],
+            x[idx::V],
+            x[idx::GAMMA],
+            x[idx::PSI],
+            u[0],
+            z,
+            u[1],
+            z,
+            z,
+            z,
+        ];
         self.as_reentry().path(&x12, &[z; 3], t, out);
     }
     fn mayer<T: Real>(&self, _x0: &[T; 6], xf: &[T; 6], _tf: T) -> Option<T> {
         match self.cost {
-            ReentryCost::MaxLatitude => Some(-xf[2]),
+            ReentryCost::MaxLatitude => Some(-xf[idx::PHI]),
             ReentryCost::TargetMiss { .. } => None,
         }
     }
@@ -58,7 +72,20 @@ impl OptimalControlProblem<6, 2> for PointMassProblem {
     }
     fn mayer_residuals<T: Real>(&self, xf: &[T; 6], tf: T, out: &mut [T]) {
         let z = T::from(0.0);
-        let x12 = [xf[0], xf[1], xf[2], xf[3], xf[4], xf[5], z, z, z, z, z, z];
+        let x12 = [
+            xf[idx::R],
+            xf[idx::THETA],
+            xf[idx::PHI],
+            xf[idx::V],
+            xf[idx::GAMMA],
+            xf[idx::PSI],
+            z,
+            z,
+            z,
+            z,
+            z,
+            z,
+        ];
         self.as_reentry().mayer_residuals(&x12, tf, out);
     }
 }
@@ -146,6 +173,10 @@ pub fn point_mass_guess(guess12: &InitialGuess<12, 3>) -> InitialGuess<6, 2> {
             .iter()
             .map(|x| std::array::from_fn(|i| x[i]))
             .collect(),
-        controls: guess12.states.iter().map(|x| [x[6], x[8]]).collect(),
+        controls: guess12
+            .states
+            .iter()
+            .map(|x| [x[idx::ALPHA], x[idx::SIGMA]])
+            .collect(),
     }
 }
