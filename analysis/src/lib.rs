@@ -454,11 +454,7 @@ pub fn summarize_with(r: &Results, opts: &SummaryOptions) -> Result<Summary, Ana
             .then(a.quantity.cmp(&b.quantity))
     });
     Ok(Summary {
-        campaign: r
-            .expected
-            .as_ref()
-            .map(|e| e.campaign.clone())
-            .unwrap_or_default(),
+        campaign: expected.campaign.clone(),
         runs: n,
         missing_runs: r.missing_runs()?.len(),
         missing_shards: r
@@ -469,11 +465,7 @@ pub fn summarize_with(r: &Results, opts: &SummaryOptions) -> Result<Summary, Ana
         duplicate_runs: r.duplicate_runs()?,
         absent_parts: r.absent_parts.clone(),
         successes: k,
-        success_rate: if n == 0 {
-            f64::NAN
-        } else {
-            k as f64 / n as f64
-        },
+        success_rate: k as f64 / n as f64,
         success_interval: stats::wilson(k as u64, n as u64, confidence),
         confidence,
         status_counts,
