@@ -7,6 +7,16 @@ use reentry::trajectory::{
     ScpSettings, Status,
 };
 
+/// A transcription of `problem` with the default SCP settings.
+fn transcription<P: OptimalControlProblem<3, 1>>(
+    problem: &P,
+    spec: &ProblemSpec<3, 1>,
+    mesh: &Mesh,
+    guess: &InitialGuess<3, 1>,
+) -> Gpm<3, 1> {
+    Gpm::new(problem, spec, mesh, ScpSettings::default(), guess).unwrap()
+}
+
 /// Bryson–Denham problem (Bryson, Denham & Dreyfus, AIAA J. 1963; Bryson & Ho, *Applied
 /// Optimal Control*, 1975, §3.11): min ½∫u² dt, ẋ = v, v̇ = u, x(0) = 0, v(0) = 1,
 /// x(1) = 0, v(1) = −1, path constraint x ≤ ℓ. For ℓ ≤ 1/6 the optimum is J = 4/(9ℓ),
@@ -162,14 +172,7 @@ fn brachistochrone_with_free_final_time() {
         upper: [10.0, 10.0, 10.0],
     };
     let mesh = Mesh::uniform(4, 8);
-    let mut gpm = Gpm::new(
-        &Brachistochrone { g },
-        &spec,
-        &mesh,
-        ScpSettings::default(),
-        &guess,
-    )
-    .unwrap();
+    let mut gpm = transcription(&Brachistochrone { g }, &spec, &mesh, &guess);
     let sol = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
     for h in &sol.history {
         eprintln!("{h:?}");
@@ -302,14 +305,7 @@ fn the_observer_sees_every_trial_and_changes_nothing() {
     .unwrap();
     let events = Arc::new(Mutex::new(Vec::new()));
     let seen = events.clone();
-    let mut gpm = Gpm::new(
-        &Brachistochrone { g },
-        &spec,
-        &mesh,
-        ScpSettings::default(),
-        &guess,
-    )
-    .unwrap();
+    let mut gpm = transcription(&Brachistochrone { g }, &spec, &mesh, &guess);
     gpm.set_observer(move |e: &ScpEvent| seen.lock().unwrap().push(*e));
     let observed = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
     assert_eq!(observed.status, Status::Converged);

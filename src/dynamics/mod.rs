@@ -43,4 +43,22 @@ pub mod idx {
     pub const WY: usize = 10;
     /// Yaw rate ω_z, rad/s.
     pub const WZ: usize = 11;
+
+    /// The point-mass part (r, θ, φ, V, γ, ψ) of a 12-state vector: its first six states.
+    #[inline]
+    pub fn point_mass<T: Copy>(x: &[T; 12]) -> [T; 6] {
+        std::array::from_fn(|i| x[R + i])
+    }
+
+    /// The attitude part (α, β, σ, ω_x, ω_y, ω_z) of a 12-state vector: its last six states.
+    #[inline]
+    pub fn attitude<T: Copy>(x: &[T; 12]) -> [T; 6] {
+        std::array::from_fn(|i| x[ALPHA + i])
+    }
+
+    /// The 12-state vector of a point-mass state `pm` and an attitude `att`.
+    #[inline]
+    pub fn join<T: Copy>(pm: &[T; 6], att: &[T; 6]) -> [T; 12] {
+        std::array::from_fn(|i| if i < ALPHA { pm[i - R] } else { att[i - ALPHA] })
+    }
 }

@@ -37,17 +37,7 @@ impl<T: Real> SixDofTerms<T> {
     #[inline]
     pub fn new(vehicle: &Vehicle, x: &[T; 12]) -> Self {
         Self {
-            point_mass: PointMassTerms::new(
-                vehicle,
-                &[
-                    x[idx::R],
-                    x[idx::THETA],
-                    x[idx::PHI],
-                    x[idx::V],
-                    x[idx::GAMMA],
-                    x[idx::PSI],
-                ],
-            ),
+            point_mass: PointMassTerms::new(vehicle, &idx::point_mass(x)),
             aero: AeroTerms::new(vehicle, x[idx::R], x[idx::V]),
             flow: FlowAngleTrig::new(x[idx::ALPHA], x[idx::BETA], x[idx::SIGMA]),
         }
@@ -62,14 +52,7 @@ impl<T: Real> SixDofTerms<T> {
     /// F(X, U) at the state `x` these terms belong to.
     #[inline]
     pub fn rhs(&self, vehicle: &Vehicle, x: &[T; 12], u: &[T; 3], eta: &CoeffFactors) -> [T; 12] {
-        let att = [
-            x[idx::ALPHA],
-            x[idx::BETA],
-            x[idx::SIGMA],
-            x[idx::WX],
-            x[idx::WY],
-            x[idx::WZ],
-        ];
+        let att = idx::attitude(x);
         let (l, d) = self.aero.lift_drag(vehicle, x[idx::ALPHA], eta);
         let pm = &self.point_mass;
         let p = pm.rhs(vehicle, l, d, self.flow.sigma);
@@ -83,9 +66,7 @@ impl<T: Real> SixDofTerms<T> {
             l,
             u,
         );
-        [
-            p[0], p[1], p[2], p[3], p[4], p[5], a[0], a[1], a[2], a[3], a[4], a[5],
-        ]
+        idx::join(&p, &a)
     }
 }
 
@@ -94,22 +75,17 @@ impl SixDofTerms<f64> {
     /// theorems instead of library calls; `None` when the step is too large for the series.
     #[inline]
     pub fn shifted(&self, vehicle: &Vehicle, from: &[f64; 12], to: &[f64; 12]) -> Option<Self> {
-        let pm = |x: &[f64; 12]| {
-            [
-                x[idx::R],
-                x[idx::THETA],
-                x[idx::PHI],
-                x[idx::V],
-                x[idx::GAMMA],
-                x[idx::PSI],
-            ]
-        };
+        let step = |i: usize| to[i] - from[i];
         Some(Self {
-            point_mass: self.point_mass.shifted(vehicle, &pm(from), &pm(to))?,
-            aero: self.aero.shifted(vehicle, to[0] - from[0], to[3])?,
+            point_mass: self.point_mass.shifted(
+                vehicle,
+                &idx::point_mass(from),
+                &idx::point_mass(to),
+            )?,
+            aero: self.aero.shifted(vehicle, step(idx::R), to[idx::V])?,
             flow: self
                 .flow
-                .shifted([to[6] - from[6], to[7] - from[7], to[8] - from[8]])?,
+                .shifted([step(idx::ALPHA), step(idx::BETA), step(idx::SIGMA)])?,
         })
     }
 }

@@ -45,20 +45,8 @@ impl OptimalControlProblem<6, 2> for PointMassProblem {
     }
     fn path<T: Real>(&self, x: &[T; 6], u: &[T; 2], t: T, out: &mut [T]) {
         let z = T::from(0.0);
-        let x12 = [
-            x[idx::R],
-            x[idx::THETA],
-            x[idx::PHI],
-            x[idx::V],
-            x[idx::GAMMA],
-            x[idx::PSI],
-            u[0],
-            z,
-            u[1],
-            z,
-            z,
-            z,
-        ];
+        // The flow angles of the 3-DOF controls (α, σ), no sideslip, no body rates.
+        let x12 = idx::join(x, &[u[0], z, u[1], z, z, z]);
         self.as_reentry().path(&x12, &[z; 3], t, out);
     }
     fn mayer<T: Real>(&self, _x0: &[T; 6], xf: &[T; 6], _tf: T) -> Option<T> {
@@ -72,20 +60,7 @@ impl OptimalControlProblem<6, 2> for PointMassProblem {
     }
     fn mayer_residuals<T: Real>(&self, xf: &[T; 6], tf: T, out: &mut [T]) {
         let z = T::from(0.0);
-        let x12 = [
-            xf[idx::R],
-            xf[idx::THETA],
-            xf[idx::PHI],
-            xf[idx::V],
-            xf[idx::GAMMA],
-            xf[idx::PSI],
-            z,
-            z,
-            z,
-            z,
-            z,
-            z,
-        ];
+        let x12 = idx::join(xf, &[z; 6]);
         self.as_reentry().mayer_residuals(&x12, tf, out);
     }
 }
