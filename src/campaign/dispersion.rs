@@ -81,19 +81,17 @@ const DRAW_SIGMAS: f64 = 9.0;
 /// quantity's key in front (`dispersions.eta_l0.sigma`) with [`Validate::validate_at`].
 impl Validate for Distribution {
     fn validate(&self) -> Result<(), Invalid> {
-        let bad = refuse;
-        let finite = require_finite_field;
         match self {
-            Distribution::Fixed { value } => finite("value", *value),
+            Distribution::Fixed { value } => require_finite_field("value", *value),
             Distribution::Normal { mean, sigma } => {
-                finite("mean", *mean)?;
-                finite("sigma", *sigma)?;
+                require_finite_field("mean", *mean)?;
+                require_finite_field("sigma", *sigma)?;
                 if *sigma < 0.0 {
-                    return bad("sigma", "must be ≥ 0");
+                    return refuse("sigma", "must be ≥ 0");
                 }
                 // A quantile of a double-precision u lies within ±8.3σ.
                 if !(mean.abs() + DRAW_SIGMAS * sigma).is_finite() {
-                    return bad("sigma", "so large that a draw overflows");
+                    return refuse("sigma", "so large that a draw overflows");
                 }
                 Ok(())
             }
@@ -104,33 +102,33 @@ impl Validate for Distribution {
                 high,
             } => check_truncated_normal(*mean, *sigma, *low, *high),
             Distribution::Uniform { low, high } => {
-                finite("low", *low)?;
-                finite("high", *high)?;
+                require_finite_field("low", *low)?;
+                require_finite_field("high", *high)?;
                 if low > high {
-                    return bad("low", "must not exceed high");
+                    return refuse("low", "must not exceed high");
                 }
                 if !(high - low).is_finite() {
-                    return bad("high", "high − low overflows: the bounds are too far apart");
+                    return refuse("high", "high − low overflows: the bounds are too far apart");
                 }
                 Ok(())
             }
             Distribution::LogNormal { median, sigma_log } => {
-                finite("median", *median)?;
-                finite("sigma_log", *sigma_log)?;
+                require_finite_field("median", *median)?;
+                require_finite_field("sigma_log", *sigma_log)?;
                 if *median <= 0.0 {
-                    return bad("median", "must be > 0");
+                    return refuse("median", "must be > 0");
                 }
                 if *sigma_log < 0.0 {
-                    return bad("sigma_log", "must be ≥ 0");
+                    return refuse("sigma_log", "must be ≥ 0");
                 }
                 if !(median * (DRAW_SIGMAS * sigma_log).exp()).is_finite() {
-                    return bad("sigma_log", "so large that a draw overflows");
+                    return refuse("sigma_log", "so large that a draw overflows");
                 }
                 Ok(())
             }
             Distribution::Bernoulli { p } => {
                 if !(0.0..=1.0).contains(p) {
-                    return bad("p", "must lie in [0, 1]");
+                    return refuse("p", "must lie in [0, 1]");
                 }
                 Ok(())
             }

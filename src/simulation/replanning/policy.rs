@@ -266,17 +266,10 @@ mod tests {
         assert!(!n.reserve_released());
     }
 
+    /// The shipped event policy: drift threshold 1 %, checks every 10 s from 150 s, replans at
+    /// least 100 s apart and 200 s before the end, a 10 s solve window, at most 3.
     fn event() -> EventReplan {
-        EventReplan {
-            threshold: 0.01,
-            earliest_s: 150.0,
-            check_interval_s: 10.0,
-            min_interval_s: 100.0,
-            min_remaining_s: 200.0,
-            window_s: 10.0,
-            max_replans: 3,
-            ..EventReplan::default()
-        }
+        EventReplan::default()
     }
 
     /// Event replans over a flight ending at `tf`, with `drift(t)` measured at each check:
