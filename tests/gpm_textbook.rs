@@ -2,6 +2,7 @@
 
 use reentry::input::Validate;
 use reentry::scalar::Real;
+use reentry::trajectory::gpm::QpSolver;
 use reentry::trajectory::{
     Boundary, Bounds, FinalTime, Gpm, InitialGuess, Mesh, OptimalControlProblem, ProblemSpec,
     ScpSettings, Status,
@@ -195,6 +196,58 @@ fn brachistochrone_with_free_final_time() {
             "t {t}: {x:?}"
         );
     }
+}
+
+/// The planner's own interior-point method (`qp_solver = SegmentOrdered`) reaches both
+/// textbook optima, and the same points as Clarabel to the SCP's tolerances.
+#[test]
+fn the_segment_ordered_solver_reaches_the_textbook_optima() {
+    let ours = ScpSettings {
+        qp_solver: QpSolver::SegmentOrdered,
+        ..ScpSettings::default()
+    };
+    let l = 1.0 / 9.0;
+    let (spec, guess) = bryson_denham_spec(0.0, 2.0);
+    let mesh = Mesh::uniform(6, 5);
+    let bd = BrysonDenham { l };
+    let solve = |s: ScpSettings| {
+        Gpm::new(&bd, &spec, &mesh, s, &guess)
+            .unwrap()
+            .solve(&bd, &spec, &guess)
+            .unwrap()
+    };
+    let (a, b) = (solve(ScpSettings::default()), solve(ours));
+    assert_eq!(b.status, Status::Converged, "{}", b.message);
+    let exact = 4.0 / (9.0 * l);
+    assert!((b.cost - exact).abs() <= 1e-4 * exact, "J = {}", b.cost);
+    assert!(
+        (b.cost - a.cost).abs() <= 1e-6 * exact,
+        "J {} against Clarabel's {}",
+        b.cost,
+        a.cost
+    );
+    for x in &b.node_states {
+        assert!(x[0] <= l + 1e-7);
+    }
+    let (xf, yf, g) = (2.0, 2.0, 10.0);
+    let (mut spec, guess) = brachistochrone_spec(xf, yf, 6.0);
+    spec.state_bounds = Bounds {
+        lower: [0.0, 0.0, 0.0],
+        upper: [10.0, 10.0, 10.0],
+    };
+    let mesh = Mesh::uniform(4, 8);
+    let br = Brachistochrone { g };
+    let sol = Gpm::new(&br, &spec, &mesh, ours, &guess)
+        .unwrap()
+        .solve(&br, &spec, &guess)
+        .unwrap();
+    assert_eq!(sol.status, Status::Converged, "{}", sol.message);
+    let exact = cycloid_time(xf, yf, g);
+    assert!(
+        (sol.tf_s - exact).abs() <= 1e-4 * exact,
+        "tf = {}",
+        sol.tf_s
+    );
 }
 
 /// Bryson–Denham started beyond its limit (x(0) = 0.2 > ℓ = 1/9, moving away from it at

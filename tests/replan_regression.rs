@@ -317,3 +317,29 @@ fn a_target_out_of_reach_converges_onto_the_nearest_reachable_plan() {
         .collect();
     assert!(faults.is_empty(), "{faults:#?}");
 }
+
+/// Run 685's replan at 220 s (a lost flight of `campaigns/dispersion.toml`, its target out of
+/// reach): one of its subproblems ends the planner's interior-point method with a failed KKT
+/// solve, where W = S Z⁻¹ spans too many orders of magnitude. Clarabel then solves that
+/// subproblem, and the replan ends as Clarabel's own does: `stalled`, 3.5 km short, which the
+/// flight's fallback reads (without the rescue it ended `numerical_failure`).
+#[test]
+fn a_subproblem_the_interior_point_method_fails_is_solved_by_clarabel() {
+    let set = named_problems(include_str!("data/ipm_rescue_replan.jsonl"));
+    let (name, p) = &set[0];
+    assert_eq!(name, "run 685 replan 1");
+    let settings = PlannerSettings {
+        heat_rate_margin: 0.12,
+        dynamic_pressure_margin: 0.12,
+        qp_tolerance: 1e-4,
+        virtual_control_cap: 1e4,
+        miss_tolerance_m: 1.0,
+        qp_solver: reentry::trajectory::gpm::QpSolver::SegmentOrdered,
+        ..PlannerSettings::online()
+    };
+    let r = p.solve(&settings).expect("solves");
+    let sol = &r.plan.reference;
+    assert_eq!(sol.status, Status::Stalled, "{name}: {}", sol.message);
+    let miss = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
+    assert!((3000.0..4000.0).contains(&miss), "{name}: miss {miss:.1} m");
+}

@@ -1,11 +1,13 @@
 //! Trajectory generation by the Gauss pseudospectral method (paper section 3.1): a general
 //! optimal-control layer ([`problem`]), the hp Legendre–Gauss transcription and its sequential
-//! convex solver on Clarabel ([`gpm`]), the re-entry problems of eqs. 7–10 ([`reentry`]), the
-//! point-mass first stage ([`point_mass_stage`]), the two-stage [`planner`], the offline
-//! [`mission`] and the online [`replan`].
+//! convex solver ([`gpm`]) on Clarabel or on the planner's own interior-point method
+//! ([`ipm`]), the re-entry problems of eqs. 7–10 ([`glide`]), the point-mass first stage
+//! ([`point_mass_stage`]), the two-stage [`planner`], the offline [`mission`] and the online
+//! [`replan`].
 
 pub mod glide;
 pub mod gpm;
+pub mod ipm;
 pub mod legendre;
 pub mod mesh;
 pub mod mission;

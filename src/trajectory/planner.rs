@@ -5,7 +5,7 @@
 use super::glide::{
     ReentryCost, ReentryProblem, TerminalConditions, offline_spec, open_loop_guess,
 };
-use super::gpm::{Gpm, GpmError, ScpSettings, Solution, Status};
+use super::gpm::{Gpm, GpmError, QpSolver, ScpSettings, Solution, Status};
 use super::mesh::Mesh;
 use super::point_mass_stage::{
     PointMassProblem, guess_from_point_mass, point_mass_guess, point_mass_spec,
@@ -98,6 +98,8 @@ pub struct PlannerSettings {
     /// Residual at which each KKT solve stops its iterative refinement
     /// ([`ScpSettings::qp_refinement_tolerance`]).
     pub qp_refinement_tolerance: f64,
+    /// The subproblems' solver ([`ScpSettings::qp_solver`]).
+    pub qp_solver: QpSolver,
     /// A replan whose seed already ends within this distance of the target, m (a previous
     /// replan's reference: an event replan) skips the 3-DOF stage and seeds the 12-state stage
     /// from it ([`Stages::TwelveStateOnly`]); 0: always both stages.
@@ -170,6 +172,7 @@ impl PlannerSettings {
             start_segment_nodes: 4,
             qp_tolerance: 1e-8,
             qp_refinement_tolerance: 1e-10,
+            qp_solver: QpSolver::Clarabel,
             reseed_miss_m: 0.0,
             reseed_max_iterations: 100,
             mesh_horizon_s: 0.0,
@@ -481,6 +484,7 @@ pub fn plan_stages(
         recovery_weight: settings.recovery_weight,
         qp_tolerance: settings.qp_tolerance,
         qp_refinement_tolerance: settings.qp_refinement_tolerance,
+        qp_solver: settings.qp_solver,
         exact_hessian: settings.exact_hessian,
         ..ScpSettings::default()
     };

@@ -156,35 +156,23 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     ) -> Result<Result<Subproblem, End>, GpmError> {
         self.update_qp(problem, x, w)?;
         let t_qp = Instant::now();
-        let solver = self.qp_solver_mut();
-        solver.solve();
+        let qp = self.qp.as_mut().expect("built by update_qp");
+        let end = qp.solve();
         let wall_s = t_qp.elapsed().as_secs_f64();
-        let qp_status = solver.solution.status;
-        if !matches!(qp_status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            let status = if matches!(
-                qp_status,
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
-            ) {
+        if !end.solved {
+            let status = if end.infeasible {
                 Status::Infeasible
             } else {
                 Status::NumericalFailure
             };
-            let message = format!("subproblem {it} ended with Clarabel status {qp_status:?}");
+            let message = format!("subproblem {it} ended with {}", end.label);
             return Ok(Err(End::new(status, message)));
         }
         Ok(Ok(Subproblem {
-            delta: solver.solution.x.clone(),
+            delta: qp.x().to_vec(),
             wall_s,
-            iterations: solver.info.iterations,
+            iterations: end.iterations,
         }))
-    }
-
-    /// The built Clarabel solver.
-    fn qp_solver_mut(&mut self) -> &mut clarabel::solver::DefaultSolver<f64> {
-        self.qp
-            .as_mut()
-            .and_then(|q| q.solver.as_mut())
-            .expect("built by update_qp")
     }
 
     /// The point `x` + δ of `sub` (virtual controls and slacks are the subproblem's own),
@@ -341,7 +329,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     ) {
         let s = self.settings;
         if s.exact_hessian {
-            let y = self.qp_solver_mut().solution.z.clone();
+            let y = self.qp.as_ref().expect("built by update_qp").z().to_vec();
             if self.observer.is_some() {
                 let y = &y[..self.n_vc];
                 let max_abs = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));

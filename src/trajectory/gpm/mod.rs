@@ -1,6 +1,7 @@
 //! Gauss pseudospectral transcription on an hp mesh, solved by sequential convex programming
-//! (penalized trust region with virtual control, PTR/SCvx style) with Clarabel for every
-//! convex subproblem.
+//! (penalized trust region with virtual control, PTR/SCvx style), every convex subproblem
+//! solved by Clarabel or by the planner's own interior-point method (`trajectory::ipm`, with
+//! the KKT matrix eliminated segment by segment: `ordering.rs`).
 //!
 //! Transcription (Benson/Huntington GPM, per segment): the state is a polynomial through the
 //! segment's start point and its N Legendre–Gauss points; the dynamics are collocated at the
@@ -17,9 +18,9 @@
 //!
 //! in variables scaled to O(1) by their bounds. The quadratic trust-region penalty keeps P
 //! positive definite; the ℓ1 virtual control ν keeps every subproblem feasible while the
-//! linearization is poor and vanishes at a converged, feasible solution. The Clarabel solver
-//! is built once, on the first iteration, and then only updated (`update_P/q/A/b`, fixed
-//! sparsity pattern, explicit zeros kept, presolve off).
+//! linearization is poor and vanishes at a converged, feasible solution. The subproblem's
+//! solver is built once, on the first iteration, and then only updated (fixed sparsity
+//! pattern, explicit zeros kept; Clarabel's presolve off).
 
 // Index loops over nodes, states and rows mirror the equations; iterator chains would hide
 // which index is which.
@@ -38,11 +39,12 @@ mod assembly;
 mod eval;
 mod iteration;
 mod model;
+mod ordering;
 mod qp;
 mod scp;
 mod settings;
 
-pub use settings::ScpSettings;
+pub use settings::{QpSolver, ScpSettings};
 
 use eval::*;
 use iteration::*;
@@ -346,9 +348,15 @@ impl Sink for Fill<'_> {
     }
 }
 
-/// Clarabel and its data, built on the first iteration.
+/// The subproblem's solver, built on the first iteration.
+enum Backend {
+    Clarabel(Box<DefaultSolver<f64>>),
+    SegmentOrdered(Box<qp::SegmentOrdered>),
+}
+
+/// The solver and its data, built on the first iteration.
 struct Qp {
-    solver: Option<DefaultSolver<f64>>,
+    solver: Option<Backend>,
     a: Values,
     p: Values,
     a_csc: CscMatrix<f64>,

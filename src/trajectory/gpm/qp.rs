@@ -1,10 +1,12 @@
-//! The QP backend: each SCP subproblem handed to Clarabel, built once on the first
-//! iteration (fixed sparsity pattern, explicit zeros kept, presolve off) and then only
-//! updated.
+//! The QP backend: each SCP subproblem handed to its solver (Clarabel, or the interior-point
+//! method of `trajectory::ipm` in the segment order of `ordering.rs`), built once on the first
+//! iteration (fixed sparsity pattern, explicit zeros kept, Clarabel's presolve off) and then
+//! only updated.
 
 #![allow(clippy::needless_range_loop)]
 
 use super::*;
+use crate::trajectory::ipm::{IpmSettings, IpmStatus, QpData, QpIpm};
 
 impl Qp {
     /// ½ δᵀPδ + qᵀδ with P given by its upper triangle.
@@ -59,7 +61,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         self.deviation_form(&qp, &x.z, &mut b, &mut q);
         qp.q = q;
         qp.b = b;
-        let handed = self.hand_to_clarabel(&mut qp);
+        let handed = self.hand_to_solver(&mut qp);
         self.qp = Some(qp);
         handed
     }
@@ -135,35 +137,37 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         }
     }
 
-    /// Build Clarabel's solver on the first subproblem `qp` (presolve off, explicit zeros kept,
-    /// the settings' tolerances), update its data in place on every later one.
-    fn hand_to_clarabel(&self, qp: &mut Qp) -> Result<(), GpmError> {
+    /// Build the subproblem's solver on the first subproblem `qp` (the settings' choice and
+    /// tolerances; Clarabel with presolve off and explicit zeros kept), update its data in
+    /// place on every later one.
+    fn hand_to_solver(&self, qp: &mut Qp) -> Result<(), GpmError> {
+        let solver_error = |e: String| GpmError::Solver(e);
         match qp.solver.as_mut() {
             None => {
-                let a_mat = with_values(&qp.a_csc, &qp.a.nz);
-                let p_mat = with_values(&qp.p_csc, &qp.p.nz);
-                let cones = [
-                    SupportedConeT::ZeroConeT(self.n_eq),
-                    SupportedConeT::NonnegativeConeT(self.n_ineq),
-                ];
-                let settings = DefaultSettings {
-                    verbose: false,
-                    presolve_enable: false,
-                    input_sparse_dropzeros: false,
-                    max_iter: self.settings.qp_max_iterations,
-                    tol_gap_abs: self.settings.qp_tolerance,
-                    tol_gap_rel: self.settings.qp_tolerance,
-                    tol_feas: self.settings.qp_tolerance,
-                    tol_ktratio: self.settings.qp_tolerance.sqrt().min(1e-6),
-                    iterative_refinement_reltol: self.settings.qp_refinement_tolerance,
-                    iterative_refinement_abstol: self.settings.qp_refinement_tolerance,
-                    ..DefaultSettings::default()
+                let backend = match self.settings.qp_solver {
+                    QpSolver::Clarabel => Backend::Clarabel(Box::new(self.clarabel_for(qp)?)),
+                    QpSolver::SegmentOrdered => {
+                        let (a, p) = (qp.a_matrix(), qp.p_matrix());
+                        let data = QpData {
+                            p: &p,
+                            q: &qp.q,
+                            a: &a,
+                            b: &qp.b,
+                        };
+                        let order = self.segment_order(&a, &p);
+                        let ipm = QpIpm::new(&data, self.n_eq, Some(order), self.ipm_settings())
+                            .map_err(solver_error)?;
+                        Backend::SegmentOrdered(Box::new(SegmentOrdered {
+                            ipm,
+                            cones: self.cones(),
+                            rescue_settings: self.clarabel_settings(),
+                            rescue: None,
+                        }))
+                    }
                 };
-                let solver = DefaultSolver::new(&p_mat, &qp.q, &a_mat, &qp.b, &cones, settings)
-                    .map_err(|e| GpmError::Solver(format!("{e:?}")))?;
-                qp.solver = Some(solver);
+                qp.solver = Some(backend);
             }
-            Some(solver) => {
+            Some(Backend::Clarabel(solver)) => {
                 let upd = |r: Result<
                     (),
                     clarabel::solver::implementations::default::DataUpdateError,
@@ -173,7 +177,203 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 upd(solver.update_q(&qp.q))?;
                 upd(solver.update_b(&qp.b))?;
             }
+            // The interior-point method reads the data at each solve.
+            Some(Backend::SegmentOrdered(_)) => {}
         }
+        Ok(())
+    }
+
+    /// Clarabel on the first subproblem `qp`.
+    fn clarabel_for(&self, qp: &Qp) -> Result<DefaultSolver<f64>, GpmError> {
+        let cones = self.cones();
+        DefaultSolver::new(
+            &qp.p_matrix(),
+            &qp.q,
+            &qp.a_matrix(),
+            &qp.b,
+            &cones,
+            self.clarabel_settings(),
+        )
+        .map_err(|e| GpmError::Solver(format!("{e:?}")))
+    }
+
+    /// The subproblem's cones: its equalities, then its inequalities.
+    fn cones(&self) -> [SupportedConeT<f64>; 2] {
+        [
+            SupportedConeT::ZeroConeT(self.n_eq),
+            SupportedConeT::NonnegativeConeT(self.n_ineq),
+        ]
+    }
+
+    /// Clarabel's settings: presolve off, explicit zeros kept, the SCP settings' tolerances.
+    fn clarabel_settings(&self) -> DefaultSettings<f64> {
+        DefaultSettings {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            max_iter: self.settings.qp_max_iterations,
+            tol_gap_abs: self.settings.qp_tolerance,
+            tol_gap_rel: self.settings.qp_tolerance,
+            tol_feas: self.settings.qp_tolerance,
+            tol_ktratio: self.settings.qp_tolerance.sqrt().min(1e-6),
+            iterative_refinement_reltol: self.settings.qp_refinement_tolerance,
+            iterative_refinement_abstol: self.settings.qp_refinement_tolerance,
+            ..DefaultSettings::default()
+        }
+    }
+
+    /// The interior-point method's settings: Clarabel's tolerances and limits as set.
+    fn ipm_settings(&self) -> IpmSettings {
+        let s = &self.settings;
+        IpmSettings {
+            max_iterations: s.qp_max_iterations,
+            tol_feas: s.qp_tolerance,
+            tol_gap_abs: s.qp_tolerance,
+            tol_gap_rel: s.qp_tolerance,
+            refinement_tolerance: s.qp_refinement_tolerance,
+            ..IpmSettings::default()
+        }
+    }
+}
+
+/// The planner's interior-point method, and Clarabel for a subproblem it does not solve: its
+/// factorization can fail where W = S Z⁻¹ spans too many orders of magnitude (one replan of
+/// a lost flight in the 1000-run campaign), and Clarabel then solves that subproblem alone.
+pub(super) struct SegmentOrdered {
+    ipm: QpIpm,
+    cones: [SupportedConeT<f64>; 2],
+    rescue_settings: DefaultSettings<f64>,
+    /// Clarabel's solve of the last subproblem, when it was Clarabel's.
+    rescue: Option<DefaultSolver<f64>>,
+}
+
+impl SegmentOrdered {
+    fn solve(&mut self, data: &QpData) -> QpOutcome {
+        self.rescue = None;
+        let status = self.ipm.solve(data);
+        if status == IpmStatus::Solved {
+            return QpOutcome {
+                solved: true,
+                infeasible: false,
+                label: format!("interior-point status {status:?}"),
+                iterations: self.ipm.iterations,
+            };
+        }
+        let built = DefaultSolver::new(
+            data.p,
+            data.q,
+            data.a,
+            data.b,
+            &self.cones,
+            self.rescue_settings.clone(),
+        );
+        let Ok(mut solver) = built else {
+            return QpOutcome {
+                solved: false,
+                infeasible: false,
+                label: format!("interior-point status {status:?}, and Clarabel refused it"),
+                iterations: self.ipm.iterations,
+            };
+        };
+        solver.solve();
+        let mut out = clarabel_outcome(&solver);
+        out.label = format!("interior-point status {status:?}, then {}", out.label);
+        out.iterations += self.ipm.iterations;
+        self.rescue = Some(solver);
+        out
+    }
+
+    fn x(&self) -> &[f64] {
+        self.rescue.as_ref().map_or(&self.ipm.x, |s| &s.solution.x)
+    }
+
+    fn z(&self) -> &[f64] {
+        self.rescue.as_ref().map_or(&self.ipm.z, |s| &s.solution.z)
+    }
+}
+
+/// How Clarabel's solve ended.
+fn clarabel_outcome(solver: &DefaultSolver<f64>) -> QpOutcome {
+    let status = solver.solution.status;
+    QpOutcome {
+        solved: matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved),
+        infeasible: matches!(
+            status,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+        ),
+        label: format!("Clarabel status {status:?}"),
+        iterations: solver.info.iterations,
+    }
+}
+
+/// How a subproblem's solve ended.
+pub(super) struct QpOutcome {
+    /// Solved to the tolerances.
+    pub solved: bool,
+    /// The solver called the subproblem primal infeasible.
+    pub infeasible: bool,
+    /// The solver's own word for how it ended.
+    pub label: String,
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+impl Qp {
+    fn a_matrix(&self) -> CscMatrix<f64> {
+        with_values(&self.a_csc, &self.a.nz)
+    }
+
+    fn p_matrix(&self) -> CscMatrix<f64> {
+        with_values(&self.p_csc, &self.p.nz)
+    }
+
+    /// Solve the subproblem last handed to the solver.
+    pub(super) fn solve(&mut self) -> QpOutcome {
+        let (a, p) = match self.solver {
+            Some(Backend::SegmentOrdered(_)) => (self.a_matrix(), self.p_matrix()),
+            _ => (CscMatrix::zeros((0, 0)), CscMatrix::zeros((0, 0))),
+        };
+        match self.solver.as_mut().expect("built by update_qp") {
+            Backend::Clarabel(solver) => {
+                solver.solve();
+                clarabel_outcome(solver)
+            }
+            Backend::SegmentOrdered(own) => {
+                let data = QpData {
+                    p: &p,
+                    q: &self.q,
+                    a: &a,
+                    b: &self.b,
+                };
+                own.solve(&data)
+            }
+        }
+    }
+
+    /// The last solve's step δ.
+    pub(super) fn x(&self) -> &[f64] {
+        match self.solver.as_ref().expect("built by update_qp") {
+            Backend::Clarabel(s) => &s.solution.x,
+            Backend::SegmentOrdered(s) => s.x(),
+        }
+    }
+
+    /// The last solve's multipliers, one per row.
+    pub(super) fn z(&self) -> &[f64] {
+        match self.solver.as_ref().expect("built by update_qp") {
+            Backend::Clarabel(s) => &s.solution.z,
+            Backend::SegmentOrdered(s) => s.z(),
+        }
+    }
+
+    /// A new right-hand side b for the next solve.
+    pub(super) fn update_b(&mut self, b: Vec<f64>) -> Result<(), GpmError> {
+        if let Some(Backend::Clarabel(solver)) = self.solver.as_mut() {
+            solver
+                .update_b(&b)
+                .map_err(|e| GpmError::Solver(format!("{e:?}")))?;
+        }
+        self.b = b;
         Ok(())
     }
 }

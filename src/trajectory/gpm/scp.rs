@@ -234,18 +234,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 }
             }
         }
-        let solver = qp.solver.as_mut().expect("built");
-        let res = solver
-            .update_b(&b)
-            .map_err(|e| GpmError::Solver(format!("{e:?}")));
-        let out = match res {
+        let out = match qp.update_b(b) {
             Ok(()) => {
-                solver.solve();
-                if matches!(
-                    solver.solution.status,
-                    SolverStatus::Solved | SolverStatus::AlmostSolved
-                ) {
-                    let x = &solver.solution.x;
+                let end = qp.solve();
+                if end.solved {
+                    let x = qp.x();
                     Some(
                         (0..self.n_var)
                             .map(|i| if i < self.n_core { z[i] + x[i] } else { x[i] })

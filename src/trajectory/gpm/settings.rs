@@ -3,9 +3,24 @@
 
 use crate::input::{Invalid, Validate, require_nonnegative, require_positive, require_within};
 
+/// Which interior-point solver solves the convex subproblems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpSolver {
+    /// Clarabel, its KKT matrix ordered by AMD.
+    #[default]
+    Clarabel,
+    /// The planner's own interior-point method (`trajectory::ipm`), its KKT matrix ordered by
+    /// mesh segment: each segment's interior, then the segment boundaries (docs/trajectory.md,
+    /// "An elimination order by segment").
+    SegmentOrdered,
+}
+
 /// Settings of the sequential convex solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScpSettings {
+    /// The subproblems' solver.
+    pub qp_solver: QpSolver,
     /// Maximum SCP iterations.
     pub max_iterations: usize,
     /// Weight of the quadratic trust-region penalty w_tr (scaled variables).
@@ -284,6 +299,7 @@ impl Validate for ScpSettings {
 impl Default for ScpSettings {
     fn default() -> Self {
         Self {
+            qp_solver: QpSolver::Clarabel,
             max_iterations: 100,
             trust_weight: 1.0,
             virtual_control_weight: 1e2,

@@ -1,0 +1,618 @@
+//! A primal–dual interior-point solver for the convex subproblems of the SCP,
+//!
+//!   min ½ xᵀPx + qᵀx   s.t.   A x + s = b,   s ∈ {0}^{m_eq} × ℝ₊^{m − m_eq},
+//!
+//! with Mehrotra's predictor–corrector, Ruiz equilibration and one sparse LDLᵀ factorization
+//! of the quasi-definite KKT matrix per iteration, in an elimination order the caller gives.
+//!
+//! Written here rather than taken from Clarabel (which the planner also uses): Clarabel orders
+//! its KKT matrix by AMD and takes no ordering from its caller, and the transcription's chain
+//! of mesh segments factors in half the operations when each segment's interior is eliminated
+//! before the segment boundaries (docs/trajectory.md, "An elimination order by segment"). The
+//! factorization itself is Clarabel's QDLDL, which does take an ordering.
+
+// Index loops over columns, rows and their entries mirror the compressed-column format;
+// iterator chains would hide which index is which.
+#![allow(clippy::needless_range_loop)]
+
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+use kkt::{KktMap, kkt_pattern, sym_upper_mul_add};
+use scaling::{Scaled, equilibrate};
+
+mod kkt;
+mod scaling;
+
+/// Stopping rules and numerical settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IpmSettings {
+    /// Most interior-point iterations.
+    pub max_iterations: u32,
+    /// Relative primal and dual residual at a solution.
+    pub tol_feas: f64,
+    /// Absolute duality gap at a solution.
+    pub tol_gap_abs: f64,
+    /// Relative duality gap at a solution.
+    pub tol_gap_rel: f64,
+    /// Fraction of the step to the cone's boundary taken.
+    pub max_step_fraction: f64,
+    /// Static regularization of the KKT matrix's diagonal (both signs).
+    pub static_regularization: f64,
+    /// Residual at which iterative refinement of a KKT solve stops (relative and absolute).
+    pub refinement_tolerance: f64,
+    /// Most refinement steps per KKT solve.
+    pub refinement_max_steps: u32,
+    /// Ruiz equilibration passes.
+    pub equilibration_passes: u32,
+}
+
+impl Default for IpmSettings {
+    /// Clarabel's defaults where the two share a setting.
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            tol_feas: 1e-8,
+            tol_gap_abs: 1e-8,
+            tol_gap_rel: 1e-8,
+            max_step_fraction: 0.99,
+            static_regularization: 1e-8,
+            refinement_tolerance: 1e-10,
+            refinement_max_steps: 10,
+            equilibration_passes: 10,
+        }
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IpmStatus {
+    /// Residuals and gap within the tolerances.
+    Solved,
+    /// The iteration limit came first.
+    MaxIterations,
+    /// A factorization failed or an iterate was not finite.
+    NumericalError,
+}
+
+/// The problem data: P by its upper triangle, A with the equality rows first.
+#[derive(Debug, Clone, Copy)]
+pub struct QpData<'a> {
+    /// Upper triangle of P (n × n).
+    pub p: &'a CscMatrix<f64>,
+    /// Linear cost (n).
+    pub q: &'a [f64],
+    /// Constraint matrix (m × n).
+    pub a: &'a CscMatrix<f64>,
+    /// Right-hand side (m).
+    pub b: &'a [f64],
+}
+
+/// The solver for one sparsity pattern: the symbolic factorization is done once, each
+/// [`QpIpm::solve`] takes new values of the same pattern.
+pub struct QpIpm {
+    n: usize,
+    m: usize,
+    n_eq: usize,
+    settings: IpmSettings,
+    p_colptr: Vec<usize>,
+    p_rowval: Vec<usize>,
+    a_colptr: Vec<usize>,
+    a_rowval: Vec<usize>,
+    map: KktMap,
+    kkt_values: Vec<f64>,
+    factor: QDLDLFactorisation<f64>,
+    scaled: Scaled,
+    /// Primal solution x.
+    pub x: Vec<f64>,
+    /// Slacks s = b − A x.
+    pub s: Vec<f64>,
+    /// Multipliers of all rows (P x + q + Aᵀz = 0).
+    pub z: Vec<f64>,
+    /// Iterations of the last solve.
+    pub iterations: u32,
+    /// How the last solve ended.
+    pub status: IpmStatus,
+}
+
+/// The iterate in the scaled problem.
+struct Point {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    s: Vec<f64>,
+}
+
+/// The residuals of a point, scaled problem.
+struct Residuals {
+    dual: Vec<f64>,
+    primal: Vec<f64>,
+}
+
+impl QpIpm {
+    /// A solver for problems with the pattern of `data` (explicit zeros are part of the
+    /// pattern), `n_eq` equality rows first, eliminated in `order` (a permutation of the KKT
+    /// matrix's n + m indices: variables, then rows; None: AMD).
+    pub fn new(
+        data: &QpData,
+        n_eq: usize,
+        order: Option<Vec<usize>>,
+        settings: IpmSettings,
+    ) -> Result<Self, String> {
+        let (n, m) = (data.a.n, data.a.m);
+        if data.p.n != n || data.q.len() != n || data.b.len() != m || n_eq > m {
+            return Err("inconsistent problem dimensions".into());
+        }
+        let (kkt, map) = kkt_pattern(data.p, data.a);
+        let mut signs = vec![1i8; n];
+        signs.extend(std::iter::repeat_n(-1i8, m));
+        let mut kkt_values = kkt.nzval.clone();
+        // A symbolic-safe first matrix: unit diagonals, so the numeric factorization that
+        // `new` performs cannot fail; the real values come with each solve.
+        kkt_values.iter_mut().for_each(|v| *v = 0.0);
+        map.diag_x.iter().for_each(|&k| kkt_values[k] = 1.0);
+        map.diag_z.iter().for_each(|&k| kkt_values[k] = -1.0);
+        let first = CscMatrix::new(
+            n + m,
+            n + m,
+            kkt.colptr.clone(),
+            kkt.rowval.clone(),
+            kkt_values.clone(),
+        );
+        let mut opts = QDLDLSettingsBuilder::default();
+        opts.Dsigns(signs)
+            .regularize_enable(true)
+            .regularize_eps(1e-13)
+            .regularize_delta(2e-7);
+        if let Some(order) = order {
+            opts.perm(order);
+        }
+        let opts = opts.build().map_err(|e| e.to_string())?;
+        let factor = QDLDLFactorisation::new(&first, Some(opts)).map_err(|e| format!("{e:?}"))?;
+        Ok(Self {
+            n,
+            m,
+            n_eq,
+            settings,
+            p_colptr: data.p.colptr.clone(),
+            p_rowval: data.p.rowval.clone(),
+            a_colptr: data.a.colptr.clone(),
+            a_rowval: data.a.rowval.clone(),
+            map,
+            kkt_values,
+            factor,
+            scaled: Scaled::default(),
+            x: vec![0.0; n],
+            s: vec![0.0; m],
+            z: vec![0.0; m],
+            iterations: 0,
+            status: IpmStatus::MaxIterations,
+        })
+    }
+
+    /// Solve with the values of `data` (the pattern given to [`QpIpm::new`]).
+    pub fn solve(&mut self, data: &QpData) -> IpmStatus {
+        self.scaled = equilibrate(data, self.settings.equilibration_passes);
+        self.load_data();
+        let mut pt = match self.initial_point() {
+            Some(pt) => pt,
+            None => return self.finish(None, 0, IpmStatus::NumericalError),
+        };
+        let mut status = IpmStatus::MaxIterations;
+        let mut it = 0;
+        while it < self.settings.max_iterations {
+            let res = self.residuals(&pt);
+            if self.converged(&pt, &res, data) {
+                status = IpmStatus::Solved;
+                break;
+            }
+            if !self.step(&mut pt, &res) {
+                status = IpmStatus::NumericalError;
+                break;
+            }
+            it += 1;
+        }
+        self.finish(Some(&pt), it, status)
+    }
+
+    /// Write the scaled P, A and the static regularization into the KKT values.
+    fn load_data(&mut self) {
+        let sc = &self.scaled;
+        let v = &mut self.kkt_values;
+        v.iter_mut().for_each(|x| *x = 0.0);
+        for (k, &slot) in self.map.p.iter().enumerate() {
+            v[slot] += sc.p[k];
+        }
+        for (k, &slot) in self.map.a.iter().enumerate() {
+            v[slot] += sc.a[k];
+        }
+        for &slot in &self.map.diag_x {
+            v[slot] += self.settings.static_regularization;
+        }
+        let all: Vec<usize> = (0..v.len()).collect();
+        self.factor.update_values(&all, v);
+    }
+
+    /// Factor the KKT matrix with −W on the inequality rows (W = S Z⁻¹) and −δ on the
+    /// equality rows.
+    fn factor_with(&mut self, w: &[f64]) -> bool {
+        let delta = self.settings.static_regularization;
+        let vals: Vec<f64> = (0..self.m)
+            .map(|r| if r < self.n_eq { -delta } else { -w[r] - delta })
+            .collect();
+        self.factor.update_values(&self.map.diag_z, &vals);
+        self.factor.refactor().is_ok()
+    }
+
+    /// Mehrotra-style start: the regularized least-squares point of [P A'; A −I], both slack
+    /// and multiplier shifted into the cone.
+    fn initial_point(&mut self) -> Option<Point> {
+        let ones = vec![1.0; self.m];
+        if !self.factor_with(&ones) {
+            return None;
+        }
+        let mut rhs: Vec<f64> = self.scaled.q.iter().map(|v| -v).collect();
+        rhs.extend_from_slice(&self.scaled.b);
+        let sol = self.kkt_solve(&rhs, &ones)?;
+        let x = sol[..self.n].to_vec();
+        let mut y = sol[self.n..].to_vec();
+        let mut s: Vec<f64> = y.iter().map(|v| -v).collect();
+        for r in 0..self.n_eq {
+            s[r] = 0.0;
+        }
+        shift_into_cone(&mut s[self.n_eq..]);
+        shift_into_cone(&mut y[self.n_eq..]);
+        Some(Point { x, y, s })
+    }
+
+    /// The dual residual P x + q + Aᵀy and the primal residual A x + s − b.
+    fn residuals(&self, pt: &Point) -> Residuals {
+        let sc = &self.scaled;
+        let mut dual = sc.q.clone();
+        sym_upper_mul_add(&sc.p, self.pattern_p(), &pt.x, &mut dual);
+        let mut primal: Vec<f64> = pt.s.iter().zip(&sc.b).map(|(s, b)| s - b).collect();
+        let (colptr, rowval) = self.pattern_a();
+        for c in 0..self.n {
+            for k in colptr[c]..colptr[c + 1] {
+                let r = rowval[k];
+                primal[r] += sc.a[k] * pt.x[c];
+                dual[c] += sc.a[k] * pt.y[r];
+            }
+        }
+        Residuals { dual, primal }
+    }
+
+    /// Clarabel's stopping rule in the unscaled problem: residuals relative to the data's and
+    /// the iterate's size, the gap absolute or relative to the smaller objective.
+    fn converged(&self, pt: &Point, res: &Residuals, data: &QpData) -> bool {
+        let sc = &self.scaled;
+        let norm = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |a, x| a.max(x.abs()));
+        let x: Vec<f64> = pt.x.iter().zip(&sc.d).map(|(x, d)| x * d).collect();
+        let pres = norm(&mut res.primal.iter().zip(&sc.e).map(|(r, e)| r / e));
+        let dres = norm(&mut res.dual.iter().zip(&sc.d).map(|(r, d)| r / (d * sc.c)));
+        let mut px = vec![0.0; self.n];
+        sym_upper_mul_add(&data.p.nzval, self.pattern_p(), &x, &mut px);
+        let xpx: f64 = x.iter().zip(&px).map(|(a, b)| a * b).sum();
+        let qx: f64 = x.iter().zip(data.q).map(|(a, b)| a * b).sum();
+        let by: f64 = (0..self.m)
+            .map(|r| data.b[r] * pt.y[r] * sc.e[r] / sc.c)
+            .sum();
+        let pcost = 0.5 * xpx + qx;
+        let dcost = -0.5 * xpx - by;
+        let scale_p = 1.0f64
+            .max(norm(&mut data.b.iter().copied()))
+            .max(norm(&mut x.iter().copied()));
+        let scale_d = 1.0f64
+            .max(norm(&mut data.q.iter().copied()))
+            .max(norm(&mut px.iter().copied()));
+        let gap = (pcost - dcost).abs();
+        let feasible =
+            pres <= self.settings.tol_feas * scale_p && dres <= self.settings.tol_feas * scale_d;
+        let small_gap = gap <= self.settings.tol_gap_abs
+            || gap <= self.settings.tol_gap_rel * pcost.abs().min(dcost.abs()).max(1.0);
+        feasible && small_gap
+    }
+
+    /// One predictor–corrector iteration; false if it could not be taken.
+    fn step(&mut self, pt: &mut Point, res: &Residuals) -> bool {
+        let (n, m, ne) = (self.n, self.m, self.n_eq);
+        let mut w = vec![0.0; m];
+        for r in ne..m {
+            w[r] = pt.s[r] / pt.y[r];
+        }
+        if !self.factor_with(&w) {
+            return false;
+        }
+        let m_in = (m - ne).max(1) as f64;
+        let mu: f64 = (ne..m).map(|r| pt.s[r] * pt.y[r]).sum::<f64>() / m_in;
+        // Predictor: the complementarity target 0.
+        let zero = vec![0.0; m];
+        let Some((_, dy_a, ds_a)) = self.direction(pt, res, &w, &zero) else {
+            return false;
+        };
+        let alpha_a = self.max_step(pt, &dy_a, &ds_a).min(1.0);
+        let mu_a: f64 = (ne..m)
+            .map(|r| (pt.s[r] + alpha_a * ds_a[r]) * (pt.y[r] + alpha_a * dy_a[r]))
+            .sum::<f64>()
+            / m_in;
+        let sigma = (mu_a / mu).clamp(0.0, 1.0).powi(3);
+        // Corrector: centring σμ less the predictor's second-order term.
+        let mut shift = vec![0.0; m];
+        for r in ne..m {
+            shift[r] = sigma * mu - ds_a[r] * dy_a[r];
+        }
+        let Some((dx, dy, ds)) = self.direction(pt, res, &w, &shift) else {
+            return false;
+        };
+        let alpha = (self.settings.max_step_fraction * self.max_step(pt, &dy, &ds)).min(1.0);
+        for i in 0..n {
+            pt.x[i] += alpha * dx[i];
+        }
+        for r in 0..m {
+            pt.y[r] += alpha * dy[r];
+            pt.s[r] += alpha * ds[r];
+        }
+        alpha.is_finite() && pt.x.iter().chain(&pt.y).all(|v| v.is_finite())
+    }
+
+    /// The Newton direction for the complementarity target s∘z = `shift` (per inequality
+    /// row): A_in dx − W dz = −r_p + (s∘z − shift)/z, ds = −(s∘z − shift)/z − W dz.
+    #[allow(clippy::type_complexity)]
+    fn direction(
+        &mut self,
+        pt: &Point,
+        res: &Residuals,
+        w: &[f64],
+        shift: &[f64],
+    ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let (n, m, ne) = (self.n, self.m, self.n_eq);
+        let mut rhs: Vec<f64> = res.dual.iter().map(|v| -v).collect();
+        let mut rc = vec![0.0; m];
+        for r in 0..m {
+            if r >= ne {
+                rc[r] = pt.s[r] - shift[r] / pt.y[r];
+            }
+            rhs.push(-res.primal[r] + rc[r]);
+        }
+        let sol = self.kkt_solve(&rhs, w)?;
+        let dx = sol[..n].to_vec();
+        let dy = sol[n..].to_vec();
+        let ds: Vec<f64> = (0..m)
+            .map(|r| if r < ne { 0.0 } else { -rc[r] - w[r] * dy[r] })
+            .collect();
+        Some((dx, dy, ds))
+    }
+
+    /// Largest step keeping the inequality slacks and multipliers nonnegative.
+    fn max_step(&self, pt: &Point, dy: &[f64], ds: &[f64]) -> f64 {
+        let mut a = f64::INFINITY;
+        for r in self.n_eq..self.m {
+            if ds[r] < 0.0 {
+                a = a.min(-pt.s[r] / ds[r]);
+            }
+            if dy[r] < 0.0 {
+                a = a.min(-pt.y[r] / dy[r]);
+            }
+        }
+        a
+    }
+
+    /// Solve the KKT system with the current factor, refined against the unregularized matrix
+    /// [P Aᵀ; A −W] (W zero on the equality rows). As in Clarabel, refinement stops once a
+    /// step no longer shrinks the residual by a factor of 5, and keeps the better point: near
+    /// the end of a solve W spans 40 orders of magnitude and a refinement step can diverge.
+    fn kkt_solve(&mut self, rhs: &[f64], w: &[f64]) -> Option<Vec<f64>> {
+        const STOP_RATIO: f64 = 5.0;
+        let mut sol = rhs.to_vec();
+        self.factor.solve(&mut sol);
+        let tol = self.settings.refinement_tolerance;
+        let scale = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let inf_norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mut r = self.kkt_residual(rhs, &sol, w);
+        let mut worst = inf_norm(&r);
+        for _ in 0..self.settings.refinement_max_steps {
+            if !worst.is_finite() || worst <= tol + tol * scale {
+                break;
+            }
+            self.factor.solve(&mut r);
+            let next: Vec<f64> = sol.iter().zip(&r).map(|(s, d)| s + d).collect();
+            let r_next = self.kkt_residual(rhs, &next, w);
+            let worst_next = inf_norm(&r_next);
+            // A NaN residual is no improvement either.
+            if worst_next.is_nan() || worst_next >= worst {
+                break;
+            }
+            let shrunk = worst_next * STOP_RATIO < worst;
+            (sol, r, worst) = (next, r_next, worst_next);
+            if !shrunk {
+                break;
+            }
+        }
+        sol.iter().all(|v| v.is_finite()).then_some(sol)
+    }
+
+    /// rhs − K sol for K = [P Aᵀ; A −W].
+    fn kkt_residual(&self, rhs: &[f64], sol: &[f64], w: &[f64]) -> Vec<f64> {
+        let (n, m, ne) = (self.n, self.m, self.n_eq);
+        let sc = &self.scaled;
+        let mut k = vec![0.0; n + m];
+        let (kx, kz) = k.split_at_mut(n);
+        sym_upper_mul_add(&sc.p, self.pattern_p(), &sol[..n], kx);
+        let (colptr, rowval) = self.pattern_a();
+        for c in 0..n {
+            for j in colptr[c]..colptr[c + 1] {
+                let r = rowval[j];
+                kz[r] += sc.a[j] * sol[c];
+                kx[c] += sc.a[j] * sol[n + r];
+            }
+        }
+        for r in ne..m {
+            kz[r] -= w[r] * sol[n + r];
+        }
+        rhs.iter().zip(&k).map(|(b, v)| b - v).collect()
+    }
+
+    /// The solution in the unscaled problem.
+    fn finish(&mut self, pt: Option<&Point>, iterations: u32, status: IpmStatus) -> IpmStatus {
+        if let Some(pt) = pt {
+            let sc = &self.scaled;
+            for i in 0..self.n {
+                self.x[i] = pt.x[i] * sc.d[i];
+            }
+            for r in 0..self.m {
+                self.s[r] = pt.s[r] / sc.e[r];
+                self.z[r] = pt.y[r] * sc.e[r] / sc.c;
+            }
+        }
+        self.iterations = iterations;
+        self.status = status;
+        status
+    }
+
+    fn pattern_p(&self) -> (&[usize], &[usize]) {
+        (&self.p_colptr, &self.p_rowval)
+    }
+
+    fn pattern_a(&self) -> (&[usize], &[usize]) {
+        (&self.a_colptr, &self.a_rowval)
+    }
+}
+
+/// Move `v` into the nonnegative orthant's interior: unchanged when its smallest entry is at
+/// least 1, else shifted by 1 − min (Clarabel's rule for its symmetric cones).
+fn shift_into_cone(v: &mut [f64]) {
+    let lo = v.iter().fold(f64::INFINITY, |a, x| a.min(*x));
+    if lo < 1.0 && lo.is_finite() {
+        let shift = 1.0 - lo;
+        v.iter_mut().for_each(|x| *x += shift);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+    use rand::{RngExt, SeedableRng};
+
+    /// A random strictly convex QP with equalities and inequalities, feasible by construction.
+    fn random_qp(
+        seed: u64,
+        n: usize,
+        m_eq: usize,
+        m_in: usize,
+    ) -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        // P = LLᵀ + I with a banded L, upper triangle.
+        let mut dense = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            dense[i][i] += 2.0;
+            for j in i.saturating_sub(2)..i {
+                let l: f64 = rng.random_range(-0.5..0.5);
+                dense[i][j] += l;
+                dense[j][i] = dense[i][j];
+            }
+        }
+        let mut pc = vec![0];
+        let (mut pr, mut pv) = (Vec::new(), Vec::new());
+        for c in 0..n {
+            for r in 0..=c {
+                if dense[r][c] != 0.0 {
+                    pr.push(r);
+                    pv.push(dense[r][c]);
+                }
+            }
+            pc.push(pr.len());
+        }
+        let p = CscMatrix::new(n, n, pc, pr, pv);
+        let q: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+        let m = m_eq + m_in;
+        let x0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        let mut ax = vec![0.0; m];
+        for r in 0..m {
+            for _ in 0..3 {
+                let c = rng.random_range(0..n);
+                if cols[c].iter().any(|e| e.0 == r) {
+                    continue;
+                }
+                let v: f64 = rng.random_range(-3.0..3.0) * 10f64.powi(rng.random_range(-2..3));
+                cols[c].push((r, v));
+                ax[r] += v * x0[c];
+            }
+        }
+        let mut ac = vec![0];
+        let (mut ar, mut av) = (Vec::new(), Vec::new());
+        for col in cols.iter_mut() {
+            col.sort_by_key(|e| e.0);
+            for &(r, v) in col.iter() {
+                ar.push(r);
+                av.push(v);
+            }
+            ac.push(ar.len());
+        }
+        let a = CscMatrix::new(m, n, ac, ar, av);
+        let b: Vec<f64> = (0..m)
+            .map(|r| {
+                if r < m_eq {
+                    ax[r]
+                } else {
+                    ax[r] + rng.random_range(0.0..1.0)
+                }
+            })
+            .collect();
+        (p, q, a, b)
+    }
+
+    #[test]
+    fn solutions_match_clarabels_on_random_problems() {
+        for seed in 0..20 {
+            let (n, m_eq, m_in) = (30 + seed as usize, 5, 40);
+            let (p, q, a, b) = random_qp(seed, n, m_eq, m_in);
+            let data = QpData {
+                p: &p,
+                q: &q,
+                a: &a,
+                b: &b,
+            };
+            let tight = IpmSettings {
+                tol_feas: 1e-10,
+                tol_gap_abs: 1e-10,
+                tol_gap_rel: 1e-10,
+                ..IpmSettings::default()
+            };
+            let mut ipm = QpIpm::new(&data, m_eq, None, tight).unwrap();
+            assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+            let cones = [
+                SupportedConeT::ZeroConeT(m_eq),
+                SupportedConeT::NonnegativeConeT(m_in),
+            ];
+            let settings = DefaultSettings {
+                verbose: false,
+                tol_feas: 1e-10,
+                tol_gap_abs: 1e-10,
+                tol_gap_rel: 1e-10,
+                ..DefaultSettings::default()
+            };
+            let mut cl = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
+            cl.solve();
+            let dx = ipm
+                .x
+                .iter()
+                .zip(&cl.solution.x)
+                .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+            let dz = ipm
+                .z
+                .iter()
+                .zip(&cl.solution.z)
+                .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+            let zmax = cl.solution.z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            assert!(dx < 1e-6, "seed {seed}: x differs by {dx:e}");
+            assert!(
+                dz < 1e-6 * zmax,
+                "seed {seed}: z differs by {dz:e} (max |z| {zmax:e})"
+            );
+            // The same solve again (values reloaded) gives the same point.
+            let x1 = ipm.x.clone();
+            ipm.solve(&data);
+            assert_eq!(x1, ipm.x);
+        }
+    }
+}
