@@ -5,7 +5,7 @@ use reentry::scalar::Real;
 use reentry::trajectory::gpm::QpSolver;
 use reentry::trajectory::{
     Boundary, Bounds, FinalTime, Gpm, InitialGuess, Mesh, OptimalControlProblem, ProblemSpec,
-    ScpSettings, Status,
+    ScpSettings, Solution, Status,
 };
 
 /// A transcription of `problem` with the default SCP settings.
@@ -164,8 +164,9 @@ fn brachistochrone_spec(xf: f64, yf: f64, vf: f64) -> (ProblemSpec<3, 1>, Initia
     (spec, guess)
 }
 
-#[test]
-fn brachistochrone_with_free_final_time() {
+/// The brachistochrone to (2, 2) with g = 10 on a 4 × 8 mesh, solved with `settings`: the
+/// solution, g, and the cycloid's time.
+fn brachistochrone_to_2_2(settings: ScpSettings) -> (Solution<3, 1>, f64, f64) {
     let (xf, yf, g) = (2.0, 2.0, 10.0);
     let (mut spec, guess) = brachistochrone_spec(xf, yf, 6.0);
     spec.state_bounds = Bounds {
@@ -173,13 +174,21 @@ fn brachistochrone_with_free_final_time() {
         upper: [10.0, 10.0, 10.0],
     };
     let mesh = Mesh::uniform(4, 8);
-    let mut gpm = transcription(&Brachistochrone { g }, &spec, &mesh, &guess);
-    let sol = gpm.solve(&Brachistochrone { g }, &spec, &guess).unwrap();
+    let problem = Brachistochrone { g };
+    let sol = Gpm::new(&problem, &spec, &mesh, settings, &guess)
+        .unwrap()
+        .solve(&problem, &spec, &guess)
+        .unwrap();
+    (sol, g, cycloid_time(xf, yf, g))
+}
+
+#[test]
+fn brachistochrone_with_free_final_time() {
+    let (sol, g, exact) = brachistochrone_to_2_2(ScpSettings::default());
     for h in &sol.history {
         eprintln!("{h:?}");
     }
     assert_eq!(sol.status, Status::Converged, "{}", sol.message);
-    let exact = cycloid_time(xf, yf, g);
     eprintln!(
         "brachistochrone: tf = {} (cycloid {exact}), {} iterations, {:.3} s",
         sol.tf_s, sol.iterations, sol.wall_s
@@ -229,20 +238,8 @@ fn the_segment_ordered_solver_reaches_the_textbook_optima() {
     for x in &b.node_states {
         assert!(x[0] <= l + 1e-7);
     }
-    let (xf, yf, g) = (2.0, 2.0, 10.0);
-    let (mut spec, guess) = brachistochrone_spec(xf, yf, 6.0);
-    spec.state_bounds = Bounds {
-        lower: [0.0, 0.0, 0.0],
-        upper: [10.0, 10.0, 10.0],
-    };
-    let mesh = Mesh::uniform(4, 8);
-    let br = Brachistochrone { g };
-    let sol = Gpm::new(&br, &spec, &mesh, ours, &guess)
-        .unwrap()
-        .solve(&br, &spec, &guess)
-        .unwrap();
+    let (sol, _, exact) = brachistochrone_to_2_2(ours);
     assert_eq!(sol.status, Status::Converged, "{}", sol.message);
-    let exact = cycloid_time(xf, yf, g);
     assert!(
         (sol.tf_s - exact).abs() <= 1e-4 * exact,
         "tf = {}",
