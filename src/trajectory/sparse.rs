@@ -90,6 +90,29 @@ impl Values {
     }
 }
 
+/// out += P x for a symmetric P given by its upper triangle (`colptr`, `rowval`, `values` in
+/// compressed columns; entries below the diagonal, if any, are ignored).
+pub fn symmetric_upper_mul_add(
+    colptr: &[usize],
+    rowval: &[usize],
+    values: &[f64],
+    x: &[f64],
+    out: &mut [f64],
+) {
+    for c in 0..x.len() {
+        for k in colptr[c]..colptr[c + 1] {
+            let r = rowval[k];
+            if r > c {
+                continue;
+            }
+            out[r] += values[k] * x[c];
+            if r != c {
+                out[c] += values[k] * x[r];
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

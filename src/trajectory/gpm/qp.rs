@@ -7,6 +7,7 @@
 
 use super::*;
 use crate::trajectory::ipm::{IpmSettings, IpmStatus, QpData, QpIpm};
+use crate::trajectory::sparse::symmetric_upper_mul_add;
 
 impl Qp {
     /// ½ δᵀPδ + qᵀδ with P given by its upper triangle.
@@ -125,23 +126,13 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             }
         }
         let p = &qp.p_csc;
-        for c in 0..p.n {
-            for k in p.colptr[c]..p.colptr[c + 1] {
-                let r = p.rowval[k];
-                let v = qp.p.nz[k];
-                q[r] += v * zx[c];
-                if r != c {
-                    q[c] += v * zx[r];
-                }
-            }
-        }
+        symmetric_upper_mul_add(&p.colptr, &p.rowval, &qp.p.nz, &zx, q);
     }
 
     /// Build the subproblem's solver on the first subproblem `qp` (the settings' choice and
     /// tolerances; Clarabel with presolve off and explicit zeros kept), update its data in
     /// place on every later one.
     fn hand_to_solver(&self, qp: &mut Qp) -> Result<(), GpmError> {
-        let solver_error = |e: String| GpmError::Solver(e);
         match qp.solver.as_mut() {
             None => {
                 let backend = match self.settings.qp_solver {
@@ -156,7 +147,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                         };
                         let order = self.segment_order(&a, &p);
                         let ipm = QpIpm::new(&data, self.n_eq, Some(order), self.ipm_settings())
-                            .map_err(solver_error)?;
+                            .map_err(|e| GpmError::Solver(e.to_string()))?;
                         Backend::SegmentOrdered(Box::new(SegmentOrdered {
                             ipm,
                             cones: self.cones(),
@@ -329,16 +320,16 @@ impl Qp {
 
     /// Solve the subproblem last handed to the solver.
     pub(super) fn solve(&mut self) -> QpOutcome {
-        let (a, p) = match self.solver {
-            Some(Backend::SegmentOrdered(_)) => (self.a_matrix(), self.p_matrix()),
-            _ => (CscMatrix::zeros((0, 0)), CscMatrix::zeros((0, 0))),
-        };
         match self.solver.as_mut().expect("built by update_qp") {
             Backend::Clarabel(solver) => {
                 solver.solve();
                 clarabel_outcome(solver)
             }
             Backend::SegmentOrdered(own) => {
+                let (a, p) = (
+                    with_values(&self.a_csc, &self.a.nz),
+                    with_values(&self.p_csc, &self.p.nz),
+                );
                 let data = QpData {
                     p: &p,
                     q: &self.q,

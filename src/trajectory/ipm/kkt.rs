@@ -1,6 +1,5 @@
 //! The KKT matrix's pattern: the upper triangle of [P + diag, Aᵀ; 0, diag] (variables, then
-//! rows), where each entry of P, A and the diagonal sits in it, and the products with P given by
-//! its upper triangle.
+//! rows), and where each entry of P, A and the diagonal sits in it.
 
 // Index loops over columns, rows and their entries mirror the compressed-column format;
 // iterator chains would hide which index is which.
@@ -69,25 +68,4 @@ pub(super) fn kkt_pattern(p: &CscMatrix<f64>, a: &CscMatrix<f64>) -> (CscMatrix<
         CscMatrix::new(n + m, n + m, colptr, rowval, vec![0.0; nz]),
         map,
     )
-}
-
-/// out += P x for P given by its upper triangle.
-pub(super) fn sym_upper_mul_add(
-    values: &[f64],
-    (colptr, rowval): (&[usize], &[usize]),
-    x: &[f64],
-    out: &mut [f64],
-) {
-    for c in 0..x.len() {
-        for k in colptr[c]..colptr[c + 1] {
-            let r = rowval[k];
-            if r > c {
-                continue;
-            }
-            out[r] += values[k] * x[c];
-            if r != c {
-                out[c] += values[k] * x[r];
-            }
-        }
-    }
 }

@@ -15,9 +15,10 @@
 // iterator chains would hide which index is which.
 #![allow(clippy::needless_range_loop)]
 
+use crate::trajectory::sparse::symmetric_upper_mul_add;
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
-use kkt::{KktMap, kkt_pattern, sym_upper_mul_add};
+use kkt::{KktMap, kkt_pattern};
 use scaling::{Scaled, equilibrate};
 
 mod kkt;
@@ -61,6 +62,33 @@ impl Default for IpmSettings {
             equilibration_passes: 10,
         }
     }
+}
+
+/// Why a solver could not be built for a problem.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IpmError {
+    /// P, q, A and b do not fit together (or more equality rows than rows).
+    #[error(
+        "inconsistent problem dimensions: P {p}, q {q}, A {m} × {n}, b {b}, {n_eq} equality rows"
+    )]
+    Dimensions {
+        /// P's order.
+        p: usize,
+        /// q's length.
+        q: usize,
+        /// A's rows.
+        m: usize,
+        /// A's columns.
+        n: usize,
+        /// b's length.
+        b: usize,
+        /// Equality rows.
+        n_eq: usize,
+    },
+    /// The elimination order is not a permutation of the KKT matrix's indices, or QDLDL
+    /// refused the matrix.
+    #[error("the KKT factorization could not be set up: {0}")]
+    Factorization(String),
 }
 
 /// How a solve ended.
@@ -136,18 +164,25 @@ impl QpIpm {
         n_eq: usize,
         order: Option<Vec<usize>>,
         settings: IpmSettings,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, IpmError> {
         let (n, m) = (data.a.n, data.a.m);
         if data.p.n != n || data.q.len() != n || data.b.len() != m || n_eq > m {
-            return Err("inconsistent problem dimensions".into());
+            return Err(IpmError::Dimensions {
+                p: data.p.n,
+                q: data.q.len(),
+                m,
+                n,
+                b: data.b.len(),
+                n_eq,
+            });
         }
         let (kkt, map) = kkt_pattern(data.p, data.a);
         let mut signs = vec![1i8; n];
         signs.extend(std::iter::repeat_n(-1i8, m));
+        // A first matrix with unit diagonals (the pattern's values are zeros), so the numeric
+        // factorization that QDLDL performs on construction cannot fail; the real values come
+        // with each solve.
         let mut kkt_values = kkt.nzval.clone();
-        // A symbolic-safe first matrix: unit diagonals, so the numeric factorization that
-        // `new` performs cannot fail; the real values come with each solve.
-        kkt_values.iter_mut().for_each(|v| *v = 0.0);
         map.diag_x.iter().for_each(|&k| kkt_values[k] = 1.0);
         map.diag_z.iter().for_each(|&k| kkt_values[k] = -1.0);
         let first = CscMatrix::new(
@@ -165,8 +200,11 @@ impl QpIpm {
         if let Some(order) = order {
             opts.perm(order);
         }
-        let opts = opts.build().map_err(|e| e.to_string())?;
-        let factor = QDLDLFactorisation::new(&first, Some(opts)).map_err(|e| format!("{e:?}"))?;
+        let opts = opts
+            .build()
+            .map_err(|e| IpmError::Factorization(e.to_string()))?;
+        let factor = QDLDLFactorisation::new(&first, Some(opts))
+            .map_err(|e| IpmError::Factorization(format!("{e:?}")))?;
         Ok(Self {
             n,
             m,
@@ -267,7 +305,7 @@ impl QpIpm {
     fn residuals(&self, pt: &Point) -> Residuals {
         let sc = &self.scaled;
         let mut dual = sc.q.clone();
-        sym_upper_mul_add(&sc.p, self.pattern_p(), &pt.x, &mut dual);
+        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &sc.p, &pt.x, &mut dual);
         let mut primal: Vec<f64> = pt.s.iter().zip(&sc.b).map(|(s, b)| s - b).collect();
         let (colptr, rowval) = self.pattern_a();
         for c in 0..self.n {
@@ -289,7 +327,7 @@ impl QpIpm {
         let pres = norm(&mut res.primal.iter().zip(&sc.e).map(|(r, e)| r / e));
         let dres = norm(&mut res.dual.iter().zip(&sc.d).map(|(r, d)| r / (d * sc.c)));
         let mut px = vec![0.0; self.n];
-        sym_upper_mul_add(&data.p.nzval, self.pattern_p(), &x, &mut px);
+        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &data.p.nzval, &x, &mut px);
         let xpx: f64 = x.iter().zip(&px).map(|(a, b)| a * b).sum();
         let qx: f64 = x.iter().zip(data.q).map(|(a, b)| a * b).sum();
         let by: f64 = (0..self.m)
@@ -435,7 +473,7 @@ impl QpIpm {
         let sc = &self.scaled;
         let mut k = vec![0.0; n + m];
         let (kx, kz) = k.split_at_mut(n);
-        sym_upper_mul_add(&sc.p, self.pattern_p(), &sol[..n], kx);
+        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &sc.p, &sol[..n], kx);
         let (colptr, rowval) = self.pattern_a();
         for c in 0..n {
             for j in colptr[c]..colptr[c + 1] {
@@ -465,10 +503,6 @@ impl QpIpm {
         self.iterations = iterations;
         self.status = status;
         status
-    }
-
-    fn pattern_p(&self) -> (&[usize], &[usize]) {
-        (&self.p_colptr, &self.p_rowval)
     }
 
     fn pattern_a(&self) -> (&[usize], &[usize]) {
@@ -614,5 +648,38 @@ mod tests {
             ipm.solve(&data);
             assert_eq!(x1, ipm.x);
         }
+    }
+
+    #[test]
+    fn mismatched_dimensions_are_refused_with_the_sizes() {
+        let (p, q, a, b) = random_qp(1, 10, 2, 5);
+        let short = &b[..6];
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: short,
+        };
+        let err = QpIpm::new(&data, 2, None, IpmSettings::default()).err();
+        assert_eq!(
+            err,
+            Some(IpmError::Dimensions {
+                p: 10,
+                q: 10,
+                m: 7,
+                n: 10,
+                b: 6,
+                n_eq: 2
+            })
+        );
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+        };
+        let bad_order = Some(vec![0; 17]);
+        let err = QpIpm::new(&data, 2, bad_order, IpmSettings::default()).err();
+        assert!(matches!(err, Some(IpmError::Factorization(_))), "{err:?}");
     }
 }
