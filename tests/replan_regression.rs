@@ -319,12 +319,13 @@ fn a_target_out_of_reach_converges_onto_the_nearest_reachable_plan() {
 }
 
 /// Run 685's replan at 220 s (a lost flight of `campaigns/dispersion.toml`, its target out of
-/// reach): one of its subproblems ends the planner's interior-point method with a failed KKT
-/// solve, where W = S Z⁻¹ spans too many orders of magnitude. Clarabel then solves that
-/// subproblem, and the replan ends as Clarabel's own does: `stalled`, 3.5 km short, which the
-/// flight's fallback reads (without the rescue it ended `numerical_failure`).
+/// reach) on the planner's interior-point method: it ends as Clarabel's own does, `stalled`,
+/// 3.5 km short, which the flight's fallback reads. From a cold start one of its subproblems
+/// ended the method with a failed KKT solve (W = S Z⁻¹ spanning 40 orders of magnitude) and
+/// Clarabel's rescue solved it; started from the last subproblem's solution the method solves
+/// them all. The rescue itself is tested in `gpm/qp.rs`.
 #[test]
-fn a_subproblem_the_interior_point_method_fails_is_solved_by_clarabel() {
+fn a_replan_out_of_reach_on_the_interior_point_method_stalls_as_on_clarabel() {
     let set = named_problems(include_str!("data/ipm_rescue_replan.jsonl"));
     let (name, p) = &set[0];
     assert_eq!(name, "run 685 replan 1");

@@ -6,7 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::*;
-use crate::trajectory::ipm::{IpmSettings, IpmStatus, QpData, QpIpm};
+use crate::trajectory::ipm::{IpmSettings, IpmStatus, QpData, QpIpm, Start};
 use crate::trajectory::sparse::symmetric_upper_mul_add;
 
 impl Qp {
@@ -153,6 +153,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                             cones: self.cones(),
                             rescue_settings: self.clarabel_settings(),
                             rescue: None,
+                            last: None,
+                            n_core: self.n_core,
                         }))
                     }
                 };
@@ -227,6 +229,19 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
     }
 }
 
+/// The least equilibrated slack and multiplier of an inequality row when a subproblem starts
+/// from the last one's solution. Measured on the 49 replans of `replan_problems.jsonl`
+/// (docs/trajectory.md, "Starting each subproblem where the last one ended"): 1e-3 lets a few
+/// products start so far below the rest that the first steps stall (one replan 0.8 s), 3e-2
+/// and 1e-1 give away part of the start's head start.
+const WARM_FLOOR: f64 = 1e-2;
+
+/// The same for a stage's first subproblem, which starts from the stage's seed with
+/// multipliers 1: the seed is near the optimum and Mehrotra's least-squares point is not (it
+/// takes the ℓ1 weights, up to 1e4, into the multipliers and starts ten orders of magnitude
+/// from the optimum's gap).
+const COLD_FLOOR: f64 = 1.0;
+
 /// The planner's interior-point method, and Clarabel for a subproblem it does not solve: its
 /// factorization can fail where W = S Z⁻¹ spans too many orders of magnitude (one replan of
 /// a lost flight in the 1000-run campaign), and Clarabel then solves that subproblem alone.
@@ -236,13 +251,45 @@ pub(super) struct SegmentOrdered {
     rescue_settings: DefaultSettings<f64>,
     /// Clarabel's solve of the last subproblem, when it was Clarabel's.
     rescue: Option<DefaultSolver<f64>>,
+    /// The last subproblem the method solved: its step and multipliers.
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    /// Variables of the iterate proper; the rest (virtual controls, slacks) are absolute.
+    n_core: usize,
 }
 
 impl SegmentOrdered {
+    /// Where the next subproblem starts. After a solved one: its virtual controls and slacks
+    /// (in deviation form they are values, not steps) with a zero step of the iterate proper,
+    /// and its multipliers. The next subproblem is linearized at the accepted point or is the
+    /// same one with a heavier trust weight, so both are close to its solution.
+    fn start(&self, n: usize, m: usize) -> (Vec<f64>, Vec<f64>, f64) {
+        match &self.last {
+            Some((x, z)) => {
+                let mut x = x.clone();
+                x[..self.n_core].iter_mut().for_each(|v| *v = 0.0);
+                (x, z.clone(), WARM_FLOOR)
+            }
+            None => (vec![0.0; n], vec![0.0; m], COLD_FLOOR),
+        }
+    }
+
     fn solve(&mut self, data: &QpData) -> QpOutcome {
         self.rescue = None;
-        let status = self.ipm.solve(data);
+        let (x, z, floor) = self.start(data.a.n, data.a.m);
+        self.last = None;
+        let status = self
+            .ipm
+            .solve_from(
+                data,
+                Start::Given {
+                    x: &x,
+                    z: &z,
+                    floor,
+                },
+            )
+            .unwrap_or(IpmStatus::NumericalError);
         if status == IpmStatus::Solved {
+            self.last = Some((self.ipm.x.clone(), self.ipm.z.clone()));
             return QpOutcome {
                 solved: true,
                 infeasible: false,
@@ -371,4 +418,118 @@ impl Qp {
 
 fn with_values(m: &CscMatrix<f64>, v: &[f64]) -> CscMatrix<f64> {
     CscMatrix::new(m.m, m.n, m.colptr.clone(), m.rowval.clone(), v.to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// min ½‖x‖² + qᵀx over x₀ + x₁ + x₂ = 1, x ≥ 0: P, q, A, b with the equality row first.
+    fn simplex_qp() -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+        let p = CscMatrix::new(3, 3, vec![0, 1, 2, 3], vec![0, 1, 2], vec![1.0; 3]);
+        let q = vec![-1.0, 2.0, -3.0];
+        // Rows: the sum, then −x_i ≤ 0.
+        let a = CscMatrix::new(
+            4,
+            3,
+            vec![0, 2, 4, 6],
+            vec![0, 1, 0, 2, 0, 3],
+            vec![1.0, -1.0, 1.0, -1.0, 1.0, -1.0],
+        );
+        (p, q, a, vec![1.0, 0.0, 0.0, 0.0])
+    }
+
+    /// A subproblem the interior-point method does not solve (here it may take one iteration
+    /// only) is solved by Clarabel, and the step and multipliers read are Clarabel's; the
+    /// next subproblem starts cold, from no solution of the method's.
+    #[test]
+    fn a_subproblem_the_method_does_not_solve_is_solved_by_clarabel() {
+        let (p, q, a, b) = simplex_qp();
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+        };
+        let one_iteration = IpmSettings {
+            max_iterations: 1,
+            ..IpmSettings::default()
+        };
+        let cones = [
+            SupportedConeT::ZeroConeT(1),
+            SupportedConeT::NonnegativeConeT(3),
+        ];
+        let rescue_settings = DefaultSettings {
+            verbose: false,
+            ..DefaultSettings::default()
+        };
+        let mut own = SegmentOrdered {
+            ipm: QpIpm::new(&data, 1, None, one_iteration).unwrap(),
+            cones: cones.clone(),
+            rescue_settings: rescue_settings.clone(),
+            rescue: None,
+            last: None,
+            n_core: 3,
+        };
+        let out = own.solve(&data);
+        assert!(out.solved, "{}", out.label);
+        assert!(out.label.contains("Clarabel"), "{}", out.label);
+        assert!(own.last.is_none());
+        // The optimum: x_i = max(0, −q_i − ν) with the equality's multiplier ν = 2.
+        let x = own.x();
+        for (i, want) in [0.0, 0.0, 1.0].iter().enumerate() {
+            assert!((x[i] - want).abs() < 1e-6, "x {x:?}");
+        }
+        let mut direct = DefaultSolver::new(&p, &q, &a, &b, &cones, rescue_settings).unwrap();
+        direct.solve();
+        assert_eq!(own.z(), &direct.solution.z[..]);
+    }
+
+    /// After a solved subproblem the next one starts from its solution and ends at the same
+    /// point as a cold start, in fewer iterations.
+    #[test]
+    fn a_subproblem_after_a_solved_one_starts_from_its_solution() {
+        let (p, q, a, b) = simplex_qp();
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+        };
+        let settings = IpmSettings {
+            tol_feas: 1e-10,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            ..IpmSettings::default()
+        };
+        let mut own = SegmentOrdered {
+            ipm: QpIpm::new(&data, 1, None, settings).unwrap(),
+            cones: [
+                SupportedConeT::ZeroConeT(1),
+                SupportedConeT::NonnegativeConeT(3),
+            ],
+            rescue_settings: DefaultSettings::default(),
+            rescue: None,
+            last: None,
+            // No step to zero: the same subproblem again starts at its own solution.
+            n_core: 0,
+        };
+        let cold = own.solve(&data);
+        assert!(cold.solved && own.last.is_some(), "{}", cold.label);
+        let x_cold = own.x().to_vec();
+        let warm = own.solve(&data);
+        assert!(warm.solved, "{}", warm.label);
+        let dx = own
+            .x()
+            .iter()
+            .zip(&x_cold)
+            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+        assert!(dx < 1e-8, "x differs by {dx:e}");
+        assert!(
+            warm.iterations < cold.iterations,
+            "{} iterations warm, {} cold",
+            warm.iterations,
+            cold.iterations
+        );
+    }
 }

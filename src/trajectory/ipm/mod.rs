@@ -89,6 +89,40 @@ pub enum IpmError {
     /// refused the matrix.
     #[error("the KKT factorization could not be set up: {0}")]
     Factorization(String),
+    /// A given start's x or z does not fit the problem.
+    #[error(
+        "a start with x of length {x} and z of length {z} for a problem of {n} variables and {m} rows"
+    )]
+    StartDimensions {
+        /// The start's x length.
+        x: usize,
+        /// The start's z length.
+        z: usize,
+        /// The problem's variables.
+        n: usize,
+        /// The problem's rows.
+        m: usize,
+    },
+}
+
+/// Where a solve starts.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// Mehrotra's: the regularized least-squares point of [P Aᵀ; A −I], slacks and
+    /// multipliers shifted into the cone.
+    LeastSquares,
+    /// A given primal point and multipliers (unscaled, z one per row), the slacks b − A x;
+    /// on the inequality rows slacks and multipliers are raised to at least `floor` in the
+    /// equilibrated problem, so that the start is interior and no complementarity product
+    /// is far below the rest.
+    Given {
+        /// Primal point.
+        x: &'a [f64],
+        /// Multipliers.
+        z: &'a [f64],
+        /// Least slack and multiplier of an inequality row, equilibrated.
+        floor: f64,
+    },
 }
 
 /// How a solve ended.
@@ -226,13 +260,33 @@ impl QpIpm {
         })
     }
 
-    /// Solve with the values of `data` (the pattern given to [`QpIpm::new`]).
+    /// Solve with the values of `data` (the pattern given to [`QpIpm::new`]) from Mehrotra's
+    /// start.
     pub fn solve(&mut self, data: &QpData) -> IpmStatus {
+        self.solve_from(data, Start::LeastSquares)
+            .unwrap_or(IpmStatus::NumericalError)
+    }
+
+    /// Solve with the values of `data` from `start`.
+    pub fn solve_from(&mut self, data: &QpData, start: Start) -> Result<IpmStatus, IpmError> {
+        if let Start::Given { x, z, .. } = start
+            && (x.len() != self.n || z.len() != self.m)
+        {
+            return Err(IpmError::StartDimensions {
+                x: x.len(),
+                z: z.len(),
+                n: self.n,
+                m: self.m,
+            });
+        }
         self.scaled = equilibrate(data, self.settings.equilibration_passes);
         self.load_data();
-        let mut pt = match self.initial_point() {
-            Some(pt) => pt,
-            None => return self.finish(None, 0, IpmStatus::NumericalError),
+        let first = match start {
+            Start::LeastSquares => self.initial_point(),
+            Start::Given { x, z, floor } => Some(self.given_point(x, z, floor)),
+        };
+        let Some(mut pt) = first else {
+            return Ok(self.finish(None, 0, IpmStatus::NumericalError));
         };
         let mut status = IpmStatus::MaxIterations;
         let mut it = 0;
@@ -248,7 +302,7 @@ impl QpIpm {
             }
             it += 1;
         }
-        self.finish(Some(&pt), it, status)
+        Ok(self.finish(Some(&pt), it, status))
     }
 
     /// Write the scaled P, A and the static regularization into the KKT values.
@@ -299,6 +353,26 @@ impl QpIpm {
         shift_into_cone(&mut s[self.n_eq..]);
         shift_into_cone(&mut y[self.n_eq..]);
         Some(Point { x, y, s })
+    }
+
+    /// The point of [`Start::Given`] in the equilibrated problem.
+    fn given_point(&self, x0: &[f64], z0: &[f64], floor: f64) -> Point {
+        let sc = &self.scaled;
+        let x: Vec<f64> = x0.iter().zip(&sc.d).map(|(x, d)| x / d).collect();
+        let mut y: Vec<f64> = (0..self.m).map(|r| z0[r] * sc.c / sc.e[r]).collect();
+        let mut s = sc.b.clone();
+        let (colptr, rowval) = self.pattern_a();
+        for c in 0..self.n {
+            for k in colptr[c]..colptr[c + 1] {
+                s[rowval[k]] -= sc.a[k] * x[c];
+            }
+        }
+        s[..self.n_eq].iter_mut().for_each(|v| *v = 0.0);
+        for r in self.n_eq..self.m {
+            s[r] = s[r].max(floor);
+            y[r] = y[r].max(floor);
+        }
+        Point { x, y, s }
     }
 
     /// The dual residual P x + q + Aᵀy and the primal residual A x + s − b.
@@ -648,6 +722,93 @@ mod tests {
             ipm.solve(&data);
             assert_eq!(x1, ipm.x);
         }
+    }
+
+    /// A solve started from a neighbouring problem's solution (the SCP's next subproblem)
+    /// ends at the cold solve's point, in fewer iterations over the set.
+    #[test]
+    fn a_start_from_a_neighbours_solution_reaches_the_same_point() {
+        let (mut cold_its, mut warm_its) = (0, 0);
+        for seed in 0..20 {
+            let (n, m_eq, m_in) = (30 + seed as usize, 5, 40);
+            let (p, q, a, b) = random_qp(seed, n, m_eq, m_in);
+            let data = QpData {
+                p: &p,
+                q: &q,
+                a: &a,
+                b: &b,
+            };
+            let tight = IpmSettings {
+                tol_feas: 1e-10,
+                tol_gap_abs: 1e-10,
+                tol_gap_rel: 1e-10,
+                ..IpmSettings::default()
+            };
+            let mut ipm = QpIpm::new(&data, m_eq, None, tight).unwrap();
+            assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+            let (x0, z0) = (ipm.x.clone(), ipm.z.clone());
+            // The neighbour: the cost moved by 1 %.
+            let q2: Vec<f64> = q
+                .iter()
+                .enumerate()
+                .map(|(i, v)| v + 0.01 * v.abs() * ((i % 3) as f64 - 1.0))
+                .collect();
+            let near = QpData { q: &q2, ..data };
+            assert_eq!(ipm.solve(&near), IpmStatus::Solved, "seed {seed}");
+            let (x_cold, it_cold) = (ipm.x.clone(), ipm.iterations);
+            let start = Start::Given {
+                x: &x0,
+                z: &z0,
+                floor: 1e-2,
+            };
+            assert_eq!(
+                ipm.solve_from(&near, start),
+                Ok(IpmStatus::Solved),
+                "seed {seed}"
+            );
+            let dx = ipm
+                .x
+                .iter()
+                .zip(&x_cold)
+                .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+            let xmax = x_cold.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                dx < 1e-6 * xmax,
+                "seed {seed}: x differs by {dx:e} (max |x| {xmax:e})"
+            );
+            cold_its += it_cold;
+            warm_its += ipm.iterations;
+        }
+        assert!(
+            warm_its < cold_its,
+            "{warm_its} iterations warm, {cold_its} cold"
+        );
+    }
+
+    #[test]
+    fn a_start_of_the_wrong_size_is_refused() {
+        let (p, q, a, b) = random_qp(1, 10, 2, 5);
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+        };
+        let mut ipm = QpIpm::new(&data, 2, None, IpmSettings::default()).unwrap();
+        let start = Start::Given {
+            x: &[0.0; 9],
+            z: &[0.0; 7],
+            floor: 1.0,
+        };
+        assert_eq!(
+            ipm.solve_from(&data, start),
+            Err(IpmError::StartDimensions {
+                x: 9,
+                z: 7,
+                n: 10,
+                m: 7
+            })
+        );
     }
 
     #[test]
