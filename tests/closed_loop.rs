@@ -338,10 +338,12 @@ fn a_replan_is_switched_to_after_its_iterations_not_its_wall_time() {
 
 /// A flight that falls behind its reference replans from where it is (`[flight.replan.event]`
 /// `altitude_error_m`, `speed_error_mps`: the LQR's Bryson bounds in the dispersion campaign).
-/// Run 72 of `campaigns/dispersion.toml` (η_L0 1.10, η_L1 0.89) leaves its first
-/// replan's reference by more than a bound before its estimates drift; a tracking replan then
-/// gives it a reference that starts where it is, and it completes inside its limits and
-/// tolerances. With the two bounds off (and the three event
+/// Run 88 of `campaigns/dispersion.toml` (η_L0 1.04, η_L1 0.90, the air 5 % thinner) leaves
+/// its first replan's reference by more than a bound before its estimates drift; a tracking
+/// replan at 250 s then gives it a reference that starts where it is, and it completes inside
+/// its limits and tolerances. (Run 72 showed the same until session 25, when the planner's
+/// subproblems started from the last one's solution and its flight without the bounds, a
+/// different plan within tolerance, completed too.) With the two bounds off (and the three event
 /// replans of sessions 12–15) the same flight keeps chasing the old reference and is lost.
 #[test]
 fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
@@ -349,7 +351,7 @@ fn a_flight_that_leaves_its_reference_replans_from_where_it_is() {
     use reentry::campaign::runner::{Faults, fly_run};
     let (c, plan) = dispersion();
     let fly_run_id = |c: &Campaign| {
-        let inputs = c.inputs(72, c.strata().as_ref());
+        let inputs = c.inputs(88, c.strata().as_ref());
         fly_run(
             c,
             &plan.reference,

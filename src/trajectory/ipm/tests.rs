@@ -1,0 +1,249 @@
+//! The method against Clarabel on random QPs, its starts, and its typed errors.
+
+use super::*;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+use rand::{RngExt, SeedableRng};
+
+/// A random strictly convex QP with equalities and inequalities, feasible by construction.
+fn random_qp(
+    seed: u64,
+    n: usize,
+    m_eq: usize,
+    m_in: usize,
+) -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    // P = LLᵀ + I with a banded L, upper triangle.
+    let mut dense = vec![vec![0.0; n]; n];
+    for i in 0..n {
+        dense[i][i] += 2.0;
+        for j in i.saturating_sub(2)..i {
+            let l: f64 = rng.random_range(-0.5..0.5);
+            dense[i][j] += l;
+            dense[j][i] = dense[i][j];
+        }
+    }
+    let mut pc = vec![0];
+    let (mut pr, mut pv) = (Vec::new(), Vec::new());
+    for c in 0..n {
+        for r in 0..=c {
+            if dense[r][c] != 0.0 {
+                pr.push(r);
+                pv.push(dense[r][c]);
+            }
+        }
+        pc.push(pr.len());
+    }
+    let p = CscMatrix::new(n, n, pc, pr, pv);
+    let q: Vec<f64> = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+    let m = m_eq + m_in;
+    let x0: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let mut ax = vec![0.0; m];
+    for r in 0..m {
+        for _ in 0..3 {
+            let c = rng.random_range(0..n);
+            if cols[c].iter().any(|e| e.0 == r) {
+                continue;
+            }
+            let v: f64 = rng.random_range(-3.0..3.0) * 10f64.powi(rng.random_range(-2..3));
+            cols[c].push((r, v));
+            ax[r] += v * x0[c];
+        }
+    }
+    let mut ac = vec![0];
+    let (mut ar, mut av) = (Vec::new(), Vec::new());
+    for col in cols.iter_mut() {
+        col.sort_by_key(|e| e.0);
+        for &(r, v) in col.iter() {
+            ar.push(r);
+            av.push(v);
+        }
+        ac.push(ar.len());
+    }
+    let a = CscMatrix::new(m, n, ac, ar, av);
+    let b: Vec<f64> = (0..m)
+        .map(|r| {
+            if r < m_eq {
+                ax[r]
+            } else {
+                ax[r] + rng.random_range(0.0..1.0)
+            }
+        })
+        .collect();
+    (p, q, a, b)
+}
+
+#[test]
+fn solutions_match_clarabels_on_random_problems() {
+    for seed in 0..20 {
+        let (n, m_eq, m_in) = (30 + seed as usize, 5, 40);
+        let (p, q, a, b) = random_qp(seed, n, m_eq, m_in);
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+        };
+        let tight = IpmSettings {
+            tol_feas: 1e-10,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            ..IpmSettings::default()
+        };
+        let mut ipm = QpIpm::new(&data, m_eq, None, tight).unwrap();
+        assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+        let cones = [
+            SupportedConeT::ZeroConeT(m_eq),
+            SupportedConeT::NonnegativeConeT(m_in),
+        ];
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_feas: 1e-10,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            ..DefaultSettings::default()
+        };
+        let mut cl = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
+        cl.solve();
+        let dx = ipm
+            .x
+            .iter()
+            .zip(&cl.solution.x)
+            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+        let dz = ipm
+            .z
+            .iter()
+            .zip(&cl.solution.z)
+            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+        let zmax = cl.solution.z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        assert!(dx < 1e-6, "seed {seed}: x differs by {dx:e}");
+        assert!(
+            dz < 1e-6 * zmax,
+            "seed {seed}: z differs by {dz:e} (max |z| {zmax:e})"
+        );
+        // The same solve again (values reloaded) gives the same point.
+        let x1 = ipm.x.clone();
+        ipm.solve(&data);
+        assert_eq!(x1, ipm.x);
+    }
+}
+
+/// A solve started from a neighbouring problem's solution (the SCP's next subproblem)
+/// ends at the cold solve's point, in fewer iterations over the set.
+#[test]
+fn a_start_from_a_neighbours_solution_reaches_the_same_point() {
+    let (mut cold_its, mut warm_its) = (0, 0);
+    for seed in 0..20 {
+        let (n, m_eq, m_in) = (30 + seed as usize, 5, 40);
+        let (p, q, a, b) = random_qp(seed, n, m_eq, m_in);
+        let data = QpData {
+            p: &p,
+            q: &q,
+            a: &a,
+            b: &b,
+        };
+        let tight = IpmSettings {
+            tol_feas: 1e-10,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            ..IpmSettings::default()
+        };
+        let mut ipm = QpIpm::new(&data, m_eq, None, tight).unwrap();
+        assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+        let (x0, z0) = (ipm.x.clone(), ipm.z.clone());
+        // The neighbour: the cost moved by 1 %.
+        let q2: Vec<f64> = q
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.01 * v.abs() * ((i % 3) as f64 - 1.0))
+            .collect();
+        let near = QpData { q: &q2, ..data };
+        assert_eq!(ipm.solve(&near), IpmStatus::Solved, "seed {seed}");
+        let (x_cold, it_cold) = (ipm.x.clone(), ipm.iterations);
+        let start = Start::Given {
+            x: &x0,
+            z: &z0,
+            floor: 1e-2,
+        };
+        assert_eq!(
+            ipm.solve_from(&near, start),
+            Ok(IpmStatus::Solved),
+            "seed {seed}"
+        );
+        let dx = ipm
+            .x
+            .iter()
+            .zip(&x_cold)
+            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+        let xmax = x_cold.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            dx < 1e-6 * xmax,
+            "seed {seed}: x differs by {dx:e} (max |x| {xmax:e})"
+        );
+        cold_its += it_cold;
+        warm_its += ipm.iterations;
+    }
+    assert!(
+        warm_its < cold_its,
+        "{warm_its} iterations warm, {cold_its} cold"
+    );
+}
+
+#[test]
+fn a_start_of_the_wrong_size_is_refused() {
+    let (p, q, a, b) = random_qp(1, 10, 2, 5);
+    let data = QpData {
+        p: &p,
+        q: &q,
+        a: &a,
+        b: &b,
+    };
+    let mut ipm = QpIpm::new(&data, 2, None, IpmSettings::default()).unwrap();
+    let start = Start::Given {
+        x: &[0.0; 9],
+        z: &[0.0; 7],
+        floor: 1.0,
+    };
+    assert_eq!(
+        ipm.solve_from(&data, start),
+        Err(IpmError::StartDimensions {
+            x: 9,
+            z: 7,
+            n: 10,
+            m: 7
+        })
+    );
+}
+
+#[test]
+fn mismatched_dimensions_are_refused_with_the_sizes() {
+    let (p, q, a, b) = random_qp(1, 10, 2, 5);
+    let short = &b[..6];
+    let data = QpData {
+        p: &p,
+        q: &q,
+        a: &a,
+        b: short,
+    };
+    let err = QpIpm::new(&data, 2, None, IpmSettings::default()).err();
+    assert_eq!(
+        err,
+        Some(IpmError::Dimensions {
+            p: 10,
+            q: 10,
+            m: 7,
+            n: 10,
+            b: 6,
+            n_eq: 2
+        })
+    );
+    let data = QpData {
+        p: &p,
+        q: &q,
+        a: &a,
+        b: &b,
+    };
+    let bad_order = Some(vec![0; 17]);
+    let err = QpIpm::new(&data, 2, bad_order, IpmSettings::default()).err();
+    assert!(matches!(err, Some(IpmError::Factorization(_))), "{err:?}");
+}
