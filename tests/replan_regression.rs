@@ -344,3 +344,59 @@ fn a_replan_out_of_reach_on_the_interior_point_method_stalls_as_on_clarabel() {
     let miss = p.cost.target_miss_m(&p.vehicle, &sol.final_state());
     assert!((3000.0..4000.0).contains(&miss), "{name}: miss {miss:.1} m");
 }
+
+/// A plan's budget of SCP iterations (`PlannerSettings::iteration_budget`, which a flight's
+/// replan sets from `[flight.replan] max_iterations`) counts both stages: spent in the 3-DOF
+/// stage it ends the plan there, spent in the 12-state stage it ends that one, both
+/// `iteration_limit`; a budget that does not bind changes nothing.
+#[test]
+fn a_plans_iteration_budget_counts_both_stages() {
+    let set = named_problems(include_str!("data/replan_problems.jsonl"));
+    let (name, p) = &set[0];
+    let settings = PlannerSettings {
+        heat_rate_margin: 0.12,
+        dynamic_pressure_margin: 0.12,
+        ..PlannerSettings::online()
+    };
+    let free = p.solve(&settings).expect("solves").plan;
+    assert_eq!(free.reference.status, Status::Converged, "{name}");
+    let its3 = free.point_mass.as_ref().expect("both stages").iterations;
+    assert!(
+        its3 >= 3 && free.reference.iterations >= 2,
+        "{its3}, {}",
+        free.reference.iterations
+    );
+    let with = |budget: usize| {
+        p.solve(&PlannerSettings {
+            iteration_budget: Some(budget),
+            ..settings
+        })
+        .expect("solves")
+        .plan
+    };
+    let in_3dof = with(its3 - 1);
+    assert_eq!(
+        in_3dof.reference.status,
+        Status::IterationLimit,
+        "{}",
+        in_3dof.reference.message
+    );
+    assert!(
+        in_3dof.reference.message.contains("3-DOF"),
+        "{}",
+        in_3dof.reference.message
+    );
+    assert_eq!(in_3dof.iterations(), its3 - 1);
+    let in_12 = with(its3 + 1);
+    assert_eq!(
+        in_12.reference.status,
+        Status::IterationLimit,
+        "{}",
+        in_12.reference.message
+    );
+    assert_eq!(in_12.iterations(), its3 + 1);
+    let loose = with(free.iterations());
+    assert_eq!(loose.reference.status, Status::Converged);
+    assert_eq!(loose.reference.node_states, free.reference.node_states);
+    assert_eq!(loose.reference.tf_s, free.reference.tf_s);
+}

@@ -372,6 +372,13 @@ pub struct ReplanSettings {
     /// over; the ones that start 170–1500 % over are vehicles diving out of the envelope, whose
     /// replans each spent 7–60 s to stall (docs/simulation.md, session 22). ∞: never skipped.
     pub max_start_excess_pct: f64,
+    /// Most SCP iterations one replan spends over all its solves (both stages of each, the
+    /// solve again through both stages after a stalled reseed, the release of the energy
+    /// reserve, each aim of the fallback): a solve with none left is not started, and one
+    /// that reaches it ends `iteration_limit`; the replan then ends with what it has. A bound
+    /// on the flight computer's time a replan takes (`iterations × iteration_s`). None: no
+    /// bound beyond each stage's `max_iterations`.
+    pub max_iterations: Option<usize>,
     /// Planner settings of the online problem; keys left out keep their online values
     /// ([`PlannerSettings::online`]), not the offline ones.
     #[serde(deserialize_with = "online_planner")]
@@ -391,6 +398,7 @@ impl Default for ReplanSettings {
             energy_reserve: None,
             fallback: None,
             max_start_excess_pct: 100.0,
+            max_iterations: None,
             planner: PlannerSettings::online(),
         }
     }

@@ -100,6 +100,9 @@ impl FlightConfig {
                 ("failure.effectiveness", f.effectiveness),
             ]);
         }
+        if let Some(n) = rs.max_iterations {
+            v.push(("replan.max_iterations", n as f64));
+        }
         if let Some(p) = &rs.scheduled {
             v.extend([
                 ("replan.scheduled.start_s", p.start_s),
@@ -415,6 +418,12 @@ pub const FLIGHT_BOUNDS: &[Bound] = &[
         0.0,
         10.0,
         "a flight computer's time per SCP iteration (0: instantaneous)",
+    ),
+    Bound::closed(
+        "replan.max_iterations",
+        1.0,
+        10_000.0,
+        "SCP iterations of one replan over all its solves",
     ),
     Bound::closed(
         "replan.max_start_excess_pct",

@@ -142,6 +142,12 @@ pub struct PlannerSettings {
     /// A plan whose miss moved by less than this over the last accepted iteration is
     /// converged once feasible, m (0: off; [`ScpSettings::residual_tolerance`]).
     pub miss_tolerance_m: f64,
+    /// Most SCP iterations of the whole plan, both stages together (None: each stage has its
+    /// own `max_iterations`). A plan that reaches it ends `iteration_limit`. Set by a
+    /// flight's replan for each of its solves from what is left of its own budget
+    /// (`[flight.replan] max_iterations`), not read from a planner table.
+    #[serde(skip)]
+    pub iteration_budget: Option<usize>,
 }
 
 impl PlannerSettings {
@@ -185,6 +191,7 @@ impl PlannerSettings {
             penalty_escalation_factor: 1e2,
             virtual_control_cap: ScpSettings::default().virtual_control_weight,
             miss_tolerance_m: 0.0,
+            iteration_budget: None,
         }
     }
 
@@ -334,6 +341,9 @@ impl Validate for PlannerSettings {
         if self.reseed_max_iterations == 0 || self.reseed_max_iterations > 1000 {
             return bad("reseed_max_iterations", "must lie within 1…1000");
         }
+        if self.iteration_budget == Some(0) {
+            return bad("iteration_budget", "must be at least 1");
+        }
         if self.stall_window == 0 || self.stall_window > 100 {
             return bad("stall_window", "must lie within 1…100");
         }
@@ -468,8 +478,9 @@ pub fn plan_stages(
     problem.vehicle = settings.with_path_margins(&problem.vehicle);
     let mut spec = spec.clone();
     spec.path_recovery_s = spec.path_recovery_s.max(settings.recovery_s);
+    let budget = settings.iteration_budget.unwrap_or(usize::MAX);
     let scp = ScpSettings {
-        max_iterations: settings.max_iterations,
+        max_iterations: settings.max_iterations.min(budget),
         cost_tolerance: settings.cost_tolerance,
         defect_tolerance: settings.defect_tolerance,
         second_order_correction: settings.second_order_correction,
@@ -508,19 +519,29 @@ pub fn plan_stages(
         Stages::Both => settings.max_iterations,
         Stages::TwelveStateOnly => settings.max_iterations.min(settings.reseed_max_iterations),
     };
+    let left = budget.saturating_sub(point_mass.as_ref().map_or(0, |p| p.iterations));
     problem.moment_weight = settings.moment_weight;
     // The 3-DOF problem is a relaxation of the 12-state one (no rate or moment limits): when
     // it stalls the target is out of reach for both, and the 12-state stage would only stall
     // too, a few seconds later (28 of 28 captured stalled replans, docs/trajectory.md).
-    if let Some(pm) = point_mass.as_ref().filter(|p| p.status == Status::Stalled) {
-        let message = format!("the 3-DOF stage stalled: {}", pm.message);
-        let reference = Gpm::new(&problem, &spec, &mesh, scp, &guess12)?.unsolved(
-            &problem,
-            &spec,
-            &guess12,
-            Status::Stalled,
-            message,
-        )?;
+    let ended = point_mass.as_ref().and_then(|pm| {
+        if pm.status == Status::Stalled {
+            Some((
+                Status::Stalled,
+                format!("the 3-DOF stage stalled: {}", pm.message),
+            ))
+        } else if left == 0 {
+            let message = format!(
+                "the plan's budget of {budget} SCP iterations was spent in the 3-DOF stage"
+            );
+            Some((Status::IterationLimit, message))
+        } else {
+            None
+        }
+    });
+    if let Some((status, message)) = ended {
+        let reference = Gpm::new(&problem, &spec, &mesh, scp, &guess12)?
+            .unsolved(&problem, &spec, &guess12, status, message)?;
         return Ok(Plan {
             point_mass,
             reference,
@@ -539,7 +560,7 @@ pub fn plan_stages(
             expand_ratio: settings.expand_ratio_12,
             regularization_residuals: settings.regularization_stop,
             time_limit_s: left_s,
-            max_iterations,
+            max_iterations: max_iterations.min(left),
             ..scp
         },
         &guess12,

@@ -244,7 +244,7 @@ fn solve_or_fall_back(
     let solved = solve_spending_reserve(problem, p, rs, with_reserve, rec)?;
     match rs.fallback {
         Some(f) if solved.plan.reference.status == Status::Stalled => {
-            fall_back(problem, p, &f, solved, aim_drop_m, rec)
+            fall_back(problem, p, rs, &f, solved, aim_drop_m, rec)
         }
         _ => Ok((solved, None)),
     }
@@ -258,10 +258,12 @@ fn solve_or_fall_back(
 /// aim out of reach costs a 3-DOF stage only (the 12-state stage is not run after a stalled
 /// 3-DOF one). A budget shared with the whole replan was measured and not kept: the 12-state
 /// stall before the ladder spends most of it, and the campaign lost 35 flights instead of 26
-/// (docs/simulation.md, session 12).
+/// (docs/simulation.md, session 12). The ladder stops when the replan's own budget
+/// (`rs.max_iterations`) is spent.
 fn fall_back(
     problem: &ReplanProblem,
     p: &PlannerSettings,
+    rs: &ReplanSettings,
     f: &ReplanFallback,
     stalled: Replanned,
     aim_drop_m: f64,
@@ -285,7 +287,10 @@ fn fall_back(
         {
             *a = target_altitude_m - drop_m;
         }
-        let solved = aimed.solve(p)?;
+        let Some(budgeted) = with_budget(p, rs, rec.iterations + stalled.plan.iterations()) else {
+            break;
+        };
+        let solved = aimed.solve(&budgeted)?;
         if solved.plan.reference.status == Status::Converged {
             rec.iterations += stalled.plan.iterations();
             return Ok((solved, Some(drop_m)));
@@ -317,16 +322,23 @@ fn solve_spending_reserve(
     with_reserve: Option<&CoeffFactors>,
     rec: &mut ReplanRecord,
 ) -> Result<Replanned, GpmError> {
-    let first = solve_reseeding_a_stall(problem, p, rec)?;
+    let first = solve_reseeding_a_stall(problem, p, rs, rec)?;
     let stalled = first.plan.reference.status == Status::Stalled;
     let Some(estimates) = with_reserve.filter(|_| stalled) else {
+        return Ok(first);
+    };
+    let Some(again) = with_budget(
+        &both_stages(p),
+        rs,
+        rec.iterations + first.plan.iterations(),
+    ) else {
         return Ok(first);
     };
     rec.iterations += first.plan.iterations();
     problem.terminal = rs.terminal;
     problem.eta = *estimates;
     rec.note = "reserve released: the target was out of reach with it".into();
-    problem.solve(&both_stages(p))
+    problem.solve(&again)
 }
 
 /// Solve `problem`; when its seed reached the target (a previous replan's reference: the
@@ -340,9 +352,13 @@ fn solve_spending_reserve(
 fn solve_reseeding_a_stall(
     problem: &ReplanProblem,
     p: &PlannerSettings,
+    rs: &ReplanSettings,
     rec: &mut ReplanRecord,
 ) -> Result<Replanned, GpmError> {
-    let first = problem.solve(p)?;
+    let first = problem.solve(&PlannerSettings {
+        iteration_budget: rs.max_iterations,
+        ..*p
+    })?;
     let capped = p.reseed_max_iterations < p.max_iterations;
     let unfinished = match first.plan.reference.status {
         Status::Stalled => true,
@@ -352,8 +368,27 @@ fn solve_reseeding_a_stall(
     if !unfinished || problem.stages(p) != Stages::TwelveStateOnly {
         return Ok(first);
     }
+    let Some(again) = with_budget(
+        &both_stages(p),
+        rs,
+        rec.iterations + first.plan.iterations(),
+    ) else {
+        return Ok(first);
+    };
     rec.iterations += first.plan.iterations();
-    problem.solve(&both_stages(p))
+    problem.solve(&again)
+}
+
+/// `p` for the next solve of a replan that has spent `spent` SCP iterations, with what is
+/// left of the replan's budget (`rs.max_iterations`) as the plan's; None when nothing is.
+fn with_budget(p: &PlannerSettings, rs: &ReplanSettings, spent: usize) -> Option<PlannerSettings> {
+    match rs.max_iterations {
+        None => Some(*p),
+        Some(max) => (spent < max).then(|| PlannerSettings {
+            iteration_budget: Some(max - spent),
+            ..*p
+        }),
+    }
 }
 
 /// `p` with both stages for every problem (no reseeding from a seed that reaches the target).
@@ -553,6 +588,58 @@ mod tests {
         assert!(why.contains("150 % over a path limit"), "{why}");
         assert_eq!(not_plannable(&problem, &p, 150.5), None);
         assert_eq!(not_plannable(&problem, &p, f64::INFINITY), None);
+    }
+
+    /// A replan's budget (`[flight.replan] max_iterations`) bounds all its solves: a target
+    /// out of reach (run 50 at 1170 s, 367 m short) stalls and falls back through its aims
+    /// without one (more than 30 SCP iterations), and stops at 30 with one.
+    #[test]
+    fn a_replans_iteration_budget_bounds_its_fallback() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/stalled_replans.jsonl"
+        );
+        let text = std::fs::read_to_string(path).expect("the stalled set");
+        let line: serde_json::Value =
+            serde_json::from_str(text.lines().next().expect("a line")).expect("JSON");
+        let problem: ReplanProblem =
+            serde_json::from_value(line["problem"].clone()).expect("a replan problem");
+        let p = PlannerSettings {
+            heat_rate_margin: 0.12,
+            dynamic_pressure_margin: 0.12,
+            qp_tolerance: 1e-4,
+            virtual_control_cap: 1e4,
+            miss_tolerance_m: 1.0,
+            ..PlannerSettings::online()
+        };
+        let spent = |max_iterations: Option<usize>| {
+            let rs = ReplanSettings {
+                max_iterations,
+                fallback: Some(ReplanFallback {
+                    first_drop_m: 1000.0,
+                    max_drop_m: 8000.0,
+                }),
+                ..ReplanSettings::default()
+            };
+            let mut rec = ReplanRecord::asked(problem.t0_s);
+            let (solved, _) =
+                solve_or_fall_back(&mut problem.clone(), &p, &rs, None, 0.0, &mut rec)
+                    .expect("solves");
+            rec.iterations + solved.plan.iterations()
+        };
+        let free = spent(None);
+        assert!(free > 30, "{free} iterations without a budget");
+        let bounded = spent(Some(30));
+        assert!(bounded <= 30, "{bounded} iterations with a budget of 30");
+        let rs = ReplanSettings {
+            max_iterations: Some(30),
+            ..ReplanSettings::default()
+        };
+        assert_eq!(with_budget(&p, &rs, 30), None);
+        assert_eq!(
+            with_budget(&p, &rs, 12).map(|b| b.iteration_budget),
+            Some(Some(18))
+        );
     }
 
     #[test]
