@@ -433,13 +433,15 @@ fn a_terminal_window_keeps_a_sized_mesh_on_the_terminal_speed() {
 /// case is the campaign's as it was measured then, with the planner's defaults: subproblems
 /// solved to 1e-8 (the campaign now asks 1e-4, and run 53's kept-aim replan then stalls) and
 /// the penalty weights capped at 1e2 (under the campaign's 1e4 its replans converge onto the
-/// nearest reachable plan instead, and the flight never falls back).
+/// nearest reachable plan instead, and the flight never falls back), and no budget on a
+/// replan's iterations (the campaign's 40 end its stall before the fallback's ladder).
 #[test]
 fn a_later_replan_aims_where_the_flights_fallback_goes() {
     use reentry::simulation::{ReplanPath, ReplanStatus};
     let (c, plan) = dispersion();
     let mut cfg = c.inputs(53, c.strata().as_ref()).flight;
     cfg.history_hz = 0.0;
+    cfg.replan.max_iterations = None;
     let online = PlannerSettings::online();
     cfg.replan.planner.qp_tolerance = online.qp_tolerance;
     cfg.replan.planner.virtual_control_cap = online.virtual_control_cap;

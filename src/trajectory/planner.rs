@@ -312,6 +312,14 @@ impl PlannerSettings {
 impl Validate for PlannerSettings {
     /// Check every field: finite, in range, bounded sizes.
     fn validate(&self) -> Result<(), Invalid> {
+        self.validate_counts()?;
+        self.validate_ranges()
+    }
+}
+
+impl PlannerSettings {
+    /// The mesh's sizes and the iteration counts.
+    fn validate_counts(&self) -> Result<(), Invalid> {
         let bad = |k: &str, why: &str| Err(Invalid::new(k, why));
         if self.segments == 0 || self.segments > MAX_SEGMENTS {
             return bad("segments", &format!("must lie within 1…{MAX_SEGMENTS}"));
@@ -353,6 +361,12 @@ impl Validate for PlannerSettings {
         if self.penalty_escalations > 10 {
             return bad("penalty_escalations", "must lie within 0…10");
         }
+        Ok(())
+    }
+
+    /// The weights, margins, tolerances, the time budget and the final-time box.
+    fn validate_ranges(&self) -> Result<(), Invalid> {
+        let bad = |k: &str, why: &str| Err(Invalid::new(k, why));
         for (k, v, lo, hi) in [
             ("moment_weight", self.moment_weight, 0.0, 1e3),
             ("trust_weight_12", self.trust_weight_12, 1e-9, 1e6),
@@ -501,17 +515,8 @@ pub fn plan_stages(
     };
     let (point_mass, guess12) = match stages {
         Stages::Both => {
-            let pm = PointMassProblem {
-                vehicle: problem.vehicle,
-                eta: problem.eta,
-                cost: problem.cost,
-            };
-            let spec3 = point_mass_spec(&spec);
-            let guess3 = point_mass_guess(guess);
-            let point_mass =
-                Gpm::new(&pm, &spec3, &mesh3, scp, &guess3)?.solve(&pm, &spec3, &guess3)?;
-            let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
-            (Some(point_mass), guess12)
+            let (pm, guess12) = point_mass_stage(&problem, &spec, &mesh3, scp, guess)?;
+            (Some(pm), guess12)
         }
         Stages::TwelveStateOnly => (None, guess.clone()),
     };
@@ -524,22 +529,7 @@ pub fn plan_stages(
     // The 3-DOF problem is a relaxation of the 12-state one (no rate or moment limits): when
     // it stalls the target is out of reach for both, and the 12-state stage would only stall
     // too, a few seconds later (28 of 28 captured stalled replans, docs/trajectory.md).
-    let ended = point_mass.as_ref().and_then(|pm| {
-        if pm.status == Status::Stalled {
-            Some((
-                Status::Stalled,
-                format!("the 3-DOF stage stalled: {}", pm.message),
-            ))
-        } else if left == 0 {
-            let message = format!(
-                "the plan's budget of {budget} SCP iterations was spent in the 3-DOF stage"
-            );
-            Some((Status::IterationLimit, message))
-        } else {
-            None
-        }
-    });
-    if let Some((status, message)) = ended {
+    if let Some((status, message)) = point_mass.as_ref().and_then(|pm| ended(pm, left, budget)) {
         let reference = Gpm::new(&problem, &spec, &mesh, scp, &guess12)?
             .unsolved(&problem, &spec, &guess12, status, message)?;
         return Ok(Plan {
@@ -571,6 +561,44 @@ pub fn plan_stages(
         reference,
         wall_s: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The 3-DOF stage from `guess` (its α, σ and point-mass states) and the 12-state seed from
+/// its optimum.
+fn point_mass_stage(
+    problem: &ReentryProblem,
+    spec: &ProblemSpec<12, 3>,
+    mesh3: &Mesh,
+    scp: ScpSettings,
+    guess: &InitialGuess<12, 3>,
+) -> Result<(Solution<6, 2>, InitialGuess<12, 3>), GpmError> {
+    let pm = PointMassProblem {
+        vehicle: problem.vehicle,
+        eta: problem.eta,
+        cost: problem.cost,
+    };
+    let spec3 = point_mass_spec(spec);
+    let guess3 = point_mass_guess(guess);
+    let point_mass = Gpm::new(&pm, &spec3, mesh3, scp, &guess3)?.solve(&pm, &spec3, &guess3)?;
+    let guess12 = guess_from_point_mass(&problem.vehicle, &problem.eta, &point_mass, 600);
+    Ok((point_mass, guess12))
+}
+
+/// How a plan ends after its 3-DOF stage `pm`, if it does: stalled with it, or with no
+/// iterations `left` of its `budget`.
+fn ended(pm: &Solution<6, 2>, left: usize, budget: usize) -> Option<(Status, String)> {
+    if pm.status == Status::Stalled {
+        Some((
+            Status::Stalled,
+            format!("the 3-DOF stage stalled: {}", pm.message),
+        ))
+    } else if left == 0 {
+        let message =
+            format!("the plan's budget of {budget} SCP iterations was spent in the 3-DOF stage");
+        Some((Status::IterationLimit, message))
+    } else {
+        None
+    }
 }
 
 /// The paper's offline problem as the tests and benches pose it: J_GPM1 from the paper's
@@ -614,88 +642,4 @@ pub fn paper_offline() -> (
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A mesh sized to a short problem keeps the points per second of the horizon it is laid
-    /// out for: 15 segments of 89 points over 1700 s are 5 segments of 30 over 500 s.
-    #[test]
-    fn a_mesh_sized_to_the_horizon_keeps_its_points_per_second() {
-        let p = PlannerSettings {
-            mesh_horizon_s: 1700.0,
-            ..PlannerSettings::online()
-        };
-        let sized = |d: f64| {
-            let (m12, m3) = p.meshes(d);
-            (m12.segments(), m12.total_nodes(), m3.total_nodes())
-        };
-        assert_eq!(sized(1700.0), (15, 89, 45));
-        assert_eq!(sized(3000.0), (15, 89, 45));
-        assert_eq!(sized(500.0), (5, 30, 15));
-        assert_eq!(sized(100.0), (MIN_SCALED_SEGMENTS, 24, 12));
-        let unsized_mesh = PlannerSettings::online().meshes(500.0).0;
-        assert_eq!(
-            (unsized_mesh.segments(), unsized_mesh.total_nodes()),
-            (15, 89)
-        );
-        assert!(
-            PlannerSettings {
-                mesh_horizon_s: -1.0,
-                ..p
-            }
-            .validate()
-            .is_err()
-        );
-    }
-
-    /// The terminal window keeps 30 s segments over the last 150 s of a horizon-sized mesh,
-    /// whose other segments are 73 s long, a problem shorter than two windows is meshed at
-    /// the window's density throughout, and a long one keeps the full mesh.
-    #[test]
-    fn a_terminal_window_keeps_the_end_of_a_sized_mesh_fine() {
-        let p = PlannerSettings {
-            mesh_horizon_s: 1700.0,
-            end_window_s: 150.0,
-            end_window_segments: 5,
-            ..PlannerSettings::online()
-        };
-        let duration_s = 440.0;
-        let (m12, m3) = p.meshes(duration_s);
-        // 290 s ahead of the window: 15 × 290 / 1700 rounds up to 3, raised to 4 segments.
-        assert_eq!(m12.segments(), MIN_SCALED_SEGMENTS + 5);
-        assert_eq!(m12.nodes[MIN_SCALED_SEGMENTS..], [6; 5]);
-        assert_eq!(m3.nodes[MIN_SCALED_SEGMENTS..], [3; 5]);
-        assert!(m12.validate().is_ok() && m3.validate().is_ok());
-        let lengths: Vec<f64> = m12
-            .breaks
-            .windows(2)
-            .map(|b| (b[1] - b[0]) * duration_s)
-            .collect();
-        for l in &lengths[..MIN_SCALED_SEGMENTS] {
-            assert!((l - 290.0 / 4.0).abs() < 1e-9, "{lengths:?}");
-        }
-        for l in &lengths[MIN_SCALED_SEGMENTS..] {
-            assert!((l - 30.0).abs() < 1e-9, "{lengths:?}");
-        }
-        // 200 s: 5 × 200 / 150 rounds up to 7 uniform segments of 28.6 s.
-        assert_eq!(p.meshes(200.0).0.segments(), 7);
-        // 1700 s: 14 segments ahead of the window would make 19: the full mesh instead.
-        assert_eq!(p.meshes(1700.0).0.segments(), 15);
-        assert_eq!(
-            p.meshes(1700.0).0,
-            PlannerSettings::online().meshes(1700.0).0
-        );
-        for bad in [
-            PlannerSettings {
-                end_window_s: -1.0,
-                ..p
-            },
-            PlannerSettings {
-                end_window_segments: 0,
-                ..p
-            },
-        ] {
-            assert!(bad.validate().is_err());
-        }
-    }
-}
+mod tests;
