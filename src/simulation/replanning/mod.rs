@@ -327,14 +327,9 @@ fn solve_spending_reserve(
     let Some(estimates) = with_reserve.filter(|_| stalled) else {
         return Ok(first);
     };
-    let Some(again) = with_budget(
-        &both_stages(p),
-        rs,
-        rec.iterations + first.plan.iterations(),
-    ) else {
+    let Some(again) = again_through_both_stages(p, rs, &first, rec) else {
         return Ok(first);
     };
-    rec.iterations += first.plan.iterations();
     problem.terminal = rs.terminal;
     problem.eta = *estimates;
     rec.note = "reserve released: the target was out of reach with it".into();
@@ -368,15 +363,27 @@ fn solve_reseeding_a_stall(
     if !unfinished || problem.stages(p) != Stages::TwelveStateOnly {
         return Ok(first);
     }
-    let Some(again) = with_budget(
+    let Some(again) = again_through_both_stages(p, rs, &first, rec) else {
+        return Ok(first);
+    };
+    problem.solve(&again)
+}
+
+/// The settings of a solve again through both stages after `first`, whose iterations are then
+/// charged to `rec`; None (nothing charged) when the replan's budget is spent.
+fn again_through_both_stages(
+    p: &PlannerSettings,
+    rs: &ReplanSettings,
+    first: &Replanned,
+    rec: &mut ReplanRecord,
+) -> Option<PlannerSettings> {
+    let again = with_budget(
         &both_stages(p),
         rs,
         rec.iterations + first.plan.iterations(),
-    ) else {
-        return Ok(first);
-    };
+    )?;
     rec.iterations += first.plan.iterations();
-    problem.solve(&again)
+    Some(again)
 }
 
 /// `p` for the next solve of a replan that has spent `spent` SCP iterations, with what is
@@ -535,15 +542,17 @@ mod tests {
     }
 
     /// The first problem of the regression set, with the campaign's planning margins.
-    fn regression_problem() -> (ReplanProblem, PlannerSettings) {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/replan_problems.jsonl"
-        );
-        let text = std::fs::read_to_string(path).expect("the regression set");
+    /// The first problem of a captured set in tests/data.
+    fn first_problem(file: &str) -> ReplanProblem {
+        let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).expect("a captured set");
         let line: serde_json::Value =
             serde_json::from_str(text.lines().next().expect("a line")).expect("JSON");
-        let problem = serde_json::from_value(line["problem"].clone()).expect("a replan problem");
+        serde_json::from_value(line["problem"].clone()).expect("a replan problem")
+    }
+
+    fn regression_problem() -> (ReplanProblem, PlannerSettings) {
+        let problem = first_problem("replan_problems.jsonl");
         let p = PlannerSettings {
             heat_rate_margin: 0.12,
             dynamic_pressure_margin: 0.12,
@@ -595,15 +604,7 @@ mod tests {
     /// without one (more than 30 SCP iterations), and stops at 30 with one.
     #[test]
     fn a_replans_iteration_budget_bounds_its_fallback() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/stalled_replans.jsonl"
-        );
-        let text = std::fs::read_to_string(path).expect("the stalled set");
-        let line: serde_json::Value =
-            serde_json::from_str(text.lines().next().expect("a line")).expect("JSON");
-        let problem: ReplanProblem =
-            serde_json::from_value(line["problem"].clone()).expect("a replan problem");
+        let problem = first_problem("stalled_replans.jsonl");
         let p = PlannerSettings {
             heat_rate_margin: 0.12,
             dynamic_pressure_margin: 0.12,

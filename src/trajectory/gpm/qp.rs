@@ -423,9 +423,10 @@ fn with_values(m: &CscMatrix<f64>, v: &[f64]) -> CscMatrix<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::trajectory::ipm::tests::{Problem, as_data, tight};
 
     /// min ½‖x‖² + qᵀx over x₀ + x₁ + x₂ = 1, x ≥ 0: P, q, A, b with the equality row first.
-    fn simplex_qp() -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+    fn simplex_qp() -> Problem {
         let p = CscMatrix::new(3, 3, vec![0, 1, 2, 3], vec![0, 1, 2], vec![1.0; 3]);
         let q = vec![-1.0, 2.0, -3.0];
         // Rows: the sum, then −x_i ≤ 0.
@@ -444,13 +445,9 @@ mod tests {
     /// next subproblem starts cold, from no solution of the method's.
     #[test]
     fn a_subproblem_the_method_does_not_solve_is_solved_by_clarabel() {
-        let (p, q, a, b) = simplex_qp();
-        let data = QpData {
-            p: &p,
-            q: &q,
-            a: &a,
-            b: &b,
-        };
+        let qp = simplex_qp();
+        let (p, q, a, b) = &qp;
+        let data = as_data(&qp);
         let one_iteration = IpmSettings {
             max_iterations: 1,
             ..IpmSettings::default()
@@ -480,7 +477,7 @@ mod tests {
         for (i, want) in [0.0, 0.0, 1.0].iter().enumerate() {
             assert!((x[i] - want).abs() < 1e-6, "x {x:?}");
         }
-        let mut direct = DefaultSolver::new(&p, &q, &a, &b, &cones, rescue_settings).unwrap();
+        let mut direct = DefaultSolver::new(p, q, a, b, &cones, rescue_settings).unwrap();
         direct.solve();
         assert_eq!(own.z(), &direct.solution.z[..]);
     }
@@ -489,21 +486,10 @@ mod tests {
     /// point as a cold start, in fewer iterations.
     #[test]
     fn a_subproblem_after_a_solved_one_starts_from_its_solution() {
-        let (p, q, a, b) = simplex_qp();
-        let data = QpData {
-            p: &p,
-            q: &q,
-            a: &a,
-            b: &b,
-        };
-        let settings = IpmSettings {
-            tol_feas: 1e-10,
-            tol_gap_abs: 1e-10,
-            tol_gap_rel: 1e-10,
-            ..IpmSettings::default()
-        };
+        let qp = simplex_qp();
+        let data = as_data(&qp);
         let mut own = SegmentOrdered {
-            ipm: QpIpm::new(&data, 1, None, settings).unwrap(),
+            ipm: QpIpm::new(&data, 1, None, tight()).unwrap(),
             cones: [
                 SupportedConeT::ZeroConeT(1),
                 SupportedConeT::NonnegativeConeT(3),

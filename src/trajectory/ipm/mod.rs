@@ -595,4 +595,4 @@ fn shift_into_cone(v: &mut [f64]) {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -5,12 +5,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT}
 use rand::{RngExt, SeedableRng};
 
 /// A random strictly convex QP with equalities and inequalities, feasible by construction.
-fn random_qp(
-    seed: u64,
-    n: usize,
-    m_eq: usize,
-    m_in: usize,
-) -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+fn random_qp(seed: u64, n: usize, m_eq: usize, m_in: usize) -> Problem {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     // P = LLᵀ + I with a banded L, upper triangle.
     let mut dense = vec![vec![0.0; n]; n];
@@ -73,28 +68,51 @@ fn random_qp(
     (p, q, a, b)
 }
 
+/// A problem of P (upper triangle), q, A and b.
+pub(crate) type Problem = (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>);
+
+/// The solver's view of `qp`.
+pub(crate) fn as_data(qp: &Problem) -> QpData<'_> {
+    QpData {
+        p: &qp.0,
+        q: &qp.1,
+        a: &qp.2,
+        b: &qp.3,
+    }
+}
+
+/// Tolerances of 1e-10, for solutions compared at 1e-6.
+pub(crate) fn tight() -> IpmSettings {
+    IpmSettings {
+        tol_feas: 1e-10,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        ..IpmSettings::default()
+    }
+}
+
+/// Equality and inequality rows of the random problems the comparisons take.
+const EQUALITIES: usize = 5;
+const INEQUALITIES: usize = 40;
+
+/// The random problem of `seed` (30 + seed variables) and the method solved on it to 1e-10
+/// from Mehrotra's start.
+fn solved_random(seed: u64) -> (Problem, QpIpm) {
+    let qp = random_qp(seed, 30 + seed as usize, EQUALITIES, INEQUALITIES);
+    let data = as_data(&qp);
+    let mut ipm = QpIpm::new(&data, EQUALITIES, None, tight()).unwrap();
+    assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+    (qp, ipm)
+}
+
 #[test]
 fn solutions_match_clarabels_on_random_problems() {
     for seed in 0..20 {
-        let (n, m_eq, m_in) = (30 + seed as usize, 5, 40);
-        let (p, q, a, b) = random_qp(seed, n, m_eq, m_in);
-        let data = QpData {
-            p: &p,
-            q: &q,
-            a: &a,
-            b: &b,
-        };
-        let tight = IpmSettings {
-            tol_feas: 1e-10,
-            tol_gap_abs: 1e-10,
-            tol_gap_rel: 1e-10,
-            ..IpmSettings::default()
-        };
-        let mut ipm = QpIpm::new(&data, m_eq, None, tight).unwrap();
-        assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+        let (qp, mut ipm) = solved_random(seed);
+        let (p, q, a, b) = &qp;
         let cones = [
-            SupportedConeT::ZeroConeT(m_eq),
-            SupportedConeT::NonnegativeConeT(m_in),
+            SupportedConeT::ZeroConeT(EQUALITIES),
+            SupportedConeT::NonnegativeConeT(INEQUALITIES),
         ];
         let settings = DefaultSettings {
             verbose: false,
@@ -103,7 +121,7 @@ fn solutions_match_clarabels_on_random_problems() {
             tol_gap_rel: 1e-10,
             ..DefaultSettings::default()
         };
-        let mut cl = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
+        let mut cl = DefaultSolver::new(p, q, a, b, &cones, settings).unwrap();
         cl.solve();
         let dx = ipm
             .x
@@ -123,7 +141,7 @@ fn solutions_match_clarabels_on_random_problems() {
         );
         // The same solve again (values reloaded) gives the same point.
         let x1 = ipm.x.clone();
-        ipm.solve(&data);
+        ipm.solve(&as_data(&qp));
         assert_eq!(x1, ipm.x);
     }
 }
@@ -134,22 +152,8 @@ fn solutions_match_clarabels_on_random_problems() {
 fn a_start_from_a_neighbours_solution_reaches_the_same_point() {
     let (mut cold_its, mut warm_its) = (0, 0);
     for seed in 0..20 {
-        let (n, m_eq, m_in) = (30 + seed as usize, 5, 40);
-        let (p, q, a, b) = random_qp(seed, n, m_eq, m_in);
-        let data = QpData {
-            p: &p,
-            q: &q,
-            a: &a,
-            b: &b,
-        };
-        let tight = IpmSettings {
-            tol_feas: 1e-10,
-            tol_gap_abs: 1e-10,
-            tol_gap_rel: 1e-10,
-            ..IpmSettings::default()
-        };
-        let mut ipm = QpIpm::new(&data, m_eq, None, tight).unwrap();
-        assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+        let (qp, mut ipm) = solved_random(seed);
+        let (q, data) = (&qp.1, as_data(&qp));
         let (x0, z0) = (ipm.x.clone(), ipm.z.clone());
         // The neighbour: the cost moved by 1 %.
         let q2: Vec<f64> = q
