@@ -28,6 +28,10 @@ import tomllib
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import peer_replan  # noqa: E402
 
+# peer_replan.py's own defaults for what a campaign's planner table does not name: the window
+# in which the path limits are elastic (s), the price of an excess in it, the moment weight.
+RECOVERY_S, RECOVERY_WEIGHT, MOMENT_WEIGHT = 60.0, 10.0, 1e-3
+
 OURS = re.compile(r":\s+(\w+)\s+(\d+) it\s+([0-9.]+) s\s+miss\s+([0-9.]+) m")
 
 
@@ -91,7 +95,8 @@ def main():
         except json.JSONDecodeError as e:
             sys.exit(f"peer_speed: {a.file}:{k + 1}: not a JSON line ({e})")
         status, its, wall, miss = ours(a.solve_replans, line, keys)
-        peer = peer_replan.solve(rec, 15, 6, heat, q, 60.0, 10.0, 1e-3, None, None)
+        peer = peer_replan.solve(rec, 15, 6, heat, q, RECOVERY_S, RECOVERY_WEIGHT, MOMENT_WEIGHT,
+                                 None, None)
         ratio = peer["wall_s"] / max(wall, 1e-3)
         ratios.append(ratio)
         t_ours.append(wall)

@@ -113,9 +113,30 @@ pub fn symmetric_upper_mul_add(
     }
 }
 
+/// out −= A x for A in compressed columns (`colptr`, `rowval`, `values`); columns whose x is
+/// zero are skipped.
+pub fn csc_mul_sub(colptr: &[usize], rowval: &[usize], values: &[f64], x: &[f64], out: &mut [f64]) {
+    for (c, &xc) in x.iter().enumerate() {
+        if xc != 0.0 {
+            for k in colptr[c]..colptr[c + 1] {
+                out[rowval[k]] -= values[k] * xc;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// b − A x against the dense product, A = [1 0 2; 0 3 0] (the middle column's x zero).
+    #[test]
+    fn a_compressed_column_product_is_the_dense_one() {
+        let (colptr, rowval, values) = (vec![0, 1, 2, 3], vec![0, 1, 0], vec![1.0, 3.0, 2.0]);
+        let mut out = vec![10.0, 20.0];
+        csc_mul_sub(&colptr, &rowval, &values, &[1.0, 0.0, 4.0], &mut out);
+        assert_eq!(out, vec![10.0 - 1.0 - 8.0, 20.0]);
+    }
 
     #[test]
     fn duplicate_slots_add_and_pattern_is_column_major() {

@@ -7,7 +7,7 @@
 
 use super::*;
 use crate::trajectory::ipm::{IpmSettings, IpmStatus, QpData, QpIpm, Start};
-use crate::trajectory::sparse::symmetric_upper_mul_add;
+use crate::trajectory::sparse::{csc_mul_sub, symmetric_upper_mul_add};
 
 impl Qp {
     /// ½ δᵀPδ + qᵀδ with P given by its upper triangle.
@@ -118,13 +118,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         let mut zx = z.to_vec();
         zx[self.n_core..].iter_mut().for_each(|v| *v = 0.0);
         let a = &qp.a_csc;
-        for c in 0..a.n {
-            if zx[c] != 0.0 {
-                for k in a.colptr[c]..a.colptr[c + 1] {
-                    b[a.rowval[k]] -= qp.a.nz[k] * zx[c];
-                }
-            }
-        }
+        csc_mul_sub(&a.colptr, &a.rowval, &qp.a.nz, &zx, b);
         let p = &qp.p_csc;
         symmetric_upper_mul_add(&p.colptr, &p.rowval, &qp.p.nz, &zx, q);
     }
@@ -262,12 +256,11 @@ impl SegmentOrdered {
     /// (in deviation form they are values, not steps) with a zero step of the iterate proper,
     /// and its multipliers. The next subproblem is linearized at the accepted point or is the
     /// same one with a heavier trust weight, so both are close to its solution.
-    fn start(&self, n: usize, m: usize) -> (Vec<f64>, Vec<f64>, f64) {
-        match &self.last {
-            Some((x, z)) => {
-                let mut x = x.clone();
+    fn start(&mut self, n: usize, m: usize) -> (Vec<f64>, Vec<f64>, f64) {
+        match self.last.take() {
+            Some((mut x, z)) => {
                 x[..self.n_core].iter_mut().for_each(|v| *v = 0.0);
-                (x, z.clone(), WARM_FLOOR)
+                (x, z, WARM_FLOOR)
             }
             None => (vec![0.0; n], vec![0.0; m], COLD_FLOOR),
         }
@@ -276,7 +269,6 @@ impl SegmentOrdered {
     fn solve(&mut self, data: &QpData) -> QpOutcome {
         self.rescue = None;
         let (x, z, floor) = self.start(data.a.n, data.a.m);
-        self.last = None;
         let status = self
             .ipm
             .solve_from(

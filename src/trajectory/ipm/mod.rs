@@ -15,7 +15,7 @@
 // iterator chains would hide which index is which.
 #![allow(clippy::needless_range_loop)]
 
-use crate::trajectory::sparse::symmetric_upper_mul_add;
+use crate::trajectory::sparse::{csc_mul_sub, symmetric_upper_mul_add};
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use kkt::{KktMap, kkt_pattern};
@@ -362,11 +362,7 @@ impl QpIpm {
         let mut y: Vec<f64> = (0..self.m).map(|r| z0[r] * sc.c / sc.e[r]).collect();
         let mut s = sc.b.clone();
         let (colptr, rowval) = self.pattern_a();
-        for c in 0..self.n {
-            for k in colptr[c]..colptr[c + 1] {
-                s[rowval[k]] -= sc.a[k] * x[c];
-            }
-        }
+        csc_mul_sub(colptr, rowval, &sc.a, &x, &mut s);
         s[..self.n_eq].iter_mut().for_each(|v| *v = 0.0);
         for r in self.n_eq..self.m {
             s[r] = s[r].max(floor);
