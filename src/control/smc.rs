@@ -14,9 +14,9 @@
 //!   (K₀₁ = 0.012/s) can only hold at the cost of a large error. `flow_terms = false` restores
 //!   the paper's form.
 
-use crate::dynamics::attitude::{body_rates_for_angle_rates, body_rates_for_flow_rates};
+use crate::dynamics::attitude::{FlowDrive, body_rates_for_flow_rates};
 use crate::guidance::AttitudeCommand;
-use crate::vehicle::{CoeffFactors, Vehicle};
+use crate::vehicle::Vehicle;
 use serde::{Deserialize, Serialize};
 
 /// Gains of the two-layer SMC; defaults are the paper's section 4.2 values plus the boundary
@@ -82,13 +82,13 @@ pub struct SlidingModeController {
 impl SlidingModeController {
     /// Moment command (M_x, M_y, M_z), N·m, eqs. 28–33, saturated at ±`moment_max_n_m`.
     ///
-    /// `att` is the measured (α, β, σ, ω_x, ω_y, ω_z); `pm` the navigation point-mass state;
-    /// `eta` the coefficient estimates (for the lift in the velocity-related terms).
+    /// `att` is the measured (α, β, σ, ω_x, ω_y, ω_z); `drive` eq. 2's terms along the
+    /// navigation point-mass state with the coefficient estimates (for the lift in the
+    /// velocity-related terms).
     pub fn moments(
         &self,
         vehicle: &Vehicle,
-        eta: &CoeffFactors,
-        pm: &[f64; 6],
+        drive: &FlowDrive,
         att: &[f64; 6],
         cmd: &AttitudeCommand,
         moment_max_n_m: [f64; 3],
@@ -103,7 +103,7 @@ impl SlidingModeController {
             *r = cmd.angle_rates_rad_s[i] - g.k01_per_s * s0 - g.k02_rad_s * sat(s0, phi0);
         }
         let w_c = if g.flow_terms {
-            body_rates_for_angle_rates(vehicle, eta, pm, [att[0], att[1], att[2]], rates)
+            drive.body_rates_for_angle_rates(vehicle, [att[0], att[1], att[2]], rates)
         } else {
             body_rates_for_flow_rates(att[0], att[1], rates)
         };
@@ -171,17 +171,18 @@ mod tests {
         // With the vehicle exactly on a command produced by eq. 2 itself, both surfaces are
         // zero and the moment is I ω̇_c + ω × Iω: the feed-forward alone.
         let v = Vehicle::default();
-        let eta = CoeffFactors::NOMINAL;
+        let eta = crate::vehicle::CoeffFactors::NOMINAL;
         let pm = [v.earth.radius_m + 50_000.0, 0.1, 0.2, 5000.0, -0.01, 1.4];
         let att = [0.3, 0.001, -0.5, 0.001, 0.002, -0.001];
         let m_g = [0.3, -1.0, 2.0];
         let mut cm = crate::guidance::CommandModel::new(att);
         cm.moment_n_m = m_g;
-        let cmd = cm.command(&v, &eta, &pm);
+        let drive = FlowDrive::new(&v, &eta, &pm);
+        let cmd = cm.command(&v, &drive);
         let smc = SlidingModeController {
             gains: SmcGains::default(),
         };
-        let m = smc.moments(&v, &eta, &pm, &att, &cmd, [100.0; 3]);
+        let m = smc.moments(&v, &drive, &att, &cmd, [100.0; 3]);
         for i in 0..3 {
             assert!((m[i] - m_g[i]).abs() < 1e-9, "{m:?} vs {m_g:?}");
         }

@@ -126,25 +126,6 @@ pub fn body_rates_for_flow_rates(alpha: f64, beta: f64, rates: [f64; 3]) -> [f64
     [p * ca + q * sa, da + sb * ds, p * sa - q * ca]
 }
 
-/// The velocity-related part of eq. 2's flow-angle rates (lift and gravity turning the
-/// velocity vector): (α̇, β̇, σ̇) at zero body rates.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn flow_angle_drift(
-    vehicle: &Vehicle,
-    alpha: f64,
-    beta: f64,
-    sigma: f64,
-    gamma_rad: f64,
-    v_mps: f64,
-    g_mps2: f64,
-    lift_n: f64,
-) -> [f64; 3] {
-    let still = [alpha, beta, sigma, 0.0, 0.0, 0.0];
-    let f = attitude_rhs(vehicle, &still, gamma_rad, v_mps, g_mps2, lift_n, &[0.0; 3]);
-    [f[0], f[1], f[2]]
-}
-
 /// Body rates that give the flow-angle rates `rates` = (α̇, β̇, σ̇) at `angles` = (α, β, σ) along
 /// the point-mass state `pm` with factors `eta`: the whole of eq. 2's flow-angle rows inverted
 /// (the velocity-related terms subtracted, then eq. 27 inverted).
@@ -155,9 +136,74 @@ pub fn body_rates_for_angle_rates(
     angles: [f64; 3],
     rates: [f64; 3],
 ) -> [f64; 3] {
-    let [alpha, beta, sigma] = angles;
-    let (l, _) = vehicle.lift_drag(pm[0], pm[3], alpha, eta);
-    let g = vehicle.earth.gravity(pm[0]);
-    let f = flow_angle_drift(vehicle, alpha, beta, sigma, pm[4], pm[3], g, l);
-    body_rates_for_flow_rates(alpha, beta, std::array::from_fn(|i| rates[i] - f[i]))
+    FlowDrive::new(vehicle, eta, pm).body_rates_for_angle_rates(vehicle, angles, rates)
+}
+
+/// What eq. 2 takes of the point-mass state and the lift model, besides the attitude and the
+/// moments: the dynamic pressure times the reference area, e^(C_L3·V) of eq. 12's lift, the
+/// factors, gravity, (sin γ, cos γ) and V.
+///
+/// Guidance and control evaluate eq. 2 several times a control period along one navigation
+/// state (the command model four times, the attitude controller's inversion once); these terms
+/// are the same in all of them, and their exponentials and sines are most of an evaluation's
+/// cost, so the period computes them once. Each evaluation gives what [`attitude_rhs`] gives,
+/// bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub struct FlowDrive {
+    aero: crate::vehicle::AeroTerms<f64>,
+    eta: crate::vehicle::CoeffFactors,
+    g_mps2: f64,
+    sin_cos_gamma: (f64, f64),
+}
+
+impl FlowDrive {
+    /// The terms along the point-mass state `pm` = (r, θ, φ, V, γ, ψ) with factors `eta`.
+    pub fn new(vehicle: &Vehicle, eta: &crate::vehicle::CoeffFactors, pm: &[f64; 6]) -> Self {
+        Self {
+            aero: crate::vehicle::AeroTerms::new(vehicle, pm[0], pm[3]),
+            eta: *eta,
+            g_mps2: vehicle.earth.gravity(pm[0]),
+            sin_cos_gamma: pm[4].sin_cos(),
+        }
+    }
+
+    /// Lift at AOA `alpha_rad`, N (eqs. 3 and 12).
+    #[inline]
+    pub fn lift_n(&self, vehicle: &Vehicle, alpha_rad: f64) -> f64 {
+        self.aero.lift_drag(vehicle, alpha_rad, &self.eta).0
+    }
+
+    /// Eq. 2's derivatives of the attitude `att` = (α, β, σ, ω_x, ω_y, ω_z) under the moments
+    /// `moments_n_m`.
+    #[inline]
+    pub fn attitude_rhs(
+        &self,
+        vehicle: &Vehicle,
+        att: &[f64; 6],
+        moments_n_m: &[f64; 3],
+    ) -> [f64; 6] {
+        attitude_rhs_with_trig(
+            vehicle,
+            att,
+            &FlowAngleTrig::new(att[0], att[1], att[2]),
+            self.sin_cos_gamma,
+            self.aero.v_mps,
+            self.g_mps2,
+            self.lift_n(vehicle, att[0]),
+            moments_n_m,
+        )
+    }
+
+    /// [`body_rates_for_angle_rates`] along these terms.
+    pub fn body_rates_for_angle_rates(
+        &self,
+        vehicle: &Vehicle,
+        angles: [f64; 3],
+        rates: [f64; 3],
+    ) -> [f64; 3] {
+        let [alpha, beta, sigma] = angles;
+        let still = [alpha, beta, sigma, 0.0, 0.0, 0.0];
+        let f = self.attitude_rhs(vehicle, &still, &[0.0; 3]);
+        body_rates_for_flow_rates(alpha, beta, std::array::from_fn(|i| rates[i] - f[i]))
+    }
 }

@@ -6,6 +6,7 @@
 pub mod actuator;
 pub mod attitude;
 pub mod integrate;
+pub mod linearization;
 pub mod open_loop;
 pub mod point_mass;
 pub mod six_dof;
@@ -13,6 +14,7 @@ pub mod state;
 
 pub use actuator::SecondOrderActuator;
 pub use integrate::{EventCrossing, Propagation, propagate, rk4_step};
+pub use linearization::six_dof_linearization;
 pub use point_mass::point_mass_rhs;
 pub use six_dof::{SixDofTerms, six_dof_jacobian, six_dof_rhs};
 pub use state::EntryState;

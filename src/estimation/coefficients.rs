@@ -399,10 +399,11 @@ impl StageTerms {
 }
 
 /// [`transition`] applied to a whole sigma-point set in place, sharing what the points have
-/// in common: the first Heun stage's state-dependent terms are computed once for every point
-/// whose point-mass part equals the mean's (the 12 points that move a factor only: the
-/// Cholesky factor is lower triangular), and the second stage's by addition theorems from the
-/// first's. Equal to [`transition`] point by point to rounding (test below).
+/// in common: the first Heun stage's state-dependent terms are computed once, at the mean,
+/// and serve as they are every point whose point-mass part equals the mean's (the 12 points
+/// that move a factor only: the Cholesky factor is lower triangular); the other points' by
+/// addition theorems from the mean's, and every second stage's from its first. Equal to
+/// [`transition`] point by point to rounding (test below).
 fn transition_sigma_points(
     vehicle: &Vehicle,
     pts: &mut [SVector<f64, 12>],
@@ -418,10 +419,14 @@ fn transition_sigma_points(
     for x in pts.iter_mut() {
         let eta = CoeffFactors::from_array(std::array::from_fn(|i| x[FACTORS.start + i]));
         let s0: [f64; 6] = std::array::from_fn(|i| x[i]);
+        // A point that moves the point-mass state lies within a few σ of the mean: its
+        // terms follow from the mean's by the addition theorems too.
         let t1 = if s0 == s_mean {
             terms_mean
         } else {
-            StageTerms::new(vehicle, &s0)
+            terms_mean
+                .shifted(vehicle, &s_mean, &s0)
+                .unwrap_or_else(|| StageTerms::new(vehicle, &s0))
         };
         let k1 = t1.rhs(vehicle, start.alpha_rad, &eta, start.sin_cos_sigma);
         let s_mid: [f64; 6] = std::array::from_fn(|i| s0[i] + k1[i] * dt);
@@ -538,8 +543,9 @@ mod tests {
 
     /// The batch transition (shared first stage, second stage by addition theorems) against
     /// the plain per-point Heun step, on the sigma points of the filter's initial covariance
-    /// widened a hundredfold, at the filter period and at a 20 s step whose increments are too
-    /// large for the series (the fallback path).
+    /// (every point's terms carried from the mean's) and of that covariance widened a
+    /// hundredfold, at the filter period and at a 20 s step whose increments are too large
+    /// for the series (the fallback paths).
     #[test]
     fn sigma_point_batch_equals_the_pointwise_transition() {
         let v = Vehicle::default();
@@ -551,30 +557,32 @@ mod tests {
         for (i, e) in [1.1, 0.9, 1.2, 0.8, 1.05, 0.95].iter().enumerate() {
             x[FACTORS.start + i] = *e;
         }
-        let p = est.filter().p * 100.0;
-        let l = (p * 12.0).cholesky().expect("positive definite").l();
-        let mut pts = vec![x];
-        for sign in [1.0, -1.0] {
-            for i in 0..12 {
-                pts.push(x + l.column(i) * sign);
-            }
-        }
-        let (alpha, sigma) = (0.3, -0.6f64);
-        for dt in [0.1, 20.0] {
-            let mut batch = pts.clone();
-            let held = FlowInput::new(alpha, sigma);
-            transition_sigma_points(&v, &mut batch, held, held, dt);
-            for (k, (b, p0)) in batch.iter().zip(&pts).enumerate() {
-                let one = transition(&v, p0, alpha, sigma, dt);
-                let scale = [one[0], 1.0, 1.0, one[3], 1.0, 1.0];
+        for widen in [1.0, 100.0] {
+            let p = est.filter().p * widen;
+            let l = (p * 12.0).cholesky().expect("positive definite").l();
+            let mut pts = vec![x];
+            for sign in [1.0, -1.0] {
                 for i in 0..12 {
-                    let tol = if i < 6 { 4e-15 * scale[i] } else { 0.0 };
-                    assert!(
-                        (b[i] - one[i]).abs() <= tol,
-                        "dt {dt}, point {k}, state {i}: {} vs {}",
-                        b[i],
-                        one[i]
-                    );
+                    pts.push(x + l.column(i) * sign);
+                }
+            }
+            let (alpha, sigma) = (0.3, -0.6f64);
+            for dt in [0.1, 20.0] {
+                let mut batch = pts.clone();
+                let held = FlowInput::new(alpha, sigma);
+                transition_sigma_points(&v, &mut batch, held, held, dt);
+                for (k, (b, p0)) in batch.iter().zip(&pts).enumerate() {
+                    let one = transition(&v, p0, alpha, sigma, dt);
+                    let scale = [one[0], 1.0, 1.0, one[3], 1.0, 1.0];
+                    for i in 0..12 {
+                        let tol = if i < 6 { 4e-15 * scale[i] } else { 0.0 };
+                        assert!(
+                            (b[i] - one[i]).abs() <= tol,
+                            "dt {dt}, point {k}, state {i}: {} vs {}",
+                            b[i],
+                            one[i]
+                        );
+                    }
                 }
             }
         }

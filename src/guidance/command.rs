@@ -15,8 +15,8 @@
 //! from it; when the tracking error exceeds a leash the command model is re-seeded from the
 //! measured attitude, and the event is counted.
 
-use crate::dynamics::attitude::{attitude_rhs, body_rates_for_angle_rates};
-use crate::vehicle::{CoeffFactors, Vehicle};
+use crate::dynamics::attitude::FlowDrive;
+use crate::vehicle::Vehicle;
 
 /// Flow-angle and body-rate commands for the attitude controller at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,21 +52,10 @@ impl CommandModel {
         }
     }
 
-    fn rhs(
-        vehicle: &Vehicle,
-        eta: &CoeffFactors,
-        pm: &[f64; 6],
-        att: &[f64; 6],
-        m: &[f64; 3],
-    ) -> [f64; 6] {
-        let (l, _) = vehicle.lift_drag(pm[0], pm[3], att[0], eta);
-        let g = vehicle.earth.gravity(pm[0]);
-        attitude_rhs(vehicle, att, pm[4], pm[3], g, l, m)
-    }
-
-    /// The command at the current state, along the navigation point-mass state `pm`.
-    pub fn command(&self, vehicle: &Vehicle, eta: &CoeffFactors, pm: &[f64; 6]) -> AttitudeCommand {
-        let d = Self::rhs(vehicle, eta, pm, &self.state, &self.moment_n_m);
+    /// The command at the current state, along the navigation state and estimated lift of
+    /// `drive`.
+    pub fn command(&self, vehicle: &Vehicle, drive: &FlowDrive) -> AttitudeCommand {
+        let d = drive.attitude_rhs(vehicle, &self.state, &self.moment_n_m);
         let s = self.state;
         AttitudeCommand {
             angles_rad: [s[0], s[1], s[2]],
@@ -76,15 +65,14 @@ impl CommandModel {
         }
     }
 
-    /// Advance by `dt_s` with the point-mass state held: one Heun step whose first stage is
+    /// Advance by `dt_s` with the point-mass state (`drive`) held: one Heun step whose first stage is
     /// `cmd` (the command just issued at the current state), so a control period costs one new
     /// evaluation of eq. 2. The command moves on the guidance's slow time scale (body
     /// accelerations ≤ 0.4–2 °/s²), where Heun's error over 20 ms is below 1e-9 rad.
     pub fn advance(
         &mut self,
         vehicle: &Vehicle,
-        eta: &CoeffFactors,
-        pm: &[f64; 6],
+        drive: &FlowDrive,
         cmd: &AttitudeCommand,
         dt_s: f64,
     ) {
@@ -99,7 +87,7 @@ impl CommandModel {
             cmd.body_accel_rad_s2[2],
         ];
         let pred: [f64; 6] = std::array::from_fn(|i| x[i] + dt_s * k1[i]);
-        let k2 = Self::rhs(vehicle, eta, pm, &pred, &m);
+        let k2 = drive.attitude_rhs(vehicle, &pred, &m);
         self.state = std::array::from_fn(|i| x[i] + 0.5 * dt_s * (k1[i] + k2[i]));
     }
 
@@ -114,13 +102,12 @@ impl CommandModel {
     pub fn limit(
         &mut self,
         vehicle: &Vehicle,
-        eta: &CoeffFactors,
-        pm: &[f64; 6],
+        drive: &FlowDrive,
         lo: &[f64; 3],
         hi: &[f64; 3],
         brake_rad_s2: &[f64; 3],
     ) -> bool {
-        let d = Self::rhs(vehicle, eta, pm, &self.state, &self.moment_n_m);
+        let d = drive.attitude_rhs(vehicle, &self.state, &self.moment_n_m);
         let mut rates = [d[0], d[1], d[2]];
         let mut clamped = false;
         let mut acted = false;
@@ -140,7 +127,7 @@ impl CommandModel {
         }
         if clamped || acted {
             let s = self.state;
-            let w = body_rates_for_angle_rates(vehicle, eta, pm, [s[0], s[1], s[2]], rates);
+            let w = drive.body_rates_for_angle_rates(vehicle, [s[0], s[1], s[2]], rates);
             self.state[3..6].copy_from_slice(&w);
         }
         clamped
@@ -161,10 +148,16 @@ impl CommandModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vehicle::CoeffFactors;
 
     /// A point-mass state of the first minutes of the mission: 58 km, 6300 m/s, level.
     fn pm(v: &Vehicle) -> [f64; 6] {
         [v.earth.radius_m + 58_000.0, 0.0, 0.0, 6300.0, 0.0, 0.5]
+    }
+
+    /// Eq. 2's terms along [`pm`] with nominal factors.
+    fn drive(v: &Vehicle) -> FlowDrive {
+        FlowDrive::new(v, &CoeffFactors::NOMINAL, &pm(v))
     }
 
     /// The command box (α, β, σ within −4…34°, ±4°, ±88°, rad) and the braking decelerations
@@ -183,15 +176,13 @@ mod tests {
 
     /// A command at `angles` moving at the flow-angle `rates` (eq. 2), rad and rad/s.
     fn moving(v: &Vehicle, angles: [f64; 3], rates: [f64; 3]) -> CommandModel {
-        let eta = CoeffFactors::NOMINAL;
-        let w = body_rates_for_angle_rates(v, &eta, &pm(v), angles, rates);
+        let w = drive(v).body_rates_for_angle_rates(v, angles, rates);
         CommandModel::new([angles[0], angles[1], angles[2], w[0], w[1], w[2]])
     }
 
     #[test]
     fn a_command_approaching_a_limit_can_stop_there() {
         let v = Vehicle::default();
-        let eta = CoeffFactors::NOMINAL;
         let d = f64::to_radians;
         let (lo, hi, brake) = box_and_brake(&v);
         assert!(
@@ -202,8 +193,8 @@ mod tests {
         // 0.5° below the AOA ceiling at 2.2°/s: at 0.6°/s² it stops in 0.77° only if it
         // slows to √(2·0.6·0.5) = 0.77°/s first.
         let mut c = moving(&v, [d(33.5), 0.0, d(-40.0)], [d(2.2), 0.0, d(-1.0)]);
-        assert!(!c.limit(&v, &eta, &pm(&v), &lo, &hi, &brake));
-        let r = c.command(&v, &eta, &pm(&v)).angle_rates_rad_s;
+        assert!(!c.limit(&v, &drive(&v), &lo, &hi, &brake));
+        let r = c.command(&v, &drive(&v)).angle_rates_rad_s;
         let stop = (2.0 * brake[0] * d(0.5)).sqrt();
         assert!(
             (r[0] - stop).abs() < 1e-9,
@@ -220,12 +211,12 @@ mod tests {
         // Far from every limit nothing changes.
         let free = moving(&v, [d(20.0), 0.0, d(-40.0)], [d(2.2), 0.0, d(-1.0)]);
         let mut c = free;
-        assert!(!c.limit(&v, &eta, &pm(&v), &lo, &hi, &brake));
+        assert!(!c.limit(&v, &drive(&v), &lo, &hi, &brake));
         assert_eq!(c.state, free.state);
         // Past the ceiling: put back on it, the outward rate removed.
         let mut c = moving(&v, [d(34.2), 0.0, d(-40.0)], [d(0.5), 0.0, 0.0]);
-        assert!(c.limit(&v, &eta, &pm(&v), &lo, &hi, &brake));
-        let r = c.command(&v, &eta, &pm(&v)).angle_rates_rad_s;
+        assert!(c.limit(&v, &drive(&v), &lo, &hi, &brake));
+        let r = c.command(&v, &drive(&v)).angle_rates_rad_s;
         assert!(
             (c.state[0] - hi[0]).abs() < 1e-15 && r[0].abs() < 1e-9,
             "{}",
@@ -240,7 +231,6 @@ mod tests {
     #[test]
     fn a_braked_command_arrives_at_the_ceiling_slowly() {
         let v = Vehicle::default();
-        let eta = CoeffFactors::NOMINAL;
         let d = f64::to_radians;
         let (lo, hi, brake) = box_and_brake(&v);
         assert!(
@@ -251,17 +241,17 @@ mod tests {
         let mut c = moving(&v, [d(28.0), 0.0, d(-40.0)], [d(2.2), 0.0, 0.0]);
         // The guidance moment's bound in pitch, toward the ceiling.
         c.moment_n_m = [0.0, brake[0] * v.inertia_kg_m2()[1], 0.0];
-        let p = pm(&v);
+        let p = drive(&v);
         let mut near_rate: f64 = 0.0;
         for _ in 0..1500 {
-            c.limit(&v, &eta, &p, &lo, &hi, &brake);
-            let cmd = c.command(&v, &eta, &p);
+            c.limit(&v, &p, &lo, &hi, &brake);
+            let cmd = c.command(&v, &p);
             if hi[0] - c.state[0] < d(0.1) {
                 near_rate = near_rate.max(cmd.angle_rates_rad_s[0]);
             }
-            c.advance(&v, &eta, &p, &cmd, 0.02);
+            c.advance(&v, &p, &cmd, 0.02);
         }
-        c.limit(&v, &eta, &p, &lo, &hi, &brake);
+        c.limit(&v, &p, &lo, &hi, &brake);
         assert!(
             near_rate <= d(0.35),
             "arrives at {:.3}°/s",

@@ -7,7 +7,7 @@
 //! digits to the spread.
 
 use super::riccati::{RiccatiError, solve_care};
-use crate::dynamics::six_dof_jacobian;
+use crate::dynamics::six_dof_linearization;
 use crate::trajectory::Solution;
 use crate::vehicle::{CoeffFactors, Vehicle};
 use nalgebra::{DMatrix, SMatrix};
@@ -90,16 +90,16 @@ impl LqrWeights {
         ]
     }
 
-    /// The linearization (eqs. 21–22) at (x, u, η) in Bryson-scaled variables
-    /// x̃ = ΔX / ΔX_max, ũ = ΔU / ΔU_max, where Q = R = I.
+    /// The linearization (eqs. 21–22) at (x, η) in Bryson-scaled variables
+    /// x̃ = ΔX / ΔX_max, ũ = ΔU / ΔU_max, where Q = R = I. It does not depend on the moments:
+    /// they enter eq. 22 linearly, through Euler's equations only.
     pub fn scaled_system(
         &self,
         vehicle: &Vehicle,
         eta: &CoeffFactors,
         x: &[f64; 12],
-        u: &[f64; 3],
     ) -> (SMatrix<f64, 12, 12>, SMatrix<f64, 12, 3>) {
-        let (_, a, b) = six_dof_jacobian(vehicle, x, u, eta);
+        let (a, b) = six_dof_linearization(vehicle, x, eta);
         let dx = self.state_max(vehicle.earth.radius_m);
         let du = self.moment_n_m;
         (
@@ -177,15 +177,15 @@ pub enum GainKind {
     Shifted,
 }
 
-/// The LQR gain K (3×12, ΔU = −K ΔX) of eq. 25 for the model frozen at (x, u, η).
+/// The LQR gain K (3×12, ΔU = −K ΔX) of eq. 25 for the model frozen at (x, η) (at any
+/// moments: see [`LqrWeights::scaled_system`]).
 pub fn lqr_gain(
     vehicle: &Vehicle,
     eta: &CoeffFactors,
     x: &[f64; 12],
-    u: &[f64; 3],
     weights: &LqrWeights,
 ) -> Result<(SMatrix<f64, 3, 12>, GainKind), RiccatiError> {
-    let (a, b) = weights.scaled_system(vehicle, eta, x, u);
+    let (a, b) = weights.scaled_system(vehicle, eta, x);
     let a_s = DMatrix::from_column_slice(12, 12, a.as_slice());
     let b_s = DMatrix::from_column_slice(12, 3, b.as_slice());
     let q = DMatrix::<f64>::identity(12, 12);
@@ -250,13 +250,7 @@ impl GainSchedule {
             return Ok(g);
         }
         let t = self.knots_s[k];
-        let (g, kind) = lqr_gain(
-            vehicle,
-            eta,
-            &reference.state_at(t),
-            &reference.control_at(t),
-            &self.weights,
-        )?;
+        let (g, kind) = lqr_gain(vehicle, eta, &reference.state_at(t), &self.weights)?;
         self.solved += 1;
         if kind == GainKind::Shifted {
             self.shifted += 1;
@@ -360,14 +354,7 @@ impl GainTable {
         let h = (tf - t0) / n as f64;
         let dx = weights.state_max(vehicle.earth.radius_m);
         let dxf = terminal.state_max(vehicle.earth.radius_m);
-        let scaled = |t: f64| {
-            weights.scaled_system(
-                vehicle,
-                eta,
-                &reference.state_at(t),
-                &reference.control_at(t),
-            )
-        };
+        let scaled = |t: f64| weights.scaled_system(vehicle, eta, &reference.state_at(t));
         let p_final = SMatrix::<f64, 12, 12>::from_fn(|i, j| {
             if i == j {
                 (dx[i] / dxf[i]).powi(2)
@@ -416,16 +403,10 @@ where
     let h = (tf - t0) / n as f64;
     // dP/dτ with τ = t_f − t. P stays symmetric (it starts so, and every stage's increment
     // is exactly symmetric), so AᵀP = (PA)ᵀ: one N×N×N product instead of two, the bulk of
-    // a gain table's cost.
-    let rhs = |p: &SMatrix<f64, N, N>, a: &SMatrix<f64, N, N>, b: &SMatrix<f64, N, M>| {
-        let pb = p * b;
-        let pa = p * a;
-        let mut d = pa + pa.transpose() - pb * pb.transpose();
-        for i in 0..N {
-            d[(i, i)] += 1.0;
-        }
-        d
-    };
+    // a gain table's cost. The products skip A's and B's zeros: eq. 22's A is more than half
+    // zeros (θ appears on no right-hand side, Euler's equations see the body rates only) and B
+    // has one entry a column, and a zero's product adds nothing to the sums.
+    let rhs = riccati_rate::<N, M>;
     let mut p = (p_final + p_final.transpose()) * 0.5;
     let (mut a1, mut b1) = scaled(tf);
     let mut out = Vec::with_capacity(n + 1);
@@ -451,6 +432,52 @@ where
     }
     out.reverse();
     Ok(out)
+}
+
+/// dP/dτ = AᵀP + PA − PBBᵀP + I of the scaled Riccati equation (eq. 26 with Q = R = I), for
+/// a symmetric P: AᵀP = (PA)ᵀ, and the result is formed exactly symmetric.
+fn riccati_rate<const N: usize, const M: usize>(
+    p: &SMatrix<f64, N, N>,
+    a: &SMatrix<f64, N, N>,
+    b: &SMatrix<f64, N, M>,
+) -> SMatrix<f64, N, N> {
+    let pa = times_nonzeros(p, a);
+    let pb = times_nonzeros(p, b);
+    let mut d = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        for i in j..N {
+            let mut v = pa[(i, j)] + pa[(j, i)];
+            for m in 0..M {
+                v -= pb[(i, m)] * pb[(j, m)];
+            }
+            d[(i, j)] = v;
+            d[(j, i)] = v;
+        }
+        d[(j, j)] += 1.0;
+    }
+    d
+}
+
+/// P·X by the columns of P that X's nonzero entries pick: column j of the product is
+/// Σ_k X[k, j]·P[:, k] over X[k, j] ≠ 0. Equal to the dense product but for the order of the
+/// sums (rounding); the zeros' products, which add nothing, are not formed.
+fn times_nonzeros<const N: usize, const C: usize>(
+    p: &SMatrix<f64, N, N>,
+    x: &SMatrix<f64, N, C>,
+) -> SMatrix<f64, N, C> {
+    let mut out = SMatrix::<f64, N, C>::zeros();
+    let ps = p.as_slice();
+    for (j, col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
+        for (k, pk) in ps.chunks_exact(N).enumerate() {
+            let v = x[(k, j)];
+            if v != 0.0 {
+                for (o, pi) in col.iter_mut().zip(pk) {
+                    *o += v * pi;
+                }
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -18,6 +18,7 @@ use super::outcome::{
 use super::replanning::policy::{Pending, ReplanPolicy};
 use super::replanning::target_miss_m;
 use crate::control::{SlidingModeController, deflection_commands};
+use crate::dynamics::attitude::FlowDrive;
 use crate::dynamics::{SecondOrderActuator, SixDofTerms, idx, rk4_step};
 use crate::estimation::CoefficientEstimator;
 use crate::estimation::coefficients::FlowInput;
@@ -352,25 +353,18 @@ impl<'a> Loop<'a> {
         let (lo, hi) = lim.with_guard(f.guard.bounds(), ceiling);
         let q_hat = dynamic_pressure_pa(&self.v, est.nav[idx::R], est.nav[idx::V]);
         let brake = lim.brake_at(&v, q_hat);
-        f.cmd_model
-            .limit(&v, &est.eta_g, &est.nav, &lo, &hi, &brake);
-        let cmd = f.cmd_model.command(&v, &est.eta_g, &est.nav);
-        let m_c = self.smc.moments(
-            &v,
-            &est.eta_g,
-            &est.nav,
-            &f.att_meas,
-            &cmd,
-            v.moment_authority_n_m(q_hat),
-        );
+        let drive = FlowDrive::new(&v, &est.eta_g, &est.nav);
+        f.cmd_model.limit(&v, &drive, &lo, &hi, &brake);
+        let cmd = f.cmd_model.command(&v, &drive);
+        let m_c = self
+            .smc
+            .moments(&v, &drive, &f.att_meas, &cmd, v.moment_authority_n_m(q_hat));
         let delta_c = deflection_commands(&v, q_hat, &m_c);
         let h = self.dt.min(tf - f.t);
         let eff = self.effectiveness(f.t);
         f.x = self.step_truth(&f.x, &delta_c, eff, h);
-        f.cmd_model.advance(&v, &est.eta_g, &est.nav, &cmd, h);
-        if f.cmd_model
-            .limit(&v, &est.eta_g, &est.nav, &lo, &hi, &brake)
-        {
+        f.cmd_model.advance(&v, &drive, &cmd, h);
+        if f.cmd_model.limit(&v, &drive, &lo, &hi, &brake) {
             f.out.command_limited_s += h;
         }
         let c = &f.cmd_model.state;
