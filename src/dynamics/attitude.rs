@@ -38,7 +38,7 @@ pub fn attitude_rhs<T: Real>(
 
 /// The sines and cosines of the flow angles (α, β, σ), computed once for eq. 2 and eq. 1
 /// (which needs σ's) and carried to nearby states by [`FlowAngleTrig::shifted`].
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlowAngleTrig<T> {
     /// (sin α, cos α).
     pub alpha: (T, T),
@@ -117,9 +117,16 @@ pub fn attitude_rhs_with_trig<T: Real>(
 /// ω-dependent part of eq. 2 (the paper's eq. 27) inverted (eq. 30). The velocity-related
 /// terms of eq. 2 are the caller's to subtract first.
 pub fn body_rates_for_flow_rates(alpha: f64, beta: f64, rates: [f64; 3]) -> [f64; 3] {
+    body_rates_for_flow_rates_with_trig(alpha.sin_cos(), beta.sin_cos(), rates)
+}
+
+/// [`body_rates_for_flow_rates`] with (sin α, cos α) and (sin β, cos β) given.
+fn body_rates_for_flow_rates_with_trig(
+    (sa, ca): (f64, f64),
+    (sb, cb): (f64, f64),
+    rates: [f64; 3],
+) -> [f64; 3] {
     let [da, db, ds] = rates;
-    let (sa, ca) = alpha.sin_cos();
-    let (sb, cb) = beta.sin_cos();
     // Stability-axis roll rate p = ω_x cos α + ω_z sin α and q = ω_x sin α − ω_z cos α.
     let p = ds * cb;
     let q = db;
@@ -182,10 +189,23 @@ impl FlowDrive {
         att: &[f64; 6],
         moments_n_m: &[f64; 3],
     ) -> [f64; 6] {
+        let trig = FlowAngleTrig::new(att[0], att[1], att[2]);
+        self.attitude_rhs_with_trig(vehicle, att, &trig, moments_n_m)
+    }
+
+    /// [`FlowDrive::attitude_rhs`] with the flow angles' sines and cosines `trig` given.
+    #[inline]
+    pub fn attitude_rhs_with_trig(
+        &self,
+        vehicle: &Vehicle,
+        att: &[f64; 6],
+        trig: &FlowAngleTrig<f64>,
+        moments_n_m: &[f64; 3],
+    ) -> [f64; 6] {
         attitude_rhs_with_trig(
             vehicle,
             att,
-            &FlowAngleTrig::new(att[0], att[1], att[2]),
+            trig,
             self.sin_cos_gamma,
             self.aero.v_mps,
             self.g_mps2,
@@ -202,8 +222,13 @@ impl FlowDrive {
         rates: [f64; 3],
     ) -> [f64; 3] {
         let [alpha, beta, sigma] = angles;
+        let trig = FlowAngleTrig::new(alpha, beta, sigma);
         let still = [alpha, beta, sigma, 0.0, 0.0, 0.0];
-        let f = self.attitude_rhs(vehicle, &still, &[0.0; 3]);
-        body_rates_for_flow_rates(alpha, beta, std::array::from_fn(|i| rates[i] - f[i]))
+        let f = self.attitude_rhs_with_trig(vehicle, &still, &trig, &[0.0; 3]);
+        body_rates_for_flow_rates_with_trig(
+            trig.alpha,
+            trig.beta,
+            std::array::from_fn(|i| rates[i] - f[i]),
+        )
     }
 }

@@ -15,7 +15,7 @@
 //! from it; when the tracking error exceeds a leash the command model is re-seeded from the
 //! measured attitude, and the event is counted.
 
-use crate::dynamics::attitude::FlowDrive;
+use crate::dynamics::attitude::{FlowAngleTrig, FlowDrive};
 use crate::vehicle::Vehicle;
 
 /// Flow-angle and body-rate commands for the attitude controller at one instant.
@@ -40,6 +40,10 @@ pub struct CommandModel {
     pub moment_n_m: [f64; 3],
     /// Times the model was re-seeded from the measured attitude.
     pub reseeds: usize,
+    /// The flow angles of the last evaluation of eq. 2 with their sines and cosines: a
+    /// control period evaluates the command's own state twice (the limit before the command,
+    /// the command), and the next period's limit starts from this one's last state.
+    trig: ([f64; 3], FlowAngleTrig<f64>),
 }
 
 impl CommandModel {
@@ -49,13 +53,34 @@ impl CommandModel {
             state: att,
             moment_n_m: [0.0; 3],
             reseeds: 0,
+            trig: (
+                [att[0], att[1], att[2]],
+                FlowAngleTrig::new(att[0], att[1], att[2]),
+            ),
         }
+    }
+
+    /// Eq. 2 at the attitude `att` under the moments `m`, the flow angles' sines and cosines
+    /// those of the last evaluation when its angles are these.
+    fn rhs(
+        &mut self,
+        vehicle: &Vehicle,
+        drive: &FlowDrive,
+        att: &[f64; 6],
+        m: &[f64; 3],
+    ) -> [f64; 6] {
+        let angles = [att[0], att[1], att[2]];
+        if self.trig.0 != angles {
+            self.trig = (angles, FlowAngleTrig::new(att[0], att[1], att[2]));
+        }
+        drive.attitude_rhs_with_trig(vehicle, att, &self.trig.1, m)
     }
 
     /// The command at the current state, along the navigation state and estimated lift of
     /// `drive`.
-    pub fn command(&self, vehicle: &Vehicle, drive: &FlowDrive) -> AttitudeCommand {
-        let d = drive.attitude_rhs(vehicle, &self.state, &self.moment_n_m);
+    pub fn command(&mut self, vehicle: &Vehicle, drive: &FlowDrive) -> AttitudeCommand {
+        let (state, m) = (self.state, self.moment_n_m);
+        let d = self.rhs(vehicle, drive, &state, &m);
         let s = self.state;
         AttitudeCommand {
             angles_rad: [s[0], s[1], s[2]],
@@ -87,7 +112,7 @@ impl CommandModel {
             cmd.body_accel_rad_s2[2],
         ];
         let pred: [f64; 6] = std::array::from_fn(|i| x[i] + dt_s * k1[i]);
-        let k2 = drive.attitude_rhs(vehicle, &pred, &m);
+        let k2 = self.rhs(vehicle, drive, &pred, &m);
         self.state = std::array::from_fn(|i| x[i] + 0.5 * dt_s * (k1[i] + k2[i]));
     }
 
@@ -107,7 +132,8 @@ impl CommandModel {
         hi: &[f64; 3],
         brake_rad_s2: &[f64; 3],
     ) -> bool {
-        let d = drive.attitude_rhs(vehicle, &self.state, &self.moment_n_m);
+        let (state, m) = (self.state, self.moment_n_m);
+        let d = self.rhs(vehicle, drive, &state, &m);
         let mut rates = [d[0], d[1], d[2]];
         let mut clamped = false;
         let mut acted = false;

@@ -37,8 +37,7 @@ impl Pattern {
 
     /// Compress into an `m × n` CSC matrix (zeros) and the slot → value-index map.
     pub fn compress(&self, m: usize, n: usize) -> (CscMatrix<f64>, Vec<usize>) {
-        let mut order: Vec<usize> = (0..self.rows.len()).collect();
-        order.sort_unstable_by_key(|&k| (self.cols[k], self.rows[k]));
+        let order = self.column_major_order(n);
         let mut colptr = vec![0usize; n + 1];
         let mut rowval = Vec::with_capacity(order.len());
         let mut map = vec![0usize; order.len()];
@@ -58,6 +57,35 @@ impl Pattern {
         }
         let nnz = rowval.len();
         (CscMatrix::new(m, n, colptr, rowval, vec![0.0; nnz]), map)
+    }
+
+    /// The slots in column-major order (by column, then by row): bucketed by column, each
+    /// column's few slots then sorted by row. A comparison sort of all the slots by the pair
+    /// took three times the instructions on a replan's subproblem patterns (callgrind, 1.5e7
+    /// against 4.7e6 for the four of a replan).
+    fn column_major_order(&self, n: usize) -> Vec<usize> {
+        let mut start = vec![0usize; n + 1];
+        for &c in &self.cols {
+            if c < n {
+                start[c + 1] += 1;
+            }
+        }
+        for c in 0..n {
+            start[c + 1] += start[c];
+        }
+        // A slot outside the n columns goes last, for `compress` to refuse.
+        let mut order = vec![usize::MAX; self.cols.len()];
+        let mut next = start.clone();
+        let mut outside = start[n];
+        for (k, &c) in self.cols.iter().enumerate() {
+            let at = if c < n { &mut next[c] } else { &mut outside };
+            order[*at] = k;
+            *at += 1;
+        }
+        for c in 0..n {
+            order[start[c]..start[c + 1]].sort_unstable_by_key(|&k| self.rows[k]);
+        }
+        order
     }
 }
 
@@ -136,6 +164,28 @@ mod tests {
         let mut out = vec![10.0, 20.0];
         csc_mul_sub(&colptr, &rowval, &values, &[1.0, 0.0, 4.0], &mut out);
         assert_eq!(out, vec![10.0 - 1.0 - 8.0, 20.0]);
+    }
+
+    /// The bucketed order is a permutation of the slots in (column, row) order, as a
+    /// comparison sort of the pairs gives it, on a pattern with repeated entries.
+    #[test]
+    fn slots_come_in_column_major_order() {
+        let mut p = Pattern::default();
+        let mut seed = 11u64;
+        for _ in 0..2000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            p.add(((seed >> 33) % 97) as usize, ((seed >> 17) % 53) as usize);
+        }
+        let order = p.column_major_order(53);
+        let mut seen = vec![false; p.len()];
+        order.iter().for_each(|&k| seen[k] = true);
+        assert!(seen.iter().all(|&s| s));
+        let keys: Vec<(usize, usize)> = order.iter().map(|&k| (p.cols[k], p.rows[k])).collect();
+        let mut sorted = keys.clone();
+        sorted.sort();
+        assert_eq!(keys, sorted);
     }
 
     #[test]

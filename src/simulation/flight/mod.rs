@@ -280,6 +280,7 @@ impl<'a> Loop<'a> {
             filter_inputs: FlowInput::new(att_meas[0], att_meas[2]),
             att_meas,
             cmd_model: CommandModel::new(std::array::from_fn(|i| x[idx::ALPHA + i])),
+            drive: DriveCache::default(),
             m_g: [0.0; 3],
             guard: PathGuard::new(cfg.guidance.path_guard),
             active: Active {
@@ -353,7 +354,7 @@ impl<'a> Loop<'a> {
         let (lo, hi) = lim.with_guard(f.guard.bounds(), ceiling);
         let q_hat = dynamic_pressure_pa(&self.v, est.nav[idx::R], est.nav[idx::V]);
         let brake = lim.brake_at(&v, q_hat);
-        let drive = FlowDrive::new(&v, &est.eta_g, &est.nav);
+        let drive = f.drive.along(&v, est);
         f.cmd_model.limit(&v, &drive, &lo, &hi, &brake);
         let cmd = f.cmd_model.command(&v, &drive);
         let m_c = self
@@ -491,6 +492,8 @@ struct FlightState {
     att_meas: [f64; 6],
     /// The guidance's command model (expected flow angles and rates).
     cmd_model: CommandModel,
+    /// Eq. 2's navigation terms for the command model and the attitude controller.
+    drive: DriveCache,
     /// The guidance moment, held between guidance ticks, N·m.
     m_g: [f64; 3],
     /// The path guard, its bounds held between guidance ticks.
@@ -535,6 +538,25 @@ impl Estimates {
             } else {
                 CoeffFactors::NOMINAL
             },
+        }
+    }
+}
+
+/// Eq. 2's navigation terms ([`FlowDrive`]) with the estimates they were computed from: the
+/// estimates change at the filter rate only, a fifth of the control periods.
+#[derive(Default)]
+struct DriveCache(Option<([f64; 6], CoeffFactors, FlowDrive)>);
+
+impl DriveCache {
+    /// The terms along the estimates `est`, computed again only when they changed.
+    fn along(&mut self, v: &Vehicle, est: &Estimates) -> FlowDrive {
+        match &self.0 {
+            Some((nav, eta, d)) if *nav == est.nav && *eta == est.eta_g => *d,
+            _ => {
+                let d = FlowDrive::new(v, &est.eta_g, &est.nav);
+                self.0 = Some((est.nav, est.eta_g, d));
+                d
+            }
         }
     }
 }
