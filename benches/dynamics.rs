@@ -1,8 +1,9 @@
-//! Cost of the 12-state 6-DOF model: one RK4 step, and one exact Jacobian (eq. 22).
+//! Cost of the 12-state 6-DOF model: one RK4 step, and one exact Jacobian (eq. 22) by dual
+//! numbers and by hand.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::SVector;
-use reentry::dynamics::{rk4_step, six_dof_jacobian, six_dof_rhs};
+use reentry::dynamics::{rk4_step, six_dof_jacobian, six_dof_linearization, six_dof_rhs};
 use reentry::vehicle::{CoeffFactors, Vehicle};
 use std::hint::black_box;
 
@@ -40,6 +41,10 @@ fn bench(c: &mut Criterion) {
     let xa: [f64; 12] = x.into();
     c.bench_function("six_dof_jacobian", |b| {
         b.iter(|| six_dof_jacobian(&veh, black_box(&xa), black_box(&u), &eta))
+    });
+    // The same A and B by hand, as the LQR's gain tables take them.
+    c.bench_function("six_dof_linearization", |b| {
+        b.iter(|| six_dof_linearization(&veh, black_box(&xa), &eta))
     });
 }
 

@@ -113,10 +113,11 @@ pub fn six_dof_jacobian(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn sample_state() -> ([f64; 12], [f64; 3]) {
+    /// A mid-glide state (45 km, 5.2 km/s) with small flow angles and rates, and moments.
+    pub(crate) fn sample_state() -> ([f64; 12], [f64; 3]) {
         (
             [
                 6_378_137.0 + 45_000.0,
