@@ -23,15 +23,16 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         let group = self.kkt_groups(a);
         let adjacency = kkt_adjacency(a, p);
         let mut order = Vec::with_capacity(n + m);
+        let mut shapes = Shapes::default();
         for k in 0..self.n_seg {
             let members: Vec<usize> = (0..n + m).filter(|&v| group[v] == k).collect();
-            order.extend(amd_within(&members, &adjacency));
+            order.extend(shapes.amd_within(&members, &adjacency));
         }
         let vt = self.vt();
         let separators: Vec<usize> = (0..n + m)
             .filter(|&v| group[v] == SEPARATOR && v != vt)
             .collect();
-        order.extend(amd_within(&separators, &adjacency));
+        order.extend(shapes.amd_within(&separators, &adjacency));
         order.push(vt);
         order
     }
@@ -103,8 +104,35 @@ fn kkt_adjacency(a: &CscMatrix<f64>, p: &CscMatrix<f64>) -> Vec<Vec<usize>> {
     adj
 }
 
-/// `members` in the AMD order of the graph they induce.
-fn amd_within(members: &[usize], adjacency: &[Vec<usize>]) -> Vec<usize> {
+/// The AMD orders of the induced graphs met so far. The segments of a uniform mesh induce the
+/// same graph in their local numbering (the same nodes, variables and rows, shifted), and AMD
+/// is deterministic, so a segment shaped like an earlier one takes its order without a second
+/// run: the same elimination order, for a fraction of the cost (most of a stage's set-up).
+#[derive(Default)]
+struct Shapes(Vec<(Graph, Vec<usize>)>);
+
+/// An induced graph in compressed columns over local indices (`colptr`, `rowval`, with the
+/// diagonal).
+type Graph = (Vec<usize>, Vec<usize>);
+
+impl Shapes {
+    /// `members` in the AMD order of the graph they induce.
+    fn amd_within(&mut self, members: &[usize], adjacency: &[Vec<usize>]) -> Vec<usize> {
+        let graph = induced_graph(members, adjacency);
+        let local = match self.0.iter().find(|(g, _)| *g == graph) {
+            Some((_, perm)) => perm.clone(),
+            None => {
+                let perm = amd_local(members.len(), &graph);
+                self.0.push((graph, perm.clone()));
+                perm
+            }
+        };
+        local.into_iter().map(|i| members[i]).collect()
+    }
+}
+
+/// The graph `members` induce, in their local numbering.
+fn induced_graph(members: &[usize], adjacency: &[Vec<usize>]) -> Graph {
     let mut local = vec![usize::MAX; adjacency.len()];
     for (i, &v) in members.iter().enumerate() {
         local[v] = i;
@@ -131,9 +159,14 @@ fn amd_within(members: &[usize], adjacency: &[Vec<usize>]) -> Vec<usize> {
         rowval.truncate(end);
         colptr.push(rowval.len());
     }
-    match amd::order::<usize>(members.len(), &colptr, &rowval, &amd::Control::default()) {
-        Ok((perm, _, _)) => perm.into_iter().map(|i| members[i]).collect(),
+    (colptr, rowval)
+}
+
+/// The AMD order of the local graph on `n` vertices.
+fn amd_local(n: usize, (colptr, rowval): &Graph) -> Vec<usize> {
+    match amd::order::<usize>(n, colptr, rowval, &amd::Control::default()) {
+        Ok((perm, _, _)) => perm,
         // AMD refuses only malformed input; the natural order is still a valid one.
-        Err(_) => members.to_vec(),
+        Err(_) => (0..n).collect(),
     }
 }
