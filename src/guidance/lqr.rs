@@ -406,22 +406,17 @@ where
     // a gain table's cost. The products skip A's and B's zeros: eq. 22's A is more than half
     // zeros (θ appears on no right-hand side, Euler's equations see the body rates only) and B
     // has one entry a column, and a zero's product adds nothing to the sums.
-    let rhs = riccati_rate::<N, M>;
     let mut p = (p_final + p_final.transpose()) * 0.5;
     let (mut a1, mut b1) = scaled(tf);
     let mut out = Vec::with_capacity(n + 1);
     out.push(gain(&p, &b1));
+    let mut work = RiccatiStep::default();
     for k in (0..n).rev() {
         let t_hi = t0 + h * (k + 1) as f64;
         let (am, bm) = scaled(t_hi - 0.5 * h);
         let (a0, b0) = scaled(t_hi - h);
-        let k1 = rhs(&p, &a1, &b1);
-        let k2 = rhs(&(p + k1 * (0.5 * h)), &am, &bm);
-        let k3 = rhs(&(p + k2 * (0.5 * h)), &am, &bm);
-        let k4 = rhs(&(p + k3 * h), &a0, &b0);
-        p += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-        p = (p + p.transpose()) * 0.5;
-        if !p.iter().all(|v| v.is_finite()) {
+        work.advance(&mut p, [(&a1, &b1), (&am, &bm), (&a0, &b0)], h);
+        if !p.as_slice().iter().all(|v| v.is_finite()) {
             return Err(RiccatiError::NotStabilizable(format!(
                 "the Riccati differential equation diverged at t = {:.1} s",
                 t_hi - h
@@ -434,16 +429,88 @@ where
     Ok(out)
 }
 
-/// dP/dτ = AᵀP + PA − PBBᵀP + I of the scaled Riccati equation (eq. 26 with Q = R = I), for
-/// a symmetric P: AᵀP = (PA)ᵀ, and the result is formed exactly symmetric.
+/// One classical RK4 step of the scaled Riccati equation, its stages' matrices kept from step
+/// to step: the stages' products write into them in place instead of moving 12×12 matrices
+/// by value (a tenth of a gain table's instructions were copies).
+struct RiccatiStep<const N: usize, const M: usize> {
+    pa: SMatrix<f64, N, N>,
+    pb: SMatrix<f64, N, M>,
+    stage: SMatrix<f64, N, N>,
+    k: [SMatrix<f64, N, N>; 4],
+}
+
+impl<const N: usize, const M: usize> Default for RiccatiStep<N, M> {
+    fn default() -> Self {
+        Self {
+            pa: SMatrix::zeros(),
+            pb: SMatrix::zeros(),
+            stage: SMatrix::zeros(),
+            k: [SMatrix::zeros(); 4],
+        }
+    }
+}
+
+/// A linearization (A, B) of eq. 22 in scaled variables.
+type Scaled<'a, const N: usize, const M: usize> = (&'a SMatrix<f64, N, N>, &'a SMatrix<f64, N, M>);
+
+impl<const N: usize, const M: usize> RiccatiStep<N, M> {
+    /// P after a step of `h` in τ, with (A, B) at the step's start, middle and end; P comes
+    /// out exactly symmetric.
+    fn advance(&mut self, p: &mut SMatrix<f64, N, N>, ab: [Scaled<'_, N, M>; 3], h: f64) {
+        let [start, middle, end] = ab;
+        let Self { pa, pb, stage, k } = self;
+        let [k1, k2, k3, k4] = k;
+        riccati_rate(p, start, pa, pb, k1);
+        stage_point(p, k1, 0.5 * h, stage);
+        riccati_rate(stage, middle, pa, pb, k2);
+        stage_point(p, k2, 0.5 * h, stage);
+        riccati_rate(stage, middle, pa, pb, k3);
+        stage_point(p, k3, h, stage);
+        riccati_rate(stage, end, pa, pb, k4);
+        let w = h / 6.0;
+        let ks = (k1.as_slice(), k2.as_slice(), k3.as_slice(), k4.as_slice());
+        for (i, v) in p.as_mut_slice().iter_mut().enumerate() {
+            *v += (ks.0[i] + (ks.1[i] + ks.2[i]) * 2.0 + ks.3[i]) * w;
+        }
+        for j in 0..N {
+            for i in j + 1..N {
+                let v = (p[(i, j)] + p[(j, i)]) * 0.5;
+                p[(i, j)] = v;
+                p[(j, i)] = v;
+            }
+        }
+    }
+}
+
+/// An RK4 stage's point `out` = P + c·k.
+fn stage_point<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    k: &SMatrix<f64, N, N>,
+    c: f64,
+    out: &mut SMatrix<f64, N, N>,
+) {
+    for ((v, p), k) in out
+        .as_mut_slice()
+        .iter_mut()
+        .zip(p.as_slice())
+        .zip(k.as_slice())
+    {
+        *v = p + k * c;
+    }
+}
+
+/// `d` = dP/dτ = AᵀP + PA − PBBᵀP + I of the scaled Riccati equation (eq. 26 with Q = R = I)
+/// for a symmetric P: AᵀP = (PA)ᵀ, and the result is formed exactly symmetric. `pa` and `pb`
+/// are its products' storage.
 fn riccati_rate<const N: usize, const M: usize>(
     p: &SMatrix<f64, N, N>,
-    a: &SMatrix<f64, N, N>,
-    b: &SMatrix<f64, N, M>,
-) -> SMatrix<f64, N, N> {
-    let pa = times_nonzeros(p, a);
-    let pb = times_nonzeros(p, b);
-    let mut d = SMatrix::<f64, N, N>::zeros();
+    (a, b): Scaled<'_, N, M>,
+    pa: &mut SMatrix<f64, N, N>,
+    pb: &mut SMatrix<f64, N, M>,
+    d: &mut SMatrix<f64, N, N>,
+) {
+    times_nonzeros(p, a, pa);
+    times_nonzeros(p, b, pb);
     for j in 0..N {
         for i in j..N {
             let mut v = pa[(i, j)] + pa[(j, i)];
@@ -455,17 +522,17 @@ fn riccati_rate<const N: usize, const M: usize>(
         }
         d[(j, j)] += 1.0;
     }
-    d
 }
 
-/// P·X by the columns of P that X's nonzero entries pick: column j of the product is
+/// `out` = P·X by the columns of P that X's nonzero entries pick: column j of the product is
 /// Σ_k X[k, j]·P[:, k] over X[k, j] ≠ 0. Equal to the dense product but for the order of the
 /// sums (rounding); the zeros' products, which add nothing, are not formed.
 fn times_nonzeros<const N: usize, const C: usize>(
     p: &SMatrix<f64, N, N>,
     x: &SMatrix<f64, N, C>,
-) -> SMatrix<f64, N, C> {
-    let mut out = SMatrix::<f64, N, C>::zeros();
+    out: &mut SMatrix<f64, N, C>,
+) {
+    out.as_mut_slice().fill(0.0);
     let ps = p.as_slice();
     for (j, col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
         for (k, pk) in ps.chunks_exact(N).enumerate() {
@@ -477,7 +544,6 @@ fn times_nonzeros<const N: usize, const C: usize>(
             }
         }
     }
-    out
 }
 
 #[cfg(test)]
