@@ -213,21 +213,13 @@ impl QpIpm {
         let (kkt, map) = kkt_pattern(data.p, data.a);
         let mut signs = vec![1i8; n];
         signs.extend(std::iter::repeat_n(-1i8, m));
-        // A first matrix with unit diagonals (the pattern's values are zeros), so the numeric
-        // factorization that QDLDL performs on construction cannot fail; the real values come
-        // with each solve.
-        let mut kkt_values = kkt.nzval.clone();
-        map.diag_x.iter().for_each(|&k| kkt_values[k] = 1.0);
-        map.diag_z.iter().for_each(|&k| kkt_values[k] = -1.0);
-        let first = CscMatrix::new(
-            n + m,
-            n + m,
-            kkt.colptr.clone(),
-            kkt.rowval.clone(),
-            kkt_values.clone(),
-        );
+        // The construction's factorization is symbolic only (`logical`): the values come with
+        // each solve, whose first step refactors, and a numeric factorization of the pattern's
+        // zeros would be a whole factorization thrown away (3 % of a replan).
+        let kkt_values = kkt.nzval.clone();
         let mut opts = QDLDLSettingsBuilder::default();
         opts.Dsigns(signs)
+            .logical(true)
             .regularize_enable(true)
             .regularize_eps(1e-13)
             .regularize_delta(2e-7);
@@ -237,7 +229,7 @@ impl QpIpm {
         let opts = opts
             .build()
             .map_err(|e| IpmError::Factorization(e.to_string()))?;
-        let factor = QDLDLFactorisation::new(&first, Some(opts))
+        let factor = QDLDLFactorisation::new(&kkt, Some(opts))
             .map_err(|e| IpmError::Factorization(format!("{e:?}")))?;
         Ok(Self {
             n,
