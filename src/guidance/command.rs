@@ -90,9 +90,9 @@ impl CommandModel {
         }
     }
 
-    /// Advance by `dt_s` with the point-mass state (`drive`) held: one Heun step whose first stage is
-    /// `cmd` (the command just issued at the current state), so a control period costs one new
-    /// evaluation of eq. 2. The command moves on the guidance's slow time scale (body
+    /// Advance by `dt_s` with the point-mass state (`drive`) held: one Heun step whose first
+    /// stage is `cmd` (the command just issued at the current state), so a control period costs
+    /// one new evaluation of eq. 2. The command moves on the guidance's slow time scale (body
     /// accelerations ≤ 0.4–2 °/s²), where Heun's error over 20 ms is below 1e-9 rad.
     pub fn advance(
         &mut self,
