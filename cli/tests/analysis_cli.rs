@@ -1,16 +1,16 @@
 //! `reentry summarize` and `reentry check` through the binary, on datasets with known values
 //! written with the campaign's own dataset writer.
 
+mod common;
+
 use reentry::results::Table;
 use reentry::results::dataset::{Dataset, Manifest};
 use reentry_schema::{SCHEMA_VERSION, Shard};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("reentry-analysis-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> common::Scratch {
+    common::Scratch::new("analysis", name, false)
 }
 
 /// One synthetic run.

@@ -1,17 +1,16 @@
 //! The campaign engine through the binary: reproducibility across threads and shards, resume
 //! after SIGKILL, per-run failures, and the corpus of bad campaign files.
 
+mod common;
+
 use arrow::array::{Array, BooleanArray, Float64Array, ListArray, StringArray, UInt64Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("reentry-campaign-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> common::Scratch {
+    common::Scratch::new("campaign", name, true)
 }
 
 /// A small campaign: a coarse offline mesh (faster to plan), no replanning, a few dispersions.
@@ -781,7 +780,7 @@ fn bounded(cmd: &mut Command, what: &str) -> std::process::Output {
 }
 
 /// A finished 4-run dataset (two parts) of the small campaign, its file and directory.
-fn finished(name: &str) -> (PathBuf, PathBuf, PathBuf) {
+fn finished(name: &str) -> (common::Scratch, PathBuf, PathBuf) {
     let dir = tmp(name);
     let c = small_campaign(&dir, 4, "random");
     let out = dir.join("out");

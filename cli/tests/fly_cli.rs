@@ -1,12 +1,11 @@
 //! `reentry fly` through the binary: outputs, and input errors caught before any work.
 
+mod common;
+
 use std::process::Command;
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("reentry-fly-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> common::Scratch {
+    common::Scratch::new("fly", name, true)
 }
 
 #[test]
