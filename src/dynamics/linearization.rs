@@ -73,8 +73,9 @@ pub fn six_dof_linearization(
 ) -> (SMatrix<f64, 12, 12>, SMatrix<f64, 12, 3>) {
     let mut a = SMatrix::<f64, 12, 12>::zeros();
     let (lift, drag) = lift_drag_partials(vehicle, x[R], x[V], x[ALPHA], eta);
-    point_mass_rows(vehicle, x, &lift, &drag, &mut a);
-    flow_angle_rows(vehicle, x, &lift, &mut a);
+    let shared = Shared::at(vehicle, x);
+    point_mass_rows(vehicle, x, &shared, &lift, &drag, &mut a);
+    flow_angle_rows(x, &shared, &lift, &mut a);
     let (b, euler) = euler_rows(vehicle, x);
     for (i, row) in euler.iter().enumerate() {
         for (j, d) in row.iter().enumerate() {
@@ -84,20 +85,56 @@ pub fn six_dof_linearization(
     (a, b)
 }
 
+/// What both row groups take of the state: 1/m, gravity μ/r² and its slope −2g/r, 1/V, and
+/// the sines and cosines of γ and σ.
+#[derive(Clone, Copy)]
+struct Shared {
+    inv_m: f64,
+    g: f64,
+    g_r: f64,
+    inv_v: f64,
+    gamma: (f64, f64),
+    sigma: (f64, f64),
+}
+
+impl Shared {
+    fn at(vehicle: &Vehicle, x: &[f64; 12]) -> Self {
+        let g = vehicle.earth.gravity(x[R]);
+        Self {
+            inv_m: 1.0 / vehicle.mass_kg,
+            g,
+            g_r: -2.0 * g / x[R],
+            inv_v: 1.0 / x[V],
+            gamma: x[GAMMA].sin_cos(),
+            sigma: x[SIGMA].sin_cos(),
+        }
+    }
+}
+
 /// Rows 0…5 of A: eq. 1 (θ never appears on its right-hand side, nor do the attitude's β and
 /// body rates).
-fn point_mass_rows(vehicle: &Vehicle, x: &[f64; 12], lift: &Force, drag: &Force, a: &mut A) {
+fn point_mass_rows(
+    vehicle: &Vehicle,
+    x: &[f64; 12],
+    shared: &Shared,
+    lift: &Force,
+    drag: &Force,
+    a: &mut A,
+) {
     let w = vehicle.earth.omega_rad_s;
-    let inv_m = 1.0 / vehicle.mass_kg;
+    let Shared {
+        inv_m,
+        g,
+        g_r,
+        inv_v,
+        gamma: (sg, cg),
+        sigma: (ss, cs),
+    } = *shared;
     let (r, v) = (x[R], x[V]);
     let (sf, cf) = x[PHI].sin_cos();
-    let (sg, cg) = x[GAMMA].sin_cos();
     let (sp, cp) = x[PSI].sin_cos();
-    let (ss, cs) = x[SIGMA].sin_cos();
-    let g = vehicle.earth.gravity(r);
-    let g_r = -2.0 * g / r;
     let (w2, w2r) = (w * w, r * w * w);
-    let (inv_r, inv_v) = (1.0 / r, 1.0 / v);
+    let inv_r = 1.0 / r;
     let (cos2f, sincf) = (cf * cf - sf * sf, sf * cf);
 
     // ṙ = V sin γ
@@ -169,17 +206,18 @@ fn point_mass_rows(vehicle: &Vehicle, x: &[f64; 12], lift: &Force, drag: &Force,
 }
 
 /// Rows 6…8 of A: eq. 2's flow-angle kinematics, driven by the body rates, lift and gravity.
-fn flow_angle_rows(vehicle: &Vehicle, x: &[f64; 12], lift: &Force, a: &mut A) {
-    let inv_m = 1.0 / vehicle.mass_kg;
-    let (r, v) = (x[R], x[V]);
+fn flow_angle_rows(x: &[f64; 12], shared: &Shared, lift: &Force, a: &mut A) {
+    let Shared {
+        inv_m,
+        g,
+        g_r,
+        inv_v,
+        gamma: (sg, cg),
+        sigma: (ss, cs),
+    } = *shared;
     let (wx, wz) = (x[WX], x[WZ]);
-    let (sg, cg) = x[GAMMA].sin_cos();
     let (sa, ca) = x[ALPHA].sin_cos();
     let (sb, cb) = x[BETA].sin_cos();
-    let (ss, cs) = x[SIGMA].sin_cos();
-    let g = vehicle.earth.gravity(r);
-    let g_r = -2.0 * g / r;
-    let inv_v = 1.0 / v;
     let (tb, tg) = (sb / cb, sg / cg);
     let stab = wx * ca + wz * sa;
     let stab_alpha = -wx * sa + wz * ca;
