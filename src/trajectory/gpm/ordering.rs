@@ -107,7 +107,8 @@ fn kkt_adjacency(a: &CscMatrix<f64>, p: &CscMatrix<f64>) -> Vec<Vec<usize>> {
 /// The AMD orders of the induced graphs met so far. The segments of a uniform mesh induce the
 /// same graph in their local numbering (the same nodes, variables and rows, shifted), and AMD
 /// is deterministic, so a segment shaped like an earlier one takes its order without a second
-/// run: the same elimination order, for a fraction of the cost (most of a stage's set-up).
+/// run: the same elimination order, for a fraction of the cost (AMD was most of the
+/// ordering's).
 #[derive(Default)]
 struct Shapes(Vec<(Graph, Vec<usize>)>);
 
