@@ -176,24 +176,13 @@ impl FlowDrive {
 
     /// Lift at AOA `alpha_rad`, N (eqs. 3 and 12).
     #[inline]
-    pub fn lift_n(&self, vehicle: &Vehicle, alpha_rad: f64) -> f64 {
+    fn lift_n(&self, vehicle: &Vehicle, alpha_rad: f64) -> f64 {
         self.aero.lift_drag(vehicle, alpha_rad, &self.eta).0
     }
 
     /// Eq. 2's derivatives of the attitude `att` = (α, β, σ, ω_x, ω_y, ω_z) under the moments
-    /// `moments_n_m`.
-    #[inline]
-    pub fn attitude_rhs(
-        &self,
-        vehicle: &Vehicle,
-        att: &[f64; 6],
-        moments_n_m: &[f64; 3],
-    ) -> [f64; 6] {
-        let trig = FlowAngleTrig::new(att[0], att[1], att[2]);
-        self.attitude_rhs_with_trig(vehicle, att, &trig, moments_n_m)
-    }
-
-    /// [`FlowDrive::attitude_rhs`] with the flow angles' sines and cosines `trig` given.
+    /// `moments_n_m`, with the flow angles' sines and cosines `trig` given (a caller that
+    /// evaluates one attitude twice takes them once).
     #[inline]
     pub fn attitude_rhs_with_trig(
         &self,

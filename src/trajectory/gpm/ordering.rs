@@ -120,15 +120,15 @@ impl Shapes {
     /// `members` in the AMD order of the graph they induce.
     fn amd_within(&mut self, members: &[usize], adjacency: &[Vec<usize>]) -> Vec<usize> {
         let graph = induced_graph(members, adjacency);
-        let local = match self.0.iter().find(|(g, _)| *g == graph) {
-            Some((_, perm)) => perm.clone(),
+        let k = match self.0.iter().position(|(g, _)| *g == graph) {
+            Some(k) => k,
             None => {
                 let perm = amd_local(members.len(), &graph);
-                self.0.push((graph, perm.clone()));
-                perm
+                self.0.push((graph, perm));
+                self.0.len() - 1
             }
         };
-        local.into_iter().map(|i| members[i]).collect()
+        self.0[k].1.iter().map(|&i| members[i]).collect()
     }
 }
 
