@@ -164,6 +164,10 @@ pub struct QpIpm {
     kkt_values: Vec<f64>,
     factor: QDLDLFactorisation<f64>,
     scaled: Scaled,
+    /// Every KKT slot, for loading all values at once.
+    all_slots: Vec<usize>,
+    /// The iteration's vectors, kept across iterations and solves.
+    work: Work,
     /// Primal solution x.
     pub x: Vec<f64>,
     /// Slacks s = b − A x.
@@ -184,9 +188,57 @@ struct Point {
 }
 
 /// The residuals of a point, scaled problem.
+#[derive(Default)]
 struct Residuals {
     dual: Vec<f64>,
     primal: Vec<f64>,
+}
+
+/// A refined KKT solve: the solution and the refinement's residual, trial point and trial
+/// residual (n + m each).
+#[derive(Default)]
+struct KktSolve {
+    sol: Vec<f64>,
+    resid: Vec<f64>,
+    trial: Vec<f64>,
+    trial_resid: Vec<f64>,
+}
+
+/// The vectors an iteration writes, kept across iterations and solves: allocating and
+/// zeroing them afresh each iteration was 5 % of a replan's instructions.
+#[derive(Default)]
+struct Work {
+    /// W = S Z⁻¹ on the inequality rows (m; unread on the equality rows).
+    w: Vec<f64>,
+    /// The KKT matrix's row diagonal (m).
+    diag: Vec<f64>,
+    /// A direction's complementarity target s∘z (m).
+    shift: Vec<f64>,
+    /// A direction's complementarity term of the right-hand side (m).
+    rc: Vec<f64>,
+    /// A direction's right-hand side (n + m).
+    rhs: Vec<f64>,
+    /// The last direction's (dx, dy) in `solve.sol` and its ds (m).
+    solve: KktSolve,
+    ds: Vec<f64>,
+    /// The current point's residuals.
+    res: Residuals,
+    /// The stopping rule's unscaled x and P x (n each).
+    x: Vec<f64>,
+    px: Vec<f64>,
+}
+
+impl Work {
+    /// Vectors of the sizes a problem of `n` variables and `m` rows needs.
+    fn sized(n: usize, m: usize) -> Self {
+        let mut w = Self::default();
+        for v in [&mut w.w, &mut w.diag, &mut w.shift, &mut w.rc, &mut w.ds] {
+            v.resize(m, 0.0);
+        }
+        w.x.resize(n, 0.0);
+        w.px.resize(n, 0.0);
+        w
+    }
 }
 
 impl QpIpm {
@@ -244,6 +296,8 @@ impl QpIpm {
             kkt_values,
             factor,
             scaled: Scaled::default(),
+            all_slots: (0..kkt.nzval.len()).collect(),
+            work: Work::sized(n, m),
             x: vec![0.0; n],
             s: vec![0.0; m],
             z: vec![0.0; m],
@@ -273,28 +327,37 @@ impl QpIpm {
         }
         self.scaled = equilibrate(data, self.settings.equilibration_passes);
         self.load_data();
+        let mut work = std::mem::take(&mut self.work);
         let first = match start {
-            Start::LeastSquares => self.initial_point(),
+            Start::LeastSquares => self.initial_point(&mut work),
             Start::Given { x, z, floor } => Some(self.given_point(x, z, floor)),
         };
-        let Some(mut pt) = first else {
-            return Ok(self.finish(None, 0, IpmStatus::NumericalError));
+        let status = match first {
+            Some(mut pt) => {
+                let (it, status) = self.iterate(&mut pt, &mut work, data);
+                self.finish(Some(&pt), it, status)
+            }
+            None => self.finish(None, 0, IpmStatus::NumericalError),
         };
-        let mut status = IpmStatus::MaxIterations;
+        self.work = work;
+        Ok(status)
+    }
+
+    /// Predictor–corrector steps from `pt` until the stopping rule holds, a step fails or
+    /// the iterations run out; the iterations taken and how they ended.
+    fn iterate(&mut self, pt: &mut Point, work: &mut Work, data: &QpData) -> (u32, IpmStatus) {
         let mut it = 0;
         while it < self.settings.max_iterations {
-            let res = self.residuals(&pt);
-            if self.converged(&pt, &res, data) {
-                status = IpmStatus::Solved;
-                break;
+            self.residuals(pt, &mut work.res);
+            if self.converged(pt, &work.res, data, &mut work.x, &mut work.px) {
+                return (it, IpmStatus::Solved);
             }
-            if !self.step(&mut pt, &res) {
-                status = IpmStatus::NumericalError;
-                break;
+            if !self.step(pt, work) {
+                return (it, IpmStatus::NumericalError);
             }
             it += 1;
         }
-        Ok(self.finish(Some(&pt), it, status))
+        (it, IpmStatus::MaxIterations)
     }
 
     /// Write the scaled P, A and the static regularization into the KKT values.
@@ -311,31 +374,34 @@ impl QpIpm {
         for &slot in &self.map.diag_x {
             v[slot] += self.settings.static_regularization;
         }
-        let all: Vec<usize> = (0..v.len()).collect();
-        self.factor.update_values(&all, v);
+        self.factor.update_values(&self.all_slots, v);
     }
 
     /// Factor the KKT matrix with −W on the inequality rows (W = S Z⁻¹) and −δ on the
     /// equality rows.
-    fn factor_with(&mut self, w: &[f64]) -> bool {
+    fn factor_with(&mut self, w: &[f64], diag: &mut [f64]) -> bool {
         let delta = self.settings.static_regularization;
-        let vals: Vec<f64> = (0..self.m)
-            .map(|r| if r < self.n_eq { -delta } else { -w[r] - delta })
-            .collect();
-        self.factor.update_values(&self.map.diag_z, &vals);
+        for (r, d) in diag.iter_mut().enumerate() {
+            *d = if r < self.n_eq { -delta } else { -w[r] - delta };
+        }
+        self.factor.update_values(&self.map.diag_z, diag);
         self.factor.refactor().is_ok()
     }
 
     /// Mehrotra-style start: the regularized least-squares point of [P A'; A −I], both slack
     /// and multiplier shifted into the cone.
-    fn initial_point(&mut self) -> Option<Point> {
-        let ones = vec![1.0; self.m];
-        if !self.factor_with(&ones) {
+    fn initial_point(&mut self, work: &mut Work) -> Option<Point> {
+        work.w.fill(1.0);
+        if !self.factor_with(&work.w, &mut work.diag) {
             return None;
         }
-        let mut rhs: Vec<f64> = self.scaled.q.iter().map(|v| -v).collect();
-        rhs.extend_from_slice(&self.scaled.b);
-        let sol = self.kkt_solve(&rhs, &ones)?;
+        work.rhs.clear();
+        work.rhs.extend(self.scaled.q.iter().map(|v| -v));
+        work.rhs.extend_from_slice(&self.scaled.b);
+        if !self.kkt_solve(&work.rhs, &work.w, &mut work.solve) {
+            return None;
+        }
+        let sol = &work.solve.sol;
         let x = sol[..self.n].to_vec();
         let mut y = sol[self.n..].to_vec();
         let mut s: Vec<f64> = y.iter().map(|v| -v).collect();
@@ -364,11 +430,14 @@ impl QpIpm {
     }
 
     /// The dual residual P x + q + Aᵀy and the primal residual A x + s − b.
-    fn residuals(&self, pt: &Point) -> Residuals {
+    fn residuals(&self, pt: &Point, res: &mut Residuals) {
         let sc = &self.scaled;
-        let mut dual = sc.q.clone();
-        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &sc.p, &pt.x, &mut dual);
-        let mut primal: Vec<f64> = pt.s.iter().zip(&sc.b).map(|(s, b)| s - b).collect();
+        let Residuals { dual, primal } = res;
+        dual.clear();
+        dual.extend_from_slice(&sc.q);
+        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &sc.p, &pt.x, dual);
+        primal.clear();
+        primal.extend(pt.s.iter().zip(&sc.b).map(|(s, b)| s - b));
         let (colptr, rowval) = self.pattern_a();
         for c in 0..self.n {
             for k in colptr[c]..colptr[c + 1] {
@@ -377,20 +446,28 @@ impl QpIpm {
                 dual[c] += sc.a[k] * pt.y[r];
             }
         }
-        Residuals { dual, primal }
     }
 
     /// Clarabel's stopping rule in the unscaled problem: residuals relative to the data's and
     /// the iterate's size, the gap absolute or relative to the smaller objective.
-    fn converged(&self, pt: &Point, res: &Residuals, data: &QpData) -> bool {
+    fn converged(
+        &self,
+        pt: &Point,
+        res: &Residuals,
+        data: &QpData,
+        x: &mut [f64],
+        px: &mut [f64],
+    ) -> bool {
         let sc = &self.scaled;
         let norm = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |a, x| a.max(x.abs()));
-        let x: Vec<f64> = pt.x.iter().zip(&sc.d).map(|(x, d)| x * d).collect();
+        for ((u, x), d) in x.iter_mut().zip(&pt.x).zip(&sc.d) {
+            *u = x * d;
+        }
         let pres = norm(&mut res.primal.iter().zip(&sc.e).map(|(r, e)| r / e));
         let dres = norm(&mut res.dual.iter().zip(&sc.d).map(|(r, d)| r / (d * sc.c)));
-        let mut px = vec![0.0; self.n];
-        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &data.p.nzval, &x, &mut px);
-        let xpx: f64 = x.iter().zip(&px).map(|(a, b)| a * b).sum();
+        px.fill(0.0);
+        symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &data.p.nzval, x, px);
+        let xpx: f64 = x.iter().zip(px.iter()).map(|(a, b)| a * b).sum();
         let qx: f64 = x.iter().zip(data.q).map(|(a, b)| a * b).sum();
         let by: f64 = (0..self.m)
             .map(|r| data.b[r] * pt.y[r] * sc.e[r] / sc.c)
@@ -412,37 +489,37 @@ impl QpIpm {
     }
 
     /// One predictor–corrector iteration; false if it could not be taken.
-    fn step(&mut self, pt: &mut Point, res: &Residuals) -> bool {
+    fn step(&mut self, pt: &mut Point, work: &mut Work) -> bool {
         let (n, m, ne) = (self.n, self.m, self.n_eq);
-        let mut w = vec![0.0; m];
-        for r in ne..m {
-            w[r] = pt.s[r] / pt.y[r];
+        for r in 0..m {
+            work.w[r] = if r < ne { 0.0 } else { pt.s[r] / pt.y[r] };
         }
-        if !self.factor_with(&w) {
+        if !self.factor_with(&work.w, &mut work.diag) {
             return false;
         }
         let m_in = (m - ne).max(1) as f64;
         let mu: f64 = (ne..m).map(|r| pt.s[r] * pt.y[r]).sum::<f64>() / m_in;
         // Predictor: the complementarity target 0.
-        let zero = vec![0.0; m];
-        let Some((_, dy_a, ds_a)) = self.direction(pt, res, &w, &zero) else {
+        work.shift.fill(0.0);
+        if !self.direction(pt, work) {
             return false;
-        };
-        let alpha_a = self.max_step(pt, &dy_a, &ds_a).min(1.0);
+        }
+        let (dy_a, ds_a) = (&work.solve.sol[n..], &work.ds);
+        let alpha_a = self.max_step(pt, dy_a, ds_a).min(1.0);
         let mu_a: f64 = (ne..m)
             .map(|r| (pt.s[r] + alpha_a * ds_a[r]) * (pt.y[r] + alpha_a * dy_a[r]))
             .sum::<f64>()
             / m_in;
         let sigma = (mu_a / mu).clamp(0.0, 1.0).powi(3);
         // Corrector: centring σμ less the predictor's second-order term.
-        let mut shift = vec![0.0; m];
         for r in ne..m {
-            shift[r] = sigma * mu - ds_a[r] * dy_a[r];
+            work.shift[r] = sigma * mu - ds_a[r] * dy_a[r];
         }
-        let Some((dx, dy, ds)) = self.direction(pt, res, &w, &shift) else {
+        if !self.direction(pt, work) {
             return false;
-        };
-        let alpha = (self.settings.max_step_fraction * self.max_step(pt, &dy, &ds)).min(1.0);
+        }
+        let ((dx, dy), ds) = (work.solve.sol.split_at(n), &work.ds);
+        let alpha = (self.settings.max_step_fraction * self.max_step(pt, dy, ds)).min(1.0);
         for i in 0..n {
             pt.x[i] += alpha * dx[i];
         }
@@ -454,31 +531,39 @@ impl QpIpm {
     }
 
     /// The Newton direction for the complementarity target s∘z = `shift` (per inequality
-    /// row): A_in dx − W dz = −r_p + (s∘z − shift)/z, ds = −(s∘z − shift)/z − W dz.
-    #[allow(clippy::type_complexity)]
-    fn direction(
-        &mut self,
-        pt: &Point,
-        res: &Residuals,
-        w: &[f64],
-        shift: &[f64],
-    ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    /// row): A_in dx − W dz = −r_p + (s∘z − shift)/z, ds = −(s∘z − shift)/z − W dz, for
+    /// the shift, W and residuals in `work`; (dx, dz) go to `work.solve.sol`, ds to
+    /// `work.ds`. False if the KKT solve is not finite.
+    fn direction(&mut self, pt: &Point, work: &mut Work) -> bool {
         let (n, m, ne) = (self.n, self.m, self.n_eq);
-        let mut rhs: Vec<f64> = res.dual.iter().map(|v| -v).collect();
-        let mut rc = vec![0.0; m];
+        let Work {
+            w,
+            shift,
+            rc,
+            rhs,
+            solve,
+            ds,
+            res,
+            ..
+        } = work;
+        rhs.clear();
+        rhs.extend(res.dual.iter().map(|v| -v));
         for r in 0..m {
-            if r >= ne {
-                rc[r] = pt.s[r] - shift[r] / pt.y[r];
-            }
+            rc[r] = if r >= ne {
+                pt.s[r] - shift[r] / pt.y[r]
+            } else {
+                0.0
+            };
             rhs.push(-res.primal[r] + rc[r]);
         }
-        let sol = self.kkt_solve(&rhs, w)?;
-        let dx = sol[..n].to_vec();
-        let dy = sol[n..].to_vec();
-        let ds: Vec<f64> = (0..m)
-            .map(|r| if r < ne { 0.0 } else { -rc[r] - w[r] * dy[r] })
-            .collect();
-        Some((dx, dy, ds))
+        if !self.kkt_solve(rhs, w, solve) {
+            return false;
+        }
+        let dy = &solve.sol[n..];
+        for r in 0..m {
+            ds[r] = if r < ne { 0.0 } else { -rc[r] - w[r] * dy[r] };
+        }
+        true
     }
 
     /// Largest step keeping the inequality slacks and multipliers nonnegative.
@@ -499,42 +584,54 @@ impl QpIpm {
     /// [P Aᵀ; A −W] (W zero on the equality rows). As in Clarabel, refinement stops once a
     /// step no longer shrinks the residual by a factor of 5, and keeps the better point: near
     /// the end of a solve W spans 40 orders of magnitude and a refinement step can diverge.
-    fn kkt_solve(&mut self, rhs: &[f64], w: &[f64]) -> Option<Vec<f64>> {
+    /// The solution goes to `out.sol`; false if it is not finite.
+    fn kkt_solve(&mut self, rhs: &[f64], w: &[f64], out: &mut KktSolve) -> bool {
         const STOP_RATIO: f64 = 5.0;
-        let mut sol = rhs.to_vec();
-        self.factor.solve(&mut sol);
+        let KktSolve {
+            sol,
+            resid,
+            trial,
+            trial_resid,
+        } = out;
+        sol.clear();
+        sol.extend_from_slice(rhs);
+        self.factor.solve(sol);
         let tol = self.settings.refinement_tolerance;
         let scale = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let inf_norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let mut r = self.kkt_residual(rhs, &sol, w);
-        let mut worst = inf_norm(&r);
+        self.kkt_residual(rhs, sol, w, resid);
+        let mut worst = inf_norm(resid);
         for _ in 0..self.settings.refinement_max_steps {
             if !worst.is_finite() || worst <= tol + tol * scale {
                 break;
             }
-            self.factor.solve(&mut r);
-            let next: Vec<f64> = sol.iter().zip(&r).map(|(s, d)| s + d).collect();
-            let r_next = self.kkt_residual(rhs, &next, w);
-            let worst_next = inf_norm(&r_next);
+            self.factor.solve(resid);
+            trial.clear();
+            trial.extend(sol.iter().zip(resid.iter()).map(|(s, d)| s + d));
+            self.kkt_residual(rhs, trial, w, trial_resid);
+            let worst_next = inf_norm(trial_resid);
             // A NaN residual is no improvement either.
             if worst_next.is_nan() || worst_next >= worst {
                 break;
             }
             let shrunk = worst_next * STOP_RATIO < worst;
-            (sol, r, worst) = (next, r_next, worst_next);
+            std::mem::swap(sol, trial);
+            std::mem::swap(resid, trial_resid);
+            worst = worst_next;
             if !shrunk {
                 break;
             }
         }
-        sol.iter().all(|v| v.is_finite()).then_some(sol)
+        sol.iter().all(|v| v.is_finite())
     }
 
-    /// rhs − K sol for K = [P Aᵀ; A −W].
-    fn kkt_residual(&self, rhs: &[f64], sol: &[f64], w: &[f64]) -> Vec<f64> {
+    /// `out` = rhs − K sol for K = [P Aᵀ; A −W].
+    fn kkt_residual(&self, rhs: &[f64], sol: &[f64], w: &[f64], out: &mut Vec<f64>) {
         let (n, m, ne) = (self.n, self.m, self.n_eq);
         let sc = &self.scaled;
-        let mut k = vec![0.0; n + m];
-        let (kx, kz) = k.split_at_mut(n);
+        out.clear();
+        out.resize(n + m, 0.0);
+        let (kx, kz) = out.split_at_mut(n);
         symmetric_upper_mul_add(&self.p_colptr, &self.p_rowval, &sc.p, &sol[..n], kx);
         let (colptr, rowval) = self.pattern_a();
         for c in 0..n {
@@ -547,7 +644,9 @@ impl QpIpm {
         for r in ne..m {
             kz[r] -= w[r] * sol[n + r];
         }
-        rhs.iter().zip(&k).map(|(b, v)| b - v).collect()
+        for (v, b) in out.iter_mut().zip(rhs) {
+            *v = b - *v;
+        }
     }
 
     /// The solution in the unscaled problem.
