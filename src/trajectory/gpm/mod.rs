@@ -394,9 +394,9 @@ pub struct Gpm<const NX: usize, const NU: usize> {
     spec: ProblemSpec<NX, NU>,
     settings: ScpSettings,
     qp: Option<Qp>,
-    /// Local (x, u) indices that appear in some second derivative of the dynamics, path
-    /// constraints or Lagrange term.
-    hess_vars: Vec<usize>,
+    /// The local (x, u) indices and pairs of them that appear in some second derivative of
+    /// the dynamics, path constraints or Lagrange term.
+    hess: model::HessianPattern,
     /// Rows (upper, lower) of each node's path constraints.
     path_rows: Vec<(Option<usize>, Option<usize>)>,
     /// Told of every [`ScpEvent`] ([`Gpm::set_observer`]).
@@ -526,7 +526,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             spec: spec.clone(),
             settings,
             qp: None,
-            hess_vars: Vec::new(),
+            hess: model::HessianPattern::default(),
             path_rows: Vec::new(),
             observer: None,
         }
@@ -567,10 +567,10 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             }
         }
         self.masks = self.detect(problem, guess);
-        self.hess_vars = if self.settings.exact_hessian {
+        self.hess = if self.settings.exact_hessian {
             self.detect_hessian(problem, guess)
         } else {
-            Vec::new()
+            model::HessianPattern::default()
         };
         self.n_var = self.n_core + 2 * self.n_vc + self.np * self.n_nodes;
     }

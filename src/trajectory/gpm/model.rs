@@ -168,7 +168,7 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         sink: &mut S,
         q: &mut [f64],
     ) {
-        if self.hess_vars.is_empty() {
+        if self.hess.vars.is_empty() {
             return;
         }
         let (g, wc, span) = (seg.first + j, 1.0 / self.spec.cost_scale, self.span(x));
@@ -191,11 +191,11 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
                 };
                 self.node_hessian(problem, e, span, &mu, &nu, lag_w)
             }
-            None => vec![0.0; self.hess_vars.len().pow(2)],
+            None => vec![0.0; self.hess.vars.len().pow(2)],
         };
-        let nh = self.hess_vars.len();
+        let nh = self.hess.vars.len();
         let var = |a: usize| {
-            let v = self.hess_vars[a];
+            let v = self.hess.vars[a];
             if v < NX {
                 self.vx(g, v)
             } else {
@@ -216,14 +216,16 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         self.tf_of(&x.z) - self.spec.t0_s
     }
 
-    /// Active variables of the node Hessians, from second derivatives at sample points.
+    /// Active variables and pairs of the node Hessians, from second derivatives at sample
+    /// points.
     pub(super) fn detect_hessian<P: OptimalControlProblem<NX, NU>>(
         &self,
         problem: &P,
         guess: &InitialGuess<NX, NU>,
-    ) -> Vec<usize> {
+    ) -> HessianPattern {
         let all: Vec<usize> = (0..NX + NU).collect();
-        let mut active = vec![false; NX + NU];
+        let every_pair = upper_pairs(all.len());
+        let mut nonzero = vec![false; all.len() * all.len()];
         let t0 = guess.times_s[0];
         let span = guess.final_time_s() - t0;
         for frac in [0.21, 0.58, 0.87] {
@@ -235,22 +237,25 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             let e = self.eval_node(problem, x, u, t0 + frac * span);
             let mu = [1.0; NX];
             let nu = vec![1.0; self.np];
-            let h = self.raw_hessian(problem, &e, 1.0, &mu, &nu, 1.0, &all);
-            let n = all.len();
-            for a in 0..n {
-                for b in 0..n {
-                    if h[a * n + b] != 0.0 {
-                        active[a] = true;
-                        active[b] = true;
-                    }
-                }
+            let h = self.raw_hessian(problem, &e, 1.0, &mu, &nu, 1.0, &all, &every_pair);
+            for (flag, v) in nonzero.iter_mut().zip(&h) {
+                *flag |= *v != 0.0;
             }
         }
-        (0..NX + NU).filter(|&v| active[v]).collect()
+        let n = all.len();
+        let vars: Vec<usize> = (0..n)
+            .filter(|&a| (0..n).any(|b| nonzero[a * n + b]))
+            .collect();
+        let pairs = upper_pairs(vars.len())
+            .into_iter()
+            .filter(|&(a, b)| nonzero[vars[a] * n + vars[b]])
+            .collect();
+        HessianPattern { vars, pairs }
     }
 
     /// Hessian over `vars` (scaled variables) of
-    /// h = span·Σ μ_i f_i + Σ ν_p g_p + lag_w·ℓ at the node, dense row-major.
+    /// h = span·Σ μ_i f_i + Σ ν_p g_p + lag_w·ℓ at the node, dense row-major, evaluated at
+    /// `pairs` (a ≤ b, indices into `vars`; the other entries are zero).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn raw_hessian<P: OptimalControlProblem<NX, NU>>(
         &self,
@@ -261,46 +266,45 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         nu: &[f64],
         lag_w: f64,
         vars: &[usize],
+        pairs: &[(usize, usize)],
     ) -> Vec<f64> {
         use num_dual::HyperDual64;
         let n = vars.len();
         let mut h = vec![0.0; n * n];
         let mut gd = vec![HyperDual64::from(0.0); self.np];
         let scale = |v: usize| if v < NX { self.sx[v] } else { self.su[v - NX] };
-        for a in 0..n {
-            for b in a..n {
-                let (va, vb) = (vars[a], vars[b]);
-                let seed = |v: usize, val: f64| {
-                    HyperDual64::new(
-                        val,
-                        if v == va { 1.0 } else { 0.0 },
-                        if v == vb { 1.0 } else { 0.0 },
-                        0.0,
-                    )
-                };
-                let xd: [HyperDual64; NX] = std::array::from_fn(|i| seed(i, e.x[i]));
-                let ud: [HyperDual64; NU] = std::array::from_fn(|l| seed(NX + l, e.u[l]));
-                let td = HyperDual64::from(e.t);
-                let f = problem.dynamics(&xd, &ud, td);
-                let mut v = 0.0;
-                for i in 0..NX {
-                    v += span * mu[i] * f[i].eps1eps2;
-                }
-                if self.np > 0 {
-                    problem.path(&xd, &ud, td, &mut gd);
-                    for p in 0..self.np {
-                        v += nu[p] * gd[p].eps1eps2;
-                    }
-                }
-                if lag_w != 0.0
-                    && let Some(l) = problem.lagrange(&xd, &ud, td)
-                {
-                    v += lag_w * l.eps1eps2;
-                }
-                let v = v * scale(va) * scale(vb);
-                h[a * n + b] = v;
-                h[b * n + a] = v;
+        for &(a, b) in pairs {
+            let (va, vb) = (vars[a], vars[b]);
+            let seed = |v: usize, val: f64| {
+                HyperDual64::new(
+                    val,
+                    if v == va { 1.0 } else { 0.0 },
+                    if v == vb { 1.0 } else { 0.0 },
+                    0.0,
+                )
+            };
+            let xd: [HyperDual64; NX] = std::array::from_fn(|i| seed(i, e.x[i]));
+            let ud: [HyperDual64; NU] = std::array::from_fn(|l| seed(NX + l, e.u[l]));
+            let td = HyperDual64::from(e.t);
+            let f = problem.dynamics(&xd, &ud, td);
+            let mut v = 0.0;
+            for i in 0..NX {
+                v += span * mu[i] * f[i].eps1eps2;
             }
+            if self.np > 0 {
+                problem.path(&xd, &ud, td, &mut gd);
+                for p in 0..self.np {
+                    v += nu[p] * gd[p].eps1eps2;
+                }
+            }
+            if lag_w != 0.0
+                && let Some(l) = problem.lagrange(&xd, &ud, td)
+            {
+                v += lag_w * l.eps1eps2;
+            }
+            let v = v * scale(va) * scale(vb);
+            h[a * n + b] = v;
+            h[b * n + a] = v;
         }
         h
     }
@@ -315,8 +319,17 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
         nu: &[f64],
         lag_w: f64,
     ) -> Vec<f64> {
-        let n = self.hess_vars.len();
-        let h = self.raw_hessian(problem, e, span, mu, nu, lag_w, &self.hess_vars);
+        let n = self.hess.vars.len();
+        let h = self.raw_hessian(
+            problem,
+            e,
+            span,
+            mu,
+            nu,
+            lag_w,
+            &self.hess.vars,
+            &self.hess.pairs,
+        );
         let m = nalgebra::DMatrix::from_row_slice(n, n, &h);
         let eig = m.symmetric_eigen();
         let lam = eig.eigenvalues.map(|l| l.max(0.0));
@@ -377,4 +390,21 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
             }
         }
     }
+}
+
+/// Which second derivatives a node Hessian has: the (x, u) variables that appear in one, and
+/// the pairs of them whose derivative is not identically zero. Of the 12-state replan's 66
+/// pairs of 11 variables, 30 are zero: their hyper-dual evaluations were 45 % of the node
+/// Hessians' cost.
+#[derive(Debug, Clone, Default)]
+pub(super) struct HessianPattern {
+    /// Local (x, u) indices, ascending.
+    pub vars: Vec<usize>,
+    /// (a, b), a ≤ b, indices into `vars`.
+    pub pairs: Vec<(usize, usize)>,
+}
+
+/// Every (a, b) with a ≤ b < n, row by row.
+fn upper_pairs(n: usize) -> Vec<(usize, usize)> {
+    (0..n).flat_map(|a| (a..n).map(move |b| (a, b))).collect()
 }
