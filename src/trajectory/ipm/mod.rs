@@ -16,11 +16,13 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::trajectory::sparse::{csc_mul_sub, symmetric_upper_mul_add};
+use bounds::Reduction;
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use kkt::{KktMap, kkt_pattern};
 use scaling::{Scaled, equilibrate};
 
+mod bounds;
 mod kkt;
 mod scaling;
 
@@ -160,8 +162,14 @@ pub struct QpIpm {
     p_rowval: Vec<usize>,
     a_colptr: Vec<usize>,
     a_rowval: Vec<usize>,
+    /// The single-entry inequality rows, kept out of the KKT matrix.
+    reduction: Reduction,
     map: KktMap,
     kkt_values: Vec<f64>,
+    /// The KKT diagonal slots of the bound variables, and their values before the bound
+    /// rows' terms (P's diagonal and the static regularization).
+    bound_slots: Vec<usize>,
+    bound_base: Vec<f64>,
     factor: QDLDLFactorisation<f64>,
     scaled: Scaled,
     /// Every KKT slot, for loading all values at once.
@@ -194,14 +202,16 @@ struct Residuals {
     primal: Vec<f64>,
 }
 
-/// A refined KKT solve: the solution and the refinement's residual, trial point and trial
-/// residual (n + m each).
+/// A refined KKT solve: the solution and the refinement's residual, correction, trial point
+/// and trial residual (n + m each), and the reduced system's right-hand side.
 #[derive(Default)]
 struct KktSolve {
     sol: Vec<f64>,
     resid: Vec<f64>,
+    correction: Vec<f64>,
     trial: Vec<f64>,
     trial_resid: Vec<f64>,
+    reduced: Vec<f64>,
 }
 
 /// The vectors an iteration writes, kept across iterations and solves: allocating and
@@ -210,8 +220,9 @@ struct KktSolve {
 struct Work {
     /// W = S Z⁻¹ on the inequality rows (m; unread on the equality rows).
     w: Vec<f64>,
-    /// The KKT matrix's row diagonal (m).
+    /// The KKT matrix's row diagonal (its general rows) and the bound variables' diagonal.
     diag: Vec<f64>,
+    bound_diag: Vec<f64>,
     /// A direction's complementarity target s∘z (m).
     shift: Vec<f64>,
     /// A direction's complementarity term of the right-hand side (m).
@@ -229,12 +240,15 @@ struct Work {
 }
 
 impl Work {
-    /// Vectors of the sizes a problem of `n` variables and `m` rows needs.
-    fn sized(n: usize, m: usize) -> Self {
+    /// Vectors of the sizes a problem of `n` variables and `m` rows needs, `reduction`'s
+    /// rows kept in the KKT matrix.
+    fn sized(n: usize, m: usize, reduction: &Reduction) -> Self {
         let mut w = Self::default();
-        for v in [&mut w.w, &mut w.diag, &mut w.shift, &mut w.rc, &mut w.ds] {
+        for v in [&mut w.w, &mut w.shift, &mut w.rc, &mut w.ds] {
             v.resize(m, 0.0);
         }
+        w.diag.resize(reduction.general.len(), 0.0);
+        w.bound_diag.resize(reduction.bound_vars.len(), 0.0);
         w.x.resize(n, 0.0);
         w.px.resize(n, 0.0);
         w
@@ -262,9 +276,10 @@ impl QpIpm {
                 n_eq,
             });
         }
-        let (kkt, map) = kkt_pattern(data.p, data.a);
+        let reduction = Reduction::of(data.a, n_eq);
+        let (kkt, map) = kkt_pattern(data.p, &reduction.a);
         let mut signs = vec![1i8; n];
-        signs.extend(std::iter::repeat_n(-1i8, m));
+        signs.extend(std::iter::repeat_n(-1i8, reduction.general.len()));
         // The construction's factorization is symbolic only (`logical`): the values come with
         // each solve, whose first step refactors, and a numeric factorization of the pattern's
         // zeros would be a whole factorization thrown away (3 % of a replan).
@@ -276,7 +291,14 @@ impl QpIpm {
             .regularize_eps(1e-13)
             .regularize_delta(2e-7);
         if let Some(order) = order {
-            opts.perm(order);
+            if order.len() != n + m {
+                return Err(IpmError::Factorization(format!(
+                    "an elimination order of {} indices for a KKT matrix of {}",
+                    order.len(),
+                    n + m
+                )));
+            }
+            opts.perm(reduction.order(&order, n));
         }
         let opts = opts
             .build()
@@ -292,12 +314,19 @@ impl QpIpm {
             p_rowval: data.p.rowval.clone(),
             a_colptr: data.a.colptr.clone(),
             a_rowval: data.a.rowval.clone(),
+            bound_slots: reduction
+                .bound_vars
+                .iter()
+                .map(|&j| map.diag_x[j])
+                .collect(),
+            bound_base: vec![0.0; reduction.bound_vars.len()],
+            work: Work::sized(n, m, &reduction),
+            reduction,
             map,
             kkt_values,
             factor,
             scaled: Scaled::default(),
             all_slots: (0..kkt.nzval.len()).collect(),
-            work: Work::sized(n, m),
             x: vec![0.0; n],
             s: vec![0.0; m],
             z: vec![0.0; m],
@@ -369,22 +398,28 @@ impl QpIpm {
             v[slot] += sc.p[k];
         }
         for (k, &slot) in self.map.a.iter().enumerate() {
-            v[slot] += sc.a[k];
+            v[slot] += sc.a[self.reduction.a_src[k]];
         }
         for &slot in &self.map.diag_x {
             v[slot] += self.settings.static_regularization;
         }
+        for (base, &slot) in self.bound_base.iter_mut().zip(&self.bound_slots) {
+            *base = v[slot];
+        }
         self.factor.update_values(&self.all_slots, v);
     }
 
-    /// Factor the KKT matrix with −W on the inequality rows (W = S Z⁻¹) and −δ on the
-    /// equality rows.
-    fn factor_with(&mut self, w: &[f64], diag: &mut [f64]) -> bool {
+    /// Factor the KKT matrix with −W − δ on the inequality rows (W = S Z⁻¹) and −δ on the
+    /// equality rows, the bound rows' terms on their variables' diagonal.
+    fn factor_with(&mut self, w: &[f64], diag: &mut [f64], bound_diag: &mut [f64]) -> bool {
         let delta = self.settings.static_regularization;
-        for (r, d) in diag.iter_mut().enumerate() {
+        for (d, &r) in diag.iter_mut().zip(&self.reduction.general) {
             *d = if r < self.n_eq { -delta } else { -w[r] - delta };
         }
         self.factor.update_values(&self.map.diag_z, diag);
+        let a = &self.scaled.a;
+        (self.reduction).bound_diagonal(&self.bound_base, a, w, delta, bound_diag);
+        self.factor.update_values(&self.bound_slots, bound_diag);
         self.factor.refactor().is_ok()
     }
 
@@ -392,7 +427,7 @@ impl QpIpm {
     /// and multiplier shifted into the cone.
     fn initial_point(&mut self, work: &mut Work) -> Option<Point> {
         work.w.fill(1.0);
-        if !self.factor_with(&work.w, &mut work.diag) {
+        if !self.factor_with(&work.w, &mut work.diag, &mut work.bound_diag) {
             return None;
         }
         work.rhs.clear();
@@ -494,7 +529,7 @@ impl QpIpm {
         for r in 0..m {
             work.w[r] = if r < ne { 0.0 } else { pt.s[r] / pt.y[r] };
         }
-        if !self.factor_with(&work.w, &mut work.diag) {
+        if !self.factor_with(&work.w, &mut work.diag, &mut work.bound_diag) {
             return false;
         }
         let m_in = (m - ne).max(1) as f64;
@@ -590,12 +625,12 @@ impl QpIpm {
         let KktSolve {
             sol,
             resid,
+            correction,
             trial,
             trial_resid,
+            reduced,
         } = out;
-        sol.clear();
-        sol.extend_from_slice(rhs);
-        self.factor.solve(sol);
+        self.factor_solve(rhs, w, reduced, sol);
         let tol = self.settings.refinement_tolerance;
         let scale = rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let inf_norm = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
@@ -605,9 +640,9 @@ impl QpIpm {
             if !worst.is_finite() || worst <= tol + tol * scale {
                 break;
             }
-            self.factor.solve(resid);
+            self.factor_solve(resid, w, reduced, correction);
             trial.clear();
-            trial.extend(sol.iter().zip(resid.iter()).map(|(s, d)| s + d));
+            trial.extend(sol.iter().zip(correction.iter()).map(|(s, d)| s + d));
             self.kkt_residual(rhs, trial, w, trial_resid);
             let worst_next = inf_norm(trial_resid);
             // A NaN residual is no improvement either.
@@ -623,6 +658,15 @@ impl QpIpm {
             }
         }
         sol.iter().all(|v| v.is_finite())
+    }
+
+    /// `out` = K̃⁻¹ `rhs` with the factored (regularized) KKT matrix K̃, the bound rows
+    /// eliminated through `reduced`.
+    fn factor_solve(&mut self, rhs: &[f64], w: &[f64], reduced: &mut Vec<f64>, out: &mut Vec<f64>) {
+        let (a, delta) = (&self.scaled.a, self.settings.static_regularization);
+        self.reduction.reduce(rhs, a, w, delta, reduced);
+        self.factor.solve(reduced);
+        self.reduction.expand(reduced, rhs, a, w, delta, out);
     }
 
     /// `out` = rhs − K sol for K = [P Aᵀ; A −W].

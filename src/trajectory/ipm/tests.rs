@@ -105,45 +105,93 @@ fn solved_random(seed: u64) -> (Problem, QpIpm) {
     (qp, ipm)
 }
 
+/// The method's x and z on `qp` against Clarabel's, both to 1e-10.
+fn assert_matches_clarabel(qp: &Problem, ipm: &QpIpm, what: &str) {
+    let (p, q, a, b) = qp;
+    let cones = [
+        SupportedConeT::ZeroConeT(EQUALITIES),
+        SupportedConeT::NonnegativeConeT(a.m - EQUALITIES),
+    ];
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_feas: 1e-10,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        ..DefaultSettings::default()
+    };
+    let mut cl = DefaultSolver::new(p, q, a, b, &cones, settings).unwrap();
+    cl.solve();
+    let dx = ipm
+        .x
+        .iter()
+        .zip(&cl.solution.x)
+        .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+    let dz = ipm
+        .z
+        .iter()
+        .zip(&cl.solution.z)
+        .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+    let zmax = cl.solution.z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    assert!(dx < 1e-6, "{what}: x differs by {dx:e}");
+    assert!(
+        dz < 1e-6 * zmax,
+        "{what}: z differs by {dz:e} (max |z| {zmax:e})"
+    );
+}
+
 #[test]
 fn solutions_match_clarabels_on_random_problems() {
     for seed in 0..20 {
         let (qp, mut ipm) = solved_random(seed);
-        let (p, q, a, b) = &qp;
-        let cones = [
-            SupportedConeT::ZeroConeT(EQUALITIES),
-            SupportedConeT::NonnegativeConeT(INEQUALITIES),
-        ];
-        let settings = DefaultSettings {
-            verbose: false,
-            tol_feas: 1e-10,
-            tol_gap_abs: 1e-10,
-            tol_gap_rel: 1e-10,
-            ..DefaultSettings::default()
-        };
-        let mut cl = DefaultSolver::new(p, q, a, b, &cones, settings).unwrap();
-        cl.solve();
-        let dx = ipm
-            .x
-            .iter()
-            .zip(&cl.solution.x)
-            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
-        let dz = ipm
-            .z
-            .iter()
-            .zip(&cl.solution.z)
-            .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
-        let zmax = cl.solution.z.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        assert!(dx < 1e-6, "seed {seed}: x differs by {dx:e}");
-        assert!(
-            dz < 1e-6 * zmax,
-            "seed {seed}: z differs by {dz:e} (max |z| {zmax:e})"
-        );
+        assert_matches_clarabel(&qp, &ipm, &format!("seed {seed}"));
         // The same solve again (values reloaded) gives the same point.
         let x1 = ipm.x.clone();
         ipm.solve(&as_data(&qp));
         assert_eq!(x1, ipm.x);
     }
+}
+
+/// `qp` with the box |x_i| ≤ `half_width` as two single-entry rows per variable after its
+/// rows: the rows the method keeps out of its KKT matrix.
+fn with_box(qp: &Problem, half_width: f64) -> Problem {
+    let (p, q, a, b) = qp;
+    let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+    for c in 0..a.n {
+        for k in a.colptr[c]..a.colptr[c + 1] {
+            rowval.push(a.rowval[k]);
+            nzval.push(a.nzval[k]);
+        }
+        rowval.extend([a.m + 2 * c, a.m + 2 * c + 1]);
+        nzval.extend([1.0, -1.0]);
+        colptr.push(rowval.len());
+    }
+    let boxed = CscMatrix::new(a.m + 2 * a.n, a.n, colptr, rowval, nzval);
+    let mut b = b.clone();
+    b.extend(std::iter::repeat_n(half_width, 2 * a.n));
+    (p.clone(), q.clone(), boxed, b)
+}
+
+#[test]
+fn solutions_with_active_bounds_match_clarabels() {
+    // The random points lie in [−1, 1] and the unconstrained optima up to ±5: a box of
+    // ±1.5 binds on about half of the variables, from both sides.
+    let mut active = 0;
+    for seed in 0..10 {
+        let qp = with_box(
+            &random_qp(seed, 30 + seed as usize, EQUALITIES, INEQUALITIES),
+            1.5,
+        );
+        let data = as_data(&qp);
+        let mut ipm = QpIpm::new(&data, EQUALITIES, None, tight()).unwrap();
+        assert_eq!(ipm.solve(&data), IpmStatus::Solved, "seed {seed}");
+        assert_matches_clarabel(&qp, &ipm, &format!("boxed seed {seed}"));
+        active += ipm
+            .x
+            .iter()
+            .filter(|x| (x.abs() - 1.5).abs() < 1e-6)
+            .count();
+    }
+    assert!(active > 50, "{active} bounds active");
 }
 
 /// A solve started from a neighbouring problem's solution (the SCP's next subproblem)
