@@ -21,10 +21,12 @@ use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use kkt::{KktMap, kkt_pattern};
 use scaling::{Scaled, equilibrate};
+use work::{KktSolve, Point, Residuals, Work};
 
 mod bounds;
 mod kkt;
 mod scaling;
+mod work;
 
 /// Stopping rules and numerical settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,73 +188,6 @@ pub struct QpIpm {
     pub iterations: u32,
     /// How the last solve ended.
     pub status: IpmStatus,
-}
-
-/// The iterate in the scaled problem.
-struct Point {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    s: Vec<f64>,
-}
-
-/// The residuals of a point, scaled problem.
-#[derive(Default)]
-struct Residuals {
-    dual: Vec<f64>,
-    primal: Vec<f64>,
-}
-
-/// A refined KKT solve: the solution and the refinement's residual, correction, trial point
-/// and trial residual (n + m each), and the reduced system's right-hand side.
-#[derive(Default)]
-struct KktSolve {
-    sol: Vec<f64>,
-    resid: Vec<f64>,
-    correction: Vec<f64>,
-    trial: Vec<f64>,
-    trial_resid: Vec<f64>,
-    reduced: Vec<f64>,
-}
-
-/// The vectors an iteration writes, kept across iterations and solves: allocating and
-/// zeroing them afresh each iteration was 5 % of a replan's instructions.
-#[derive(Default)]
-struct Work {
-    /// W = S Z⁻¹ on the inequality rows (m; unread on the equality rows).
-    w: Vec<f64>,
-    /// The KKT matrix's row diagonal (its general rows) and the bound variables' diagonal.
-    diag: Vec<f64>,
-    bound_diag: Vec<f64>,
-    /// A direction's complementarity target s∘z (m).
-    shift: Vec<f64>,
-    /// A direction's complementarity term of the right-hand side (m).
-    rc: Vec<f64>,
-    /// A direction's right-hand side (n + m).
-    rhs: Vec<f64>,
-    /// The last direction's (dx, dy) in `solve.sol` and its ds (m).
-    solve: KktSolve,
-    ds: Vec<f64>,
-    /// The current point's residuals.
-    res: Residuals,
-    /// The stopping rule's unscaled x and P x (n each).
-    x: Vec<f64>,
-    px: Vec<f64>,
-}
-
-impl Work {
-    /// Vectors of the sizes a problem of `n` variables and `m` rows needs, `reduction`'s
-    /// rows kept in the KKT matrix.
-    fn sized(n: usize, m: usize, reduction: &Reduction) -> Self {
-        let mut w = Self::default();
-        for v in [&mut w.w, &mut w.shift, &mut w.rc, &mut w.ds] {
-            v.resize(m, 0.0);
-        }
-        w.diag.resize(reduction.general.len(), 0.0);
-        w.bound_diag.resize(reduction.bound_vars.len(), 0.0);
-        w.x.resize(n, 0.0);
-        w.px.resize(n, 0.0);
-        w
-    }
 }
 
 impl QpIpm {
