@@ -4,6 +4,8 @@
 //!
 //! with Mehrotra's predictor–corrector, Ruiz equilibration and one sparse LDLᵀ factorization
 //! of the quasi-definite KKT matrix per iteration, in an elimination order the caller gives.
+//! The inequality rows of a single entry (bounds) are eliminated by hand before the matrix is
+//! factored (`bounds`).
 //!
 //! Written here rather than taken from Clarabel (which the planner also uses): Clarabel orders
 //! its KKT matrix by AMD and takes no ordering from its caller, and the transcription's chain
@@ -353,7 +355,8 @@ impl QpIpm {
         }
         self.factor.update_values(&self.map.diag_z, diag);
         let a = &self.scaled.a;
-        (self.reduction).bound_diagonal(&self.bound_base, a, w, delta, bound_diag);
+        self.reduction
+            .bound_diagonal(&self.bound_base, a, w, delta, bound_diag);
         self.factor.update_values(&self.bound_slots, bound_diag);
         self.factor.refactor().is_ok()
     }
