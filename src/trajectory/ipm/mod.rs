@@ -464,8 +464,8 @@ impl QpIpm {
     /// One predictor–corrector iteration; false if it could not be taken.
     fn step(&mut self, pt: &mut Point, work: &mut Work) -> bool {
         let (n, m, ne) = (self.n, self.m, self.n_eq);
-        for r in 0..m {
-            work.w[r] = if r < ne { 0.0 } else { pt.s[r] / pt.y[r] };
+        for r in ne..m {
+            work.w[r] = pt.s[r] / pt.y[r];
         }
         if !self.factor_with(&work.w, &mut work.diag, &mut work.bound_diag) {
             return false;
