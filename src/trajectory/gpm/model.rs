@@ -394,8 +394,8 @@ impl<const NX: usize, const NU: usize> Gpm<NX, NU> {
 
 /// Which second derivatives a node Hessian has: the (x, u) variables that appear in one, and
 /// the pairs of them whose derivative is not identically zero. Of the 12-state replan's 66
-/// pairs of 11 variables, 30 are zero: their hyper-dual evaluations were 45 % of the node
-/// Hessians' cost.
+/// pairs of 11 variables, 30 are zero: leaving them out takes 29 % of `raw_hessian`'s
+/// instructions (docs/trajectory.md, session 27).
 #[derive(Debug, Clone, Default)]
 pub(super) struct HessianPattern {
     /// Local (x, u) indices, ascending.

@@ -109,13 +109,12 @@ impl Reduction {
             .collect()
     }
 
-    /// The reduced diagonal of the bound variables: `base` (P's diagonal and the static
-    /// regularization, in `bound_vars`' order) plus a²/(W_r + δ) of each of their rows.
-    pub fn bound_diagonal(&self, base: &[f64], a: &[f64], w: &[f64], delta: f64, out: &mut [f64]) {
-        out.copy_from_slice(base);
+    /// The reduced diagonal of the bound variables: a²/(W_r + δ) of each of their rows added
+    /// to `diag` (P's diagonal and the static regularization, in `bound_vars`' order).
+    pub fn add_bound_terms(&self, a: &[f64], w: &[f64], delta: f64, diag: &mut [f64]) {
         for b in &self.bounds {
             let v = a[b.slot];
-            out[b.var] += v * v / (w[b.row] + delta);
+            diag[b.var] += v * v / (w[b.row] + delta);
         }
     }
 
@@ -195,8 +194,8 @@ mod tests {
             .lu()
             .solve(&nalgebra::DVector::from_row_slice(&rhs))
             .unwrap();
-        let mut diag = [0.0; 2];
-        red.bound_diagonal(&[4.0, 5.0], &a.nzval, &w, delta, &mut diag);
+        let mut diag = [4.0, 5.0];
+        red.add_bound_terms(&a.nzval, &w, delta, &mut diag);
         let mut kr = nalgebra::DMatrix::<f64>::zeros(4, 4);
         kr[(0, 0)] = diag[0];
         kr[(1, 1)] = diag[1];

@@ -170,10 +170,9 @@ pub struct QpIpm {
     reduction: Reduction,
     map: KktMap,
     kkt_values: Vec<f64>,
-    /// The KKT diagonal slots of the bound variables, and their values before the bound
-    /// rows' terms (P's diagonal and the static regularization).
+    /// The KKT diagonal slots of the bound variables; `kkt_values` holds their values before
+    /// the bound rows' terms (P's diagonal and the static regularization).
     bound_slots: Vec<usize>,
-    bound_base: Vec<f64>,
     factor: QDLDLFactorisation<f64>,
     scaled: Scaled,
     /// Every KKT slot, for loading all values at once.
@@ -256,7 +255,6 @@ impl QpIpm {
                 .iter()
                 .map(|&j| map.diag_x[j])
                 .collect(),
-            bound_base: vec![0.0; reduction.bound_vars.len()],
             work: Work::sized(n, m, &reduction),
             reduction,
             map,
@@ -340,9 +338,6 @@ impl QpIpm {
         for &slot in &self.map.diag_x {
             v[slot] += self.settings.static_regularization;
         }
-        for (base, &slot) in self.bound_base.iter_mut().zip(&self.bound_slots) {
-            *base = v[slot];
-        }
         self.factor.update_values(&self.all_slots, v);
     }
 
@@ -354,9 +349,11 @@ impl QpIpm {
             *d = if r < self.n_eq { -delta } else { -w[r] - delta };
         }
         self.factor.update_values(&self.map.diag_z, diag);
-        let a = &self.scaled.a;
+        for (d, &slot) in bound_diag.iter_mut().zip(&self.bound_slots) {
+            *d = self.kkt_values[slot];
+        }
         self.reduction
-            .bound_diagonal(&self.bound_base, a, w, delta, bound_diag);
+            .add_bound_terms(&self.scaled.a, w, delta, bound_diag);
         self.factor.update_values(&self.bound_slots, bound_diag);
         self.factor.refactor().is_ok()
     }

@@ -29,8 +29,8 @@ pub(super) struct KktSolve {
     pub reduced: Vec<f64>,
 }
 
-/// The vectors an iteration writes, kept across iterations and solves: allocating and
-/// zeroing them afresh each iteration was 5 % of a replan's instructions.
+/// The vectors an iteration writes, kept across iterations and solves, so that the loop
+/// allocates nothing (0.6 % of the first regression replan's instructions, docs/trajectory.md).
 #[derive(Default)]
 pub(super) struct Work {
     /// W = S Z⁻¹ on the inequality rows (m; unread on the equality rows).
